@@ -1,0 +1,261 @@
+//! Adaptive time stepping (DESIGN §5) and [`Simulation`], which bundles one
+//! rod with its state, workspace, settings and controller.
+
+use crate::error::{AdvanceError, BuildError};
+use crate::math::Vec2;
+use crate::rod::Rod;
+use crate::settings::{Environment, SolverSettings};
+use crate::state::RodState;
+use crate::step::{StepReport, step};
+use crate::workspace::Workspace;
+
+/// Largest growth of dt after one accepted step.
+pub const MAX_GROWTH: f64 = 2.0;
+
+/// The time step controller: the current dt, carried across advances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeStepController {
+    /// The step size the next step will try, s.
+    pub dt: f64,
+}
+
+impl TimeStepController {
+    /// Starts at `settings.dt_max`.
+    pub fn new(settings: &SolverSettings) -> TimeStepController {
+        TimeStepController { dt: settings.dt_max }
+    }
+
+    /// After a failed step of size `dt` (a Newton failure or a non-finite
+    /// value): halve, not below `dt_min`.
+    pub fn reject(&mut self, dt: f64, settings: &SolverSettings) {
+        self.dt = (0.5 * dt).max(settings.dt_min);
+    }
+
+    /// After an accepted step of full size: grow by
+    /// `min(0.6ρ + 0.4, MAX_GROWTH)` where ρ = limit / impulse is the margin of
+    /// the impulse criterion (`None`: no criterion active), up to `dt_max`.
+    pub fn accept(&mut self, impulse_margin: Option<f64>, settings: &SolverSettings) {
+        let growth = match impulse_margin {
+            Some(rho) if rho <= 1.0 => 1.0,
+            Some(rho) => (0.6 * rho + 0.4).min(MAX_GROWTH),
+            None => MAX_GROWTH,
+        };
+        self.dt = (self.dt * growth).min(settings.dt_max);
+    }
+}
+
+/// Statistics of one [`advance`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AdvanceStats {
+    /// Steps accepted.
+    pub accepted: usize,
+    /// Steps rejected and retried with a smaller dt.
+    pub rejected: usize,
+    /// Newton iterations over all accepted steps.
+    pub newton_iterations: usize,
+    /// Smallest accepted dt, s (∞ if none).
+    pub dt_smallest: f64,
+    /// Largest accepted dt, s.
+    pub dt_largest: f64,
+}
+
+impl AdvanceStats {
+    fn new() -> Self {
+        AdvanceStats {
+            dt_smallest: f64::INFINITY,
+            ..Default::default()
+        }
+    }
+
+    /// Mean Newton iterations per accepted step.
+    pub fn mean_iterations(&self) -> f64 {
+        self.newton_iterations as f64 / self.accepted.max(1) as f64
+    }
+
+    /// Adds another advance's figures.
+    pub fn merge(&mut self, other: &AdvanceStats) {
+        self.accepted += other.accepted;
+        self.rejected += other.rejected;
+        self.newton_iterations += other.newton_iterations;
+        self.dt_smallest = self.dt_smallest.min(other.dt_smallest);
+        self.dt_largest = self.dt_largest.max(other.dt_largest);
+    }
+}
+
+/// Advances `state` by exactly `duration` seconds with adaptive substeps:
+/// a failed step is retried with half the dt; a step failing at `dt_min`
+/// stops the advance with an error, the state at its last accepted step.
+/// The last substep is clipped to land on `duration`; the controller's dt
+/// carries over to the next call.
+pub fn advance(
+    rod: &Rod,
+    state: &mut RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    settings: &SolverSettings,
+    controller: &mut TimeStepController,
+    duration: f64,
+) -> Result<AdvanceStats, AdvanceError> {
+    let mut stats = AdvanceStats::new();
+    let start = state.time;
+    let mut elapsed = 0.0;
+    while elapsed < duration {
+        let remaining = duration - elapsed;
+        let clipped = controller.dt >= remaining;
+        let dt = if clipped { remaining } else { controller.dt };
+        match step(rod, state, ws, env, settings, dt) {
+            Ok(report) => {
+                stats.accepted += 1;
+                stats.newton_iterations += report.iterations;
+                stats.dt_smallest = stats.dt_smallest.min(dt);
+                stats.dt_largest = stats.dt_largest.max(dt);
+                if clipped {
+                    elapsed = duration;
+                    state.time = start + duration;
+                } else {
+                    elapsed += dt;
+                    controller.accept(None, settings);
+                }
+            }
+            Err(source) => {
+                stats.rejected += 1;
+                if dt <= settings.dt_min {
+                    return Err(AdvanceError {
+                        time: state.time,
+                        dt,
+                        source,
+                    });
+                }
+                controller.reject(dt, settings);
+            }
+        }
+    }
+    Ok(stats)
+}
+
+/// One rod with everything needed to step it.
+#[derive(Debug)]
+pub struct Simulation {
+    /// The rod model.
+    pub rod: Rod,
+    /// Its state.
+    pub state: RodState,
+    /// Gravity.
+    pub env: Environment,
+    settings: SolverSettings,
+    workspace: Workspace,
+    controller: TimeStepController,
+}
+
+impl Simulation {
+    /// A simulation of `rod` from `state`; validates the settings and sizes.
+    pub fn new(
+        rod: Rod,
+        state: RodState,
+        env: Environment,
+        settings: SolverSettings,
+    ) -> Result<Simulation, BuildError> {
+        settings.validate()?;
+        let check = |field: &'static str, got: usize| {
+            if got == rod.nodes() {
+                Ok(())
+            } else {
+                Err(BuildError::WrongLength {
+                    field,
+                    got,
+                    expected: rod.nodes(),
+                })
+            }
+        };
+        check("positions", state.positions.len())?;
+        check("velocities", state.velocities.len())?;
+        check("constraints", state.constraints.len())?;
+        check("external_forces", state.external_forces.len())?;
+        check("accelerations", state.accelerations.len())?;
+        check("reactions", state.reactions.len())?;
+        for (node, p) in state.positions.iter().chain(&state.velocities).enumerate() {
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                return Err(BuildError::NonFinitePosition {
+                    node: node % rod.nodes(),
+                });
+            }
+        }
+        let workspace = Workspace::new(&rod, settings.linear_solver);
+        let controller = TimeStepController::new(&settings);
+        Ok(Simulation {
+            rod,
+            state,
+            env,
+            settings,
+            workspace,
+            controller,
+        })
+    }
+
+    /// A rod at rest in its rest shape under standard gravity (−9.81 ŷ).
+    pub fn at_rest(rod: Rod, settings: SolverSettings) -> Result<Simulation, BuildError> {
+        let state = RodState::at_rest(&rod);
+        Simulation::new(rod, state, Environment::default(), settings)
+    }
+
+    /// One step of size `dt` (no adaptivity). On error the state is unchanged.
+    pub fn step(&mut self, dt: f64) -> Result<StepReport, crate::error::StepError> {
+        step(
+            &self.rod,
+            &mut self.state,
+            &mut self.workspace,
+            &self.env,
+            &self.settings,
+            dt,
+        )
+    }
+
+    /// Advances by exactly `duration` seconds (see [`advance`]).
+    pub fn advance(&mut self, duration: f64) -> Result<AdvanceStats, AdvanceError> {
+        advance(
+            &self.rod,
+            &mut self.state,
+            &mut self.workspace,
+            &self.env,
+            &self.settings,
+            &mut self.controller,
+            duration,
+        )
+    }
+
+    /// The solver settings.
+    pub fn settings(&self) -> &SolverSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings (rebuilding the workspace if the solver changed).
+    pub fn set_settings(&mut self, settings: SolverSettings) -> Result<(), BuildError> {
+        settings.validate()?;
+        if !self.workspace.fits(&self.rod, settings.linear_solver) {
+            self.workspace = Workspace::new(&self.rod, settings.linear_solver);
+        }
+        self.controller.dt = self.controller.dt.clamp(settings.dt_min, settings.dt_max);
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// The workspace (residual history of the last solve, forces).
+    pub fn workspace(&self) -> &Workspace {
+        &self.workspace
+    }
+
+    /// The time step controller.
+    pub fn controller(&self) -> &TimeStepController {
+        &self.controller
+    }
+
+    /// Centre of mass, m.
+    pub fn center_of_mass(&self) -> Vec2 {
+        self.state.center_of_mass(&self.rod)
+    }
+
+    /// Heap bytes held by the rod, state and workspace.
+    pub fn heap_bytes(&self) -> usize {
+        self.rod.heap_bytes() + self.state.heap_bytes() + self.workspace.heap_bytes()
+    }
+}

@@ -1,0 +1,179 @@
+//! Typed errors: construction errors ([`BuildError`]) and step failures
+//! ([`StepError`]). A failed step never changes the state.
+
+use thiserror::Error;
+
+/// Why a rod, a ring, a state or solver settings could not be built.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum BuildError {
+    /// Fewer than 3 nodes.
+    #[error("a rod needs at least 3 nodes, got {nodes}")]
+    TooFewNodes {
+        /// The node count given.
+        nodes: usize,
+    },
+    /// A parameter that must be finite is NaN or infinite.
+    #[error("{field} must be finite, got {value}")]
+    NonFinite {
+        /// The parameter's name.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A parameter that must be strictly positive is not.
+    #[error("{field} must be > 0, got {value}")]
+    NotPositive {
+        /// The parameter's name.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A parameter that must be non-negative is negative.
+    #[error("{field} must be >= 0, got {value}")]
+    Negative {
+        /// The parameter's name.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A parameter lies outside its allowed range.
+    #[error("{field} must lie in {range}, got {value}")]
+    OutOfRange {
+        /// The parameter's name.
+        field: &'static str,
+        /// The allowed range, as text.
+        range: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A node coordinate is NaN or infinite.
+    #[error("node {node} has a non-finite position")]
+    NonFinitePosition {
+        /// The node index.
+        node: usize,
+    },
+    /// An edge is (nearly) zero-length.
+    #[error("edge {edge} (nodes {edge} → next) is degenerate: length {length:e} m")]
+    DegenerateEdge {
+        /// The edge index (edge i joins node i and node i+1).
+        edge: usize,
+        /// Its length.
+        length: f64,
+    },
+    /// Two consecutive edges fold back onto each other (turning angle ±π).
+    #[error("the rest shape folds back at node {node} (turning angle ±π)")]
+    FoldedHinge {
+        /// The hinge node.
+        node: usize,
+    },
+    /// A closed ring crosses itself.
+    #[error("the ring crosses itself: edges {first} and {second} intersect")]
+    SelfCrossing {
+        /// One crossing edge.
+        first: usize,
+        /// The other.
+        second: usize,
+    },
+    /// A closed ring encloses no area.
+    #[error("the ring encloses no area")]
+    ZeroArea,
+    /// Pressure needs an enclosed area: only closed rings take it.
+    #[error("pressure applies to closed rings only, not to open rods")]
+    PressureOnOpenRod,
+    /// `dt_min` exceeds `dt_max`.
+    #[error("dt_min ({dt_min:e} s) must not exceed dt_max ({dt_max:e} s)")]
+    InvertedDtLimits {
+        /// The smallest step.
+        dt_min: f64,
+        /// The largest step.
+        dt_max: f64,
+    },
+    /// A per-node array has the wrong length.
+    #[error("{field} has {got} entries, the rod has {expected} nodes")]
+    WrongLength {
+        /// The array's name.
+        field: &'static str,
+        /// Entries given.
+        got: usize,
+        /// Node count.
+        expected: usize,
+    },
+    /// A node index is out of range.
+    #[error("node index {node} is out of range (the rod has {nodes} nodes)")]
+    NodeOutOfRange {
+        /// The index given.
+        node: usize,
+        /// Node count.
+        nodes: usize,
+    },
+}
+
+/// Why one time step failed. The state keeps its last good value.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum StepError {
+    /// Newton's method did not reach the tolerance within the iteration cap.
+    #[error(
+        "Newton did not converge in {iterations} iterations (residual {residual:e} N, tolerance {tolerance:e} N)"
+    )]
+    NotConverged {
+        /// Iterations taken.
+        iterations: usize,
+        /// Final force-scaled residual.
+        residual: f64,
+        /// The tolerance it had to reach.
+        tolerance: f64,
+    },
+    /// A hinge folded back (turning angle reached ±π): the bending energy is
+    /// singular there.
+    #[error("hinge at node {node} folded back (turning angle ±π)")]
+    FoldedHinge {
+        /// The hinge node.
+        node: usize,
+    },
+    /// An edge collapsed to zero length.
+    #[error("edge {edge} collapsed to zero length")]
+    CollapsedEdge {
+        /// The edge index.
+        edge: usize,
+    },
+    /// The ring's enclosed area became zero or negative (the ideal gas law
+    /// needs A > 0).
+    #[error("the enclosed area became non-positive ({area:e} m²)")]
+    InvertedArea {
+        /// The area reached.
+        area: f64,
+    },
+    /// A force, a Jacobian entry or the update became NaN or infinite.
+    #[error("a non-finite value appeared in the solve")]
+    NonFinite,
+    /// The Newton matrix was singular.
+    #[error("the Newton matrix is singular")]
+    Singular,
+    /// The requested time step is not a positive finite number.
+    #[error("invalid time step {dt:e} s")]
+    InvalidTimeStep {
+        /// The step requested.
+        dt: f64,
+    },
+    /// The state or workspace does not belong to this rod.
+    #[error("state has {got} nodes, the rod has {expected}")]
+    SizeMismatch {
+        /// Nodes in the state.
+        got: usize,
+        /// Nodes in the rod.
+        expected: usize,
+    },
+}
+
+/// An `advance` that stopped early: the step at `time` failed at the
+/// smallest allowed time step. The state holds the last accepted step.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("step failed at t = {time} s with dt = {dt:e} s: {source}")]
+pub struct AdvanceError {
+    /// Simulated time of the last good state.
+    pub time: f64,
+    /// The time step of the failed attempt (the controller's minimum).
+    pub dt: f64,
+    /// Why the step failed.
+    pub source: StepError,
+}

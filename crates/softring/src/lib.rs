@@ -1,0 +1,42 @@
+//! `softring`: soft inflatable rings and elastic rods in 2D, simulated as
+//! discrete elastic rods (DER) and stepped implicitly with Newton's method.
+//!
+//! - [`Rod`]: rest shape, material, [`Pressure`] law and [`Damping`];
+//!   built by [`Rod::circle`], [`Rod::ring`] or [`Rod::open`], validated.
+//! - [`RodState`]: positions, velocities, [`NodeConstraint`]s, loads, gas.
+//! - [`step()`](step::step): one implicit θ-step (DESIGN §3);
+//!   [`advance()`](advance::advance): adaptive steps covering a duration
+//!   (DESIGN §5); [`Simulation`] bundles all of it.
+//! - [`terms`]: the physical terms, one file each, with value, gradient and
+//!   Hessian; [`linalg`]: the Newton matrix and its solvers.
+//!
+//! ```
+//! use softring::{Material, Pressure, Rod, Simulation, SolverSettings, Vec2};
+//! let rod = Rod::circle(Vec2::new(0.0, 1.0), 0.15, 32, Material::SEED)?
+//!     .with_pressure(Pressure::IdealGas(10.0))?;
+//! let mut sim = Simulation::at_rest(rod, SolverSettings::default())?;
+//! sim.advance(0.1)?;
+//! assert!((sim.center_of_mass().y - (1.0 - 0.5 * 9.81 * 0.01)).abs() < 1e-3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+pub mod advance;
+pub mod error;
+pub mod linalg;
+pub mod math;
+pub mod rod;
+pub mod settings;
+pub mod state;
+pub mod step;
+pub mod terms;
+pub mod workspace;
+
+pub use advance::{AdvanceStats, Simulation, TimeStepController, advance};
+pub use error::{AdvanceError, BuildError, StepError};
+pub use linalg::LinearSolverKind;
+pub use math::{Mat2, Vec2};
+pub use rod::{Damping, Material, Pressure, Rod};
+pub use settings::{Environment, SolverSettings};
+pub use state::{Gas, NodeConstraint, RodState};
+pub use step::{StepReport, step};
+pub use workspace::Workspace;

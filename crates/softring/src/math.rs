@@ -1,0 +1,48 @@
+//! Small 2D helpers shared by the energy terms.
+
+use nalgebra::{Matrix2, Vector2};
+
+/// A 2D vector (f64, SI units).
+pub type Vec2 = Vector2<f64>;
+/// A 2×2 matrix block.
+pub type Mat2 = Matrix2<f64>;
+
+/// The scalar cross product `a × b = a.x b.y − a.y b.x`.
+#[inline]
+pub fn cross(a: Vec2, b: Vec2) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// `J a`: `a` rotated by +90° (J is the DESIGN §2 rotation).
+#[inline]
+pub fn perp(a: Vec2) -> Vec2 {
+    Vec2::new(-a.y, a.x)
+}
+
+/// The rotation by +90° as a matrix, `J = [[0, −1], [1, 0]]`.
+#[inline]
+pub fn rot90() -> Mat2 {
+    Mat2::new(0.0, -1.0, 1.0, 0.0)
+}
+
+/// Signed polygon area by the shoelace formula, `A = ½ Σ x_i × x_{i+1}`
+/// (DESIGN §2): positive for counter-clockwise nodes.
+pub fn polygon_area(x: &[Vec2]) -> f64 {
+    let n = x.len();
+    let mut twice = 0.0;
+    for i in 0..n {
+        twice += cross(x[i], x[(i + 1) % n]);
+    }
+    0.5 * twice
+}
+
+/// Mass-weighted mean of `values`.
+pub fn weighted_mean(mass: &[f64], values: &[Vec2]) -> Vec2 {
+    let mut sum = Vec2::zeros();
+    let mut total = 0.0;
+    for (m, v) in mass.iter().zip(values) {
+        sum += *m * v;
+        total += m;
+    }
+    sum / total
+}

@@ -1,0 +1,398 @@
+//! The rod model: rest geometry, material, pressure law and damping
+//! (DESIGN §2). Built once, validated, immutable while stepping.
+
+use crate::error::BuildError;
+use crate::math::{Vec2, cross, polygon_area};
+
+/// Material of the rod's circular cross-section.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    /// Young's modulus E, Pa.
+    pub youngs_modulus: f64,
+    /// Density ρ, kg/m³.
+    pub density: f64,
+    /// Cross-section radius r0, m.
+    pub rod_radius: f64,
+}
+
+impl Material {
+    /// The seed's ring material (E = 10 MPa, ρ = 1000 kg/m³, r0 = 3.25 mm).
+    pub const SEED: Material = Material {
+        youngs_modulus: 1e7,
+        density: 1000.0,
+        rod_radius: 3.25e-3,
+    };
+
+    /// Axial stiffness `EA = E π r0²`, N.
+    pub fn stretch_stiffness(&self) -> f64 {
+        self.youngs_modulus * std::f64::consts::PI * self.rod_radius.powi(2)
+    }
+
+    /// Bending stiffness `EI = E π r0⁴ / 4`, N·m².
+    pub fn bend_stiffness(&self) -> f64 {
+        self.youngs_modulus * std::f64::consts::PI * self.rod_radius.powi(4) / 4.0
+    }
+
+    /// Mass per unit rest length `ρ π r0²`, kg/m.
+    pub fn linear_density(&self) -> f64 {
+        self.density * std::f64::consts::PI * self.rod_radius.powi(2)
+    }
+
+    fn validate(&self) -> Result<(), BuildError> {
+        positive("youngs_modulus", self.youngs_modulus)?;
+        positive("density", self.density)?;
+        positive("rod_radius", self.rod_radius)
+    }
+}
+
+/// Inflation pressure of a closed ring (2D: force per unit length, N/m).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Pressure {
+    /// No gas.
+    #[default]
+    None,
+    /// Constant pressure p ≥ 0: potential `−pA`.
+    Constant(f64),
+    /// Isothermal ideal gas with pressure `p0 > 0` at the rest area A0:
+    /// `p = C/A`, `C = p0·A0`, potential `−C ln A`.
+    IdealGas(f64),
+}
+
+/// Velocity damping, rate γ in 1/s (DESIGN §2).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Damping {
+    /// No damping.
+    #[default]
+    None,
+    /// `−γ m_i v_i`: brakes all motion, bulk flight included (the naive kind).
+    Absolute(f64),
+    /// `−γ m_i (v_i − v_cm)`: conserves linear momentum, brakes rigid spin.
+    CenterOfMass(f64),
+    /// `−γ m_i (v_i − v_cm − ω × (x_i − x_cm))`: damps only shape change;
+    /// conserves linear and angular momentum.
+    Deformation(f64),
+}
+
+impl Damping {
+    /// The rate γ (0 for `None`).
+    pub fn rate(&self) -> f64 {
+        match *self {
+            Damping::None => 0.0,
+            Damping::Absolute(g) | Damping::CenterOfMass(g) | Damping::Deformation(g) => g,
+        }
+    }
+}
+
+/// A discrete elastic rod: a closed ring or an open rod, with its rest
+/// shape, material, pressure and damping.
+///
+/// Closed rings are stored counter-clockwise: a clockwise input polyline is
+/// reoriented by reversing the node order while keeping node 0
+/// (new node k is input node (N − k) mod N).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rod {
+    closed: bool,
+    rest_positions: Vec<Vec2>,
+    rest_length: Vec<f64>,
+    voronoi_length: Vec<f64>,
+    rest_curvature: Vec<f64>,
+    mass: Vec<f64>,
+    total_mass: f64,
+    material: Material,
+    stretch_stiffness: f64,
+    bend_stiffness: f64,
+    pressure: Pressure,
+    damping: Damping,
+    rest_area: f64,
+    reoriented: bool,
+}
+
+impl Rod {
+    /// A closed ring through `points` (counter-clockwise or clockwise; see the
+    /// type's note), at rest in that shape.
+    pub fn ring(points: &[Vec2], material: Material) -> Result<Rod, BuildError> {
+        let mut pts = points.to_vec();
+        check_points(&pts)?;
+        let area = polygon_area(&pts);
+        let reoriented = area < 0.0;
+        if reoriented {
+            pts[1..].reverse();
+        }
+        Self::build(pts, true, material, reoriented)
+    }
+
+    /// A closed ring shaped as a regular polygon inscribed in a circle of
+    /// `radius` about `center`, with `nodes` nodes, node 0 at angle 0.
+    pub fn circle(center: Vec2, radius: f64, nodes: usize, material: Material) -> Result<Rod, BuildError> {
+        positive("radius", radius)?;
+        finite("center.x", center.x)?;
+        finite("center.y", center.y)?;
+        if nodes < 3 {
+            return Err(BuildError::TooFewNodes { nodes });
+        }
+        let pts: Vec<Vec2> = (0..nodes)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / nodes as f64;
+                center + radius * Vec2::new(a.cos(), a.sin())
+            })
+            .collect();
+        Self::build(pts, true, material, false)
+    }
+
+    /// An open rod through `points`, at rest in that shape.
+    pub fn open(points: &[Vec2], material: Material) -> Result<Rod, BuildError> {
+        let pts = points.to_vec();
+        check_points(&pts)?;
+        Self::build(pts, false, material, false)
+    }
+
+    /// The same rod with a pressure law. Errors for open rods, a negative
+    /// constant pressure or a non-positive ideal-gas `p0`.
+    pub fn with_pressure(mut self, pressure: Pressure) -> Result<Rod, BuildError> {
+        match pressure {
+            Pressure::None => {}
+            Pressure::Constant(p) => non_negative("pressure", p)?,
+            Pressure::IdealGas(p) => positive("pressure", p)?,
+        }
+        if !self.closed && pressure != Pressure::None {
+            return Err(BuildError::PressureOnOpenRod);
+        }
+        self.pressure = pressure;
+        Ok(self)
+    }
+
+    /// The same rod with a damping model. Errors for a negative or
+    /// non-finite rate.
+    pub fn with_damping(mut self, damping: Damping) -> Result<Rod, BuildError> {
+        non_negative("damping", damping.rate())?;
+        self.damping = damping;
+        Ok(self)
+    }
+
+    fn build(pts: Vec<Vec2>, closed: bool, material: Material, reoriented: bool) -> Result<Rod, BuildError> {
+        material.validate()?;
+        let n = pts.len();
+        let n_edges = if closed { n } else { n - 1 };
+        let rest_length: Vec<f64> = (0..n_edges).map(|i| (pts[(i + 1) % n] - pts[i]).norm()).collect();
+        let scale: f64 = rest_length.iter().sum();
+        for (edge, &length) in rest_length.iter().enumerate() {
+            if !(length > 1e-9 * scale) {
+                return Err(BuildError::DegenerateEdge { edge, length });
+            }
+        }
+        let voronoi_length: Vec<f64> = (0..n)
+            .map(|i| {
+                let prev = if closed || i > 0 {
+                    rest_length[(i + n_edges - 1) % n_edges]
+                } else {
+                    0.0
+                };
+                let next = if closed || i < n_edges {
+                    rest_length[i % n_edges]
+                } else {
+                    0.0
+                };
+                0.5 * (prev + next)
+            })
+            .collect();
+        let mut rest_curvature = vec![0.0; n];
+        for i in hinge_nodes(closed, n) {
+            let a = pts[i] - pts[(i + n - 1) % n];
+            let b = pts[(i + 1) % n] - pts[i];
+            let denom = a.norm() * b.norm() + a.dot(&b);
+            if !(denom > 1e-12 * a.norm() * b.norm()) {
+                return Err(BuildError::FoldedHinge { node: i });
+            }
+            rest_curvature[i] = 2.0 * cross(a, b) / denom;
+        }
+        let mut rest_area = 0.0;
+        if closed {
+            if let Some((first, second)) = first_crossing(&pts) {
+                return Err(BuildError::SelfCrossing { first, second });
+            }
+            rest_area = polygon_area(&pts);
+            if !(rest_area > 0.0) {
+                return Err(BuildError::ZeroArea);
+            }
+        }
+        let lin = material.linear_density();
+        let mass: Vec<f64> = voronoi_length.iter().map(|l| lin * l).collect();
+        let total_mass = mass.iter().sum();
+        Ok(Rod {
+            closed,
+            rest_positions: pts,
+            rest_length,
+            voronoi_length,
+            rest_curvature,
+            mass,
+            total_mass,
+            material,
+            stretch_stiffness: material.stretch_stiffness(),
+            bend_stiffness: material.bend_stiffness(),
+            pressure: Pressure::None,
+            damping: Damping::None,
+            rest_area,
+            reoriented,
+        })
+    }
+
+    /// Number of nodes N.
+    pub fn nodes(&self) -> usize {
+        self.rest_positions.len()
+    }
+    /// Number of edges: N for a ring, N − 1 for an open rod.
+    pub fn edges(&self) -> usize {
+        self.rest_length.len()
+    }
+    /// Whether this is a closed ring.
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+    /// Whether a clockwise input was reversed (see the type's note).
+    pub fn was_reoriented(&self) -> bool {
+        self.reoriented
+    }
+    /// The rest shape (node positions), m.
+    pub fn rest_positions(&self) -> &[Vec2] {
+        &self.rest_positions
+    }
+    /// Rest edge lengths `l̄_i`, m.
+    pub fn rest_lengths(&self) -> &[f64] {
+        &self.rest_length
+    }
+    /// Voronoi lengths `Δl̄_i`, m (half an edge at the ends of an open rod).
+    pub fn voronoi_lengths(&self) -> &[f64] {
+        &self.voronoi_length
+    }
+    /// Natural curvatures `κ̄_i = 2 tan(φ̄_i/2)` (0 at open ends).
+    pub fn rest_curvatures(&self) -> &[f64] {
+        &self.rest_curvature
+    }
+    /// Lumped node masses `m_i = ρ π r0² Δl̄_i`, kg.
+    pub fn masses(&self) -> &[f64] {
+        &self.mass
+    }
+    /// Total mass, kg.
+    pub fn total_mass(&self) -> f64 {
+        self.total_mass
+    }
+    /// The material.
+    pub fn material(&self) -> &Material {
+        &self.material
+    }
+    /// `EA`, N.
+    pub fn stretch_stiffness(&self) -> f64 {
+        self.stretch_stiffness
+    }
+    /// `EI`, N·m².
+    pub fn bend_stiffness(&self) -> f64 {
+        self.bend_stiffness
+    }
+    /// The pressure law.
+    pub fn pressure(&self) -> Pressure {
+        self.pressure
+    }
+    /// The damping model.
+    pub fn damping(&self) -> Damping {
+        self.damping
+    }
+    /// Area enclosed by the rest shape (0 for open rods), m².
+    pub fn rest_area(&self) -> f64 {
+        self.rest_area
+    }
+    /// The nodes that carry a bending hinge: all nodes of a ring, the
+    /// interior nodes of an open rod.
+    pub fn hinges(&self) -> std::ops::Range<usize> {
+        hinge_nodes(self.closed, self.nodes())
+    }
+    /// Heap bytes held by this rod.
+    pub fn heap_bytes(&self) -> usize {
+        self.rest_positions.capacity() * std::mem::size_of::<Vec2>()
+            + (self.rest_length.capacity()
+                + self.voronoi_length.capacity()
+                + self.rest_curvature.capacity()
+                + self.mass.capacity())
+                * std::mem::size_of::<f64>()
+    }
+}
+
+fn hinge_nodes(closed: bool, n: usize) -> std::ops::Range<usize> {
+    if closed { 0..n } else { 1..n - 1 }
+}
+
+fn check_points(pts: &[Vec2]) -> Result<(), BuildError> {
+    if pts.len() < 3 {
+        return Err(BuildError::TooFewNodes { nodes: pts.len() });
+    }
+    match pts.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
+        Some(node) => Err(BuildError::NonFinitePosition { node }),
+        None => Ok(()),
+    }
+}
+
+pub(crate) fn finite(field: &'static str, value: f64) -> Result<(), BuildError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(BuildError::NonFinite { field, value })
+    }
+}
+
+pub(crate) fn positive(field: &'static str, value: f64) -> Result<(), BuildError> {
+    finite(field, value)?;
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(BuildError::NotPositive { field, value })
+    }
+}
+
+pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<(), BuildError> {
+    finite(field, value)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(BuildError::Negative { field, value })
+    }
+}
+
+/// The first pair of non-adjacent edges of the closed polygon that touch or
+/// cross, by a sweep over edges sorted by their smallest x.
+fn first_crossing(pts: &[Vec2]) -> Option<(usize, usize)> {
+    let n = pts.len();
+    let seg = |i: usize| (pts[i], pts[(i + 1) % n]);
+    let mut order: Vec<usize> = (0..n).collect();
+    let min_x = |i: usize| pts[i].x.min(pts[(i + 1) % n].x);
+    order.sort_by(|&a, &b| min_x(a).total_cmp(&min_x(b)));
+    for (k, &i) in order.iter().enumerate() {
+        let (a, b) = seg(i);
+        let max_x = a.x.max(b.x);
+        for &j in &order[k + 1..] {
+            if min_x(j) > max_x {
+                break;
+            }
+            let adjacent = (i + 1) % n == j || (j + 1) % n == i;
+            if !adjacent && segments_touch(a, b, seg(j).0, seg(j).1) {
+                return Some((i.min(j), i.max(j)));
+            }
+        }
+    }
+    None
+}
+
+fn segments_touch(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let o1 = cross(b - a, c - a);
+    let o2 = cross(b - a, d - a);
+    let o3 = cross(d - c, a - c);
+    let o4 = cross(d - c, b - c);
+    let on = |p: Vec2, q: Vec2, r: Vec2| {
+        r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
+    };
+    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+        return true;
+    }
+    (o1 == 0.0 && on(a, b, c))
+        || (o2 == 0.0 && on(a, b, d))
+        || (o3 == 0.0 && on(c, d, a))
+        || (o4 == 0.0 && on(c, d, b))
+}

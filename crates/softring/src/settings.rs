@@ -1,0 +1,95 @@
+//! Solver settings and the environment a rod moves in.
+
+use crate::error::BuildError;
+use crate::linalg::LinearSolverKind;
+use crate::math::Vec2;
+use crate::rod::positive;
+
+/// Standard gravity, m/s²: the force scale of the Newton tolerance when
+/// gravity is off.
+pub const STANDARD_GRAVITY: f64 = 9.80665;
+
+/// Settings of the implicit step and of the time step controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// Largest time step, s.
+    pub dt_max: f64,
+    /// Smallest time step, s: a step failing at this size fails the advance.
+    pub dt_min: f64,
+    /// Newton tolerance, relative to the rod's weight: converged when
+    /// `max_i m_i |r_i| / dt ≤ newton_tol · M · max(|g|, g₀)` (DESIGN §3).
+    pub newton_tol: f64,
+    /// Iteration cap per solve.
+    pub newton_max_iter: usize,
+    /// θ of the implicit scheme, in [½, 1]: 1 is backward Euler, ½ the
+    /// implicit midpoint rule (DESIGN §3).
+    pub theta: f64,
+    /// Solver of the sparse part of the Newton matrix.
+    pub linear_solver: LinearSolverKind,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            dt_max: 5e-3,
+            dt_min: 1e-6,
+            newton_tol: 1e-7,
+            newton_max_iter: 25,
+            theta: 1.0,
+            linear_solver: LinearSolverKind::Banded,
+        }
+    }
+}
+
+impl SolverSettings {
+    /// Checks every field; errors name the field.
+    pub fn validate(&self) -> Result<(), BuildError> {
+        positive("dt_max", self.dt_max)?;
+        positive("dt_min", self.dt_min)?;
+        if self.dt_min > self.dt_max {
+            return Err(BuildError::InvertedDtLimits {
+                dt_min: self.dt_min,
+                dt_max: self.dt_max,
+            });
+        }
+        positive("newton_tol", self.newton_tol)?;
+        if self.newton_max_iter == 0 {
+            return Err(BuildError::NotPositive {
+                field: "newton_max_iter",
+                value: 0.0,
+            });
+        }
+        if !(0.5..=1.0).contains(&self.theta) {
+            return Err(BuildError::OutOfRange {
+                field: "theta",
+                range: "[0.5, 1]",
+                value: self.theta,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The world a rod moves in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Environment {
+    /// Gravitational acceleration, m/s².
+    pub gravity: Vec2,
+}
+
+impl Default for Environment {
+    fn default() -> Self {
+        Environment {
+            gravity: Vec2::new(0.0, -9.81),
+        }
+    }
+}
+
+impl Environment {
+    /// No gravity.
+    pub fn zero_gravity() -> Environment {
+        Environment {
+            gravity: Vec2::zeros(),
+        }
+    }
+}

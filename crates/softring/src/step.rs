@@ -1,0 +1,244 @@
+//! One implicit step: the θ-scheme in Δv with the Baraff–Witkin filter,
+//! solved by Newton's method (DESIGN §3).
+//!
+//! Unknown Δv; `v⁺ = v + Δv`, `v_θ = v + θΔv`, `x⁺ = x + dt v_θ`, forces at
+//! `x_θ = x + θ dt v_θ`, `v_θ`. Residual `r = Δv − dt W F(x_θ, v_θ) − z` with
+//! `W_i = S_i/m_i`; Newton matrix `I − W (θ²dt² ∂F/∂x + θ dt ∂F/∂v)`.
+
+use crate::error::StepError;
+use crate::linalg::{LowRank, MatrixSink, SparseSolver};
+use crate::math::{Mat2, Vec2};
+use crate::rod::Rod;
+use crate::settings::{Environment, STANDARD_GRAVITY, SolverSettings};
+use crate::state::{NodeConstraint, RodState};
+use crate::terms::{bend, damping, gravity, pressure, stretch};
+use crate::workspace::Workspace;
+
+/// What one accepted step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepReport {
+    /// The step size, s.
+    pub dt: f64,
+    /// Newton iterations (linear solves).
+    pub iterations: usize,
+    /// Final force-scaled residual, N.
+    pub residual: f64,
+    /// Gas pressure at the end of the step, N/m.
+    pub pressure: f64,
+    /// Largest reaction impulse `|R_i| dt` at a constrained node, N·s.
+    pub max_constraint_impulse: f64,
+}
+
+/// The total force `F(x, v)` on every node, into `forces`; with `jacobian`,
+/// also `scale_x ∂F/∂x + scale_v ∂F/∂v` into its band and low-rank parts
+/// (cleared first). Returns the gas pressure at `x`.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_forces(
+    rod: &Rod,
+    state: &RodState,
+    env: &Environment,
+    x: &[Vec2],
+    v: &[Vec2],
+    forces: &mut [Vec2],
+    jacobian: Option<(&mut crate::linalg::BlockBand, &mut LowRank, f64, f64)>,
+) -> Result<f64, StepError> {
+    forces.fill(Vec2::zeros());
+    // Energy terms add their gradients (−F) and `−scale_x ×` their Hessians.
+    let (mut sink_x, jac_v) = match jacobian {
+        Some((band, low_rank, sx, sv)) => {
+            band.clear();
+            low_rank.clear();
+            (
+                Some(MatrixSink {
+                    band,
+                    low_rank,
+                    scale: -sx,
+                }),
+                Some(sv),
+            )
+        }
+        None => (None, None),
+    };
+    stretch::accumulate(rod, x, forces, sink_x.as_mut())?;
+    bend::accumulate(rod, x, forces, sink_x.as_mut())?;
+    let p = if rod.is_closed() {
+        pressure::accumulate(&state.gas, x, forces, sink_x.as_mut())?
+    } else {
+        0.0
+    };
+    gravity::accumulate(rod.masses(), env.gravity, &state.external_forces, forces);
+    for f in forces.iter_mut() {
+        *f = -*f;
+    }
+    let mut sink_v = match (sink_x, jac_v) {
+        (Some(s), Some(sv)) => Some(MatrixSink {
+            band: s.band,
+            low_rank: s.low_rank,
+            scale: sv,
+        }),
+        _ => None,
+    };
+    damping::accumulate(rod, x, v, forces, sink_v.as_mut());
+    if forces.iter().any(|f| !(f.x.is_finite() && f.y.is_finite())) {
+        return Err(StepError::NonFinite);
+    }
+    Ok(p)
+}
+
+/// Advances `state` by one step of size `dt`. On error the state is
+/// unchanged.
+pub fn step(
+    rod: &Rod,
+    state: &mut RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    settings: &SolverSettings,
+    dt: f64,
+) -> Result<StepReport, StepError> {
+    let n = rod.nodes();
+    if state.nodes() != n || !ws.fits(rod, settings.linear_solver) {
+        return Err(StepError::SizeMismatch {
+            got: state.nodes(),
+            expected: n,
+        });
+    }
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(StepError::InvalidTimeStep { dt });
+    }
+    let theta = settings.theta;
+    let mass = rod.masses();
+    for i in 0..n {
+        let (s, z) = match state.constraints[i] {
+            NodeConstraint::Free => (Mat2::identity(), Vec2::zeros()),
+            NodeConstraint::Fixed(target) => (Mat2::zeros(), target - state.velocities[i]),
+        };
+        ws.filter[i] = s;
+        ws.z[i] = z;
+        ws.dv[i] = s * (state.accelerations[i] * dt) + z;
+    }
+    let force_scale = rod.total_mass() * env.gravity.norm().max(STANDARD_GRAVITY);
+    let tol = settings.newton_tol * force_scale;
+    let (sx, sv) = (theta * theta * dt * dt, theta * dt);
+    ws.residuals.clear();
+    if ws.residuals.capacity() < settings.newton_max_iter + 1 {
+        ws.residuals.reserve(settings.newton_max_iter + 1);
+    }
+    let mut iterations = 0;
+    let (pressure, residual) = loop {
+        for i in 0..n {
+            ws.v_theta[i] = state.velocities[i] + theta * ws.dv[i];
+            ws.x_theta[i] = state.positions[i] + theta * dt * ws.v_theta[i];
+        }
+        let p = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, None)?;
+        let mut res: f64 = 0.0;
+        for i in 0..n {
+            let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
+            ws.rhs[2 * i] = -r.x;
+            ws.rhs[2 * i + 1] = -r.y;
+            res = res.max(mass[i] * r.norm() / dt);
+        }
+        ws.residuals.push(res);
+        if !res.is_finite() {
+            return Err(StepError::NonFinite);
+        }
+        if res <= tol {
+            break (p, res);
+        }
+        if iterations == settings.newton_max_iter {
+            return Err(StepError::NotConverged {
+                iterations,
+                residual: res,
+                tolerance: tol,
+            });
+        }
+        newton_update(rod, state, ws, env, sx, sv)?;
+        iterations += 1;
+    };
+    let mut max_impulse: f64 = 0.0;
+    for i in 0..n {
+        let dv = ws.dv[i];
+        state.positions[i] += dt * ws.v_theta[i];
+        state.velocities[i] += dv;
+        state.accelerations[i] = dv / dt;
+        state.reactions[i] = mass[i] * dv / dt - ws.forces[i];
+        if state.constraints[i] != NodeConstraint::Free {
+            max_impulse = max_impulse.max(state.reactions[i].norm() * dt);
+        }
+    }
+    state.time += dt;
+    let pressure = if rod.is_closed() {
+        state.gas.pressure_at(state.area())
+    } else {
+        pressure
+    };
+    Ok(StepReport {
+        dt,
+        iterations,
+        residual,
+        pressure,
+        max_constraint_impulse: max_impulse,
+    })
+}
+
+/// One Newton update of `ws.dv`: assembles `J = I − W(sx ∂F/∂x + sv ∂F/∂v)`
+/// at the current iterate, factors its banded part and solves `J δ = rhs`
+/// with the low-rank part by Woodbury.
+fn newton_update(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    sx: f64,
+    sv: f64,
+) -> Result<(), StepError> {
+    let n = rod.nodes();
+    let mass = rod.masses();
+    evaluate_forces(
+        rod,
+        state,
+        env,
+        &ws.x_theta,
+        &ws.v_theta,
+        &mut ws.forces,
+        Some((&mut ws.band, &mut ws.low_rank, sx, sv)),
+    )?;
+    // J = I − W A, row by row (W_i = S_i/m_i).
+    for i in 0..n {
+        let w = ws.filter[i] / mass[i];
+        for (s, block) in ws.band.row_mut(i).iter_mut().enumerate() {
+            *block = -(w * *block);
+            if s == crate::linalg::HALF_BAND {
+                *block += Mat2::identity();
+            }
+        }
+    }
+    let rank = ws.low_rank.len();
+    for k in 0..rank {
+        let (c, u) = ws.low_rank.term(k);
+        let left = &mut ws.left[k];
+        for i in 0..n {
+            let wu = ws.filter[i] * Vec2::new(u[2 * i], u[2 * i + 1]) * (-c / mass[i]);
+            left[2 * i] = wu.x;
+            left[2 * i + 1] = wu.y;
+        }
+    }
+    ws.solver.factor(&ws.band).map_err(|_| StepError::Singular)?;
+    let left: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.left[k].as_slice());
+    let right: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.low_rank.term(k).1);
+    ws.woodbury
+        .solve(
+            &mut ws.solver as &mut dyn SparseSolver,
+            &left[..rank],
+            &right[..rank],
+            &mut ws.rhs,
+        )
+        .map_err(|_| StepError::Singular)?;
+    for i in 0..n {
+        let d = Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]);
+        if !(d.x.is_finite() && d.y.is_finite()) {
+            return Err(StepError::NonFinite);
+        }
+        ws.dv[i] += d;
+    }
+    Ok(())
+}

@@ -1,0 +1,139 @@
+//! Bending, per hinge i with a = x_i − x_{i−1}, b = x_{i+1} − x_i:
+//! `κ = 2 (a×b)/(|a||b| + a·b) = 2 tan(φ/2)`, `E_b = ½ EI (κ − κ̄)²/Δl̄`.
+//!
+//! Derivatives through the turning angle φ = arg(b) − arg(a):
+//! ∂φ/∂a = −Ja/|a|², ∂φ/∂b = Jb/|b|², ∇²arg(a) = −(Ja aᵀ + a(Ja)ᵀ)/|a|⁴,
+//! κ'(φ) = 1 + κ²/4, κ''(φ) = (κ/2)(1 + κ²/4), then the chain rule.
+
+use crate::error::StepError;
+use crate::linalg::MatrixSink;
+use crate::math::{Mat2, Vec2, cross, perp};
+use crate::rod::Rod;
+
+/// Hinges closer to a fold-back than this (in `cos(φ/2)²`-like measure
+/// `(|a||b| + a·b)/(|a||b|) = 2cos²(φ/2)`) are rejected: κ → ∞ there.
+const FOLD_LIMIT: f64 = 1e-8;
+
+/// Value, gradient (over x_{i−1}, x_i, x_{i+1}) and Hessian (3×3 blocks) of
+/// one hinge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hinge {
+    /// Energy, J.
+    pub energy: f64,
+    /// Gradient blocks.
+    pub gradient: [Vec2; 3],
+    /// Hessian blocks `[row][col]`.
+    pub hessian: [[Mat2; 3]; 3],
+}
+
+/// The discrete curvature `κ = 2 tan(φ/2)` of edges a then b, or `None` at
+/// a fold-back.
+pub fn curvature(a: Vec2, b: Vec2) -> Option<f64> {
+    let ab = a.norm() * b.norm();
+    let denom = ab + a.dot(&b);
+    (denom > FOLD_LIMIT * ab).then(|| 2.0 * cross(a, b) / denom)
+}
+
+/// One hinge's energy only.
+pub fn hinge_energy(a: Vec2, b: Vec2, rest_curvature: f64, ei: f64, voronoi: f64) -> Option<f64> {
+    curvature(a, b).map(|k| 0.5 * ei * (k - rest_curvature).powi(2) / voronoi)
+}
+
+/// One hinge's energy, gradient and (if `with_hessian`) Hessian.
+pub fn hinge(
+    a: Vec2,
+    b: Vec2,
+    rest_curvature: f64,
+    ei: f64,
+    voronoi: f64,
+    with_hessian: bool,
+) -> Option<Hinge> {
+    let k = curvature(a, b)?;
+    let dk = 1.0 + 0.25 * k * k;
+    let ddk = 0.5 * k * dk;
+    let c = ei / voronoi;
+    let diff = k - rest_curvature;
+    let e1 = c * diff * dk; // dE/dφ
+    let e2 = c * (dk * dk + diff * ddk); // d²E/dφ²
+    let (la, lb) = (a.norm_squared(), b.norm_squared());
+    let ga = -perp(a) / la;
+    let gb = perp(b) / lb;
+    let dphi = [-ga, ga - gb, gb];
+    let gradient = dphi.map(|g| e1 * g);
+    let mut hessian = [[Mat2::zeros(); 3]; 3];
+    if with_hessian {
+        let ja = perp(a);
+        let jb = perp(b);
+        let ha = (ja * a.transpose() + a * ja.transpose()) / (la * la);
+        let hb = -(jb * b.transpose() + b * jb.transpose()) / (lb * lb);
+        let ddphi = [
+            [ha, -ha, Mat2::zeros()],
+            [-ha, ha + hb, -hb],
+            [Mat2::zeros(), -hb, hb],
+        ];
+        for r in 0..3 {
+            for s in 0..3 {
+                hessian[r][s] = e2 * dphi[r] * dphi[s].transpose() + e1 * ddphi[r][s];
+            }
+        }
+    }
+    Some(Hinge {
+        energy: 0.5 * c * diff * diff,
+        gradient,
+        hessian,
+    })
+}
+
+/// Total bending energy, or the first folded hinge.
+pub fn energy(rod: &Rod, x: &[Vec2]) -> Result<f64, StepError> {
+    let n = x.len();
+    let mut total = 0.0;
+    for i in rod.hinges() {
+        let (a, b) = (x[i] - x[(i + n - 1) % n], x[(i + 1) % n] - x[i]);
+        total += hinge_energy(
+            a,
+            b,
+            rod.rest_curvatures()[i],
+            rod.bend_stiffness(),
+            rod.voronoi_lengths()[i],
+        )
+        .ok_or(StepError::FoldedHinge { node: i })?;
+    }
+    Ok(total)
+}
+
+/// Adds ∇E_b to `grad` and, if given, `scale · ∇²E_b`.
+pub fn accumulate(
+    rod: &Rod,
+    x: &[Vec2],
+    grad: &mut [Vec2],
+    mut hess: Option<&mut MatrixSink>,
+) -> Result<(), StepError> {
+    let n = x.len();
+    let ei = rod.bend_stiffness();
+    for i in rod.hinges() {
+        let nodes = [(i + n - 1) % n, i, (i + 1) % n];
+        let (a, b) = (x[nodes[1]] - x[nodes[0]], x[nodes[2]] - x[nodes[1]]);
+        let h = hinge(
+            a,
+            b,
+            rod.rest_curvatures()[i],
+            ei,
+            rod.voronoi_lengths()[i],
+            hess.is_some(),
+        )
+        .ok_or(StepError::FoldedHinge { node: i })?;
+        for (node, g) in nodes.iter().zip(h.gradient) {
+            grad[*node] += g;
+        }
+        if let Some(sink) = hess.as_deref_mut() {
+            for r in 0..3 {
+                for s in 0..3 {
+                    sink.band
+                        .add(nodes[r], s as isize - r as isize, sink.scale * h.hessian[r][s]);
+                }
+            }
+        }
+    }
+    Ok(())
+}

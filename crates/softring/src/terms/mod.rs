@@ -1,0 +1,21 @@
+//! The physical terms of the model, one file each (DESIGN §2). Energy terms
+//! give their value, gradient and Hessian; damping gives its force and
+//! velocity Jacobian. Gradients add into node-major slices of [`Vec2`];
+//! Hessians add `scale ×` themselves into a [`MatrixSink`].
+//!
+//! | term | energy / force | file |
+//! |---|---|---|
+//! | stretch | `½ EA l̄ (|e|/l̄ − 1)²` per edge | [`stretch`] |
+//! | bend | `½ EI (κ − κ̄)²/Δl̄` per hinge, `κ = 2 tan(φ/2)` | [`bend`] |
+//! | pressure | `−pA` (constant) or `−C ln A` (ideal gas) | [`pressure`] |
+//! | gravity and loads | `−Σ (m_i g + f_i)·x_i` | [`gravity`] |
+//! | damping | `−γ m_i (v_i − v_ref,i)` | [`damping`] |
+//!
+//! [`Vec2`]: crate::Vec2
+//! [`MatrixSink`]: crate::linalg::MatrixSink
+
+pub mod bend;
+pub mod damping;
+pub mod gravity;
+pub mod pressure;
+pub mod stretch;

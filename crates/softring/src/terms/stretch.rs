@@ -1,0 +1,66 @@
+//! Stretching, per edge e = x_{i+1} − x_i: `E_s = ½ EA l̄ (|e|/l̄ − 1)²`.
+
+use crate::error::StepError;
+use crate::linalg::MatrixSink;
+use crate::math::{Mat2, Vec2};
+use crate::rod::Rod;
+
+/// Energy of one edge.
+pub fn edge_energy(e: Vec2, rest: f64, ea: f64) -> f64 {
+    let strain = e.norm() / rest - 1.0;
+    0.5 * ea * rest * strain * strain
+}
+
+/// Gradient of [`edge_energy`] with respect to e: `EA (|e|/l̄ − 1) ê`.
+pub fn edge_gradient(e: Vec2, rest: f64, ea: f64) -> Vec2 {
+    let len = e.norm();
+    ea * (len / rest - 1.0) * e / len
+}
+
+/// Hessian with respect to e: `EA[(1/l̄) êêᵀ + (1/l̄ − 1/|e|)(I − êêᵀ)]`.
+pub fn edge_hessian(e: Vec2, rest: f64, ea: f64) -> Mat2 {
+    let len = e.norm();
+    let t = e / len;
+    let tt = t * t.transpose();
+    ea * (tt / rest + (1.0 / rest - 1.0 / len) * (Mat2::identity() - tt))
+}
+
+/// Total stretching energy.
+pub fn energy(rod: &Rod, x: &[Vec2]) -> f64 {
+    let n = x.len();
+    let ea = rod.stretch_stiffness();
+    rod.rest_lengths()
+        .iter()
+        .enumerate()
+        .map(|(i, &l)| edge_energy(x[(i + 1) % n] - x[i], l, ea))
+        .sum()
+}
+
+/// Adds ∇E_s to `grad` and, if given, `scale · ∇²E_s` (blocks [[K, −K], [−K, K]]).
+pub fn accumulate(
+    rod: &Rod,
+    x: &[Vec2],
+    grad: &mut [Vec2],
+    mut hess: Option<&mut MatrixSink>,
+) -> Result<(), StepError> {
+    let n = x.len();
+    let ea = rod.stretch_stiffness();
+    for (i, &l) in rod.rest_lengths().iter().enumerate() {
+        let j = (i + 1) % n;
+        let e = x[j] - x[i];
+        if !(e.norm() > 1e-12 * l) {
+            return Err(StepError::CollapsedEdge { edge: i });
+        }
+        let g = edge_gradient(e, l, ea);
+        grad[i] -= g;
+        grad[j] += g;
+        if let Some(h) = hess.as_deref_mut() {
+            let k = h.scale * edge_hessian(e, l, ea);
+            h.band.add(i, 0, k);
+            h.band.add(i, 1, -k);
+            h.band.add(j, -1, -k);
+            h.band.add(j, 0, k);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,82 @@
+//! Per-rod buffers of the step: everything a Newton solve touches lives
+//! here, so a steady-state step allocates nothing.
+
+use crate::linalg::woodbury::Woodbury;
+use crate::linalg::{AnySolver, BlockBand, LinearSolverKind, LowRank, MAX_RANK, SparseSolver};
+use crate::math::{Mat2, Vec2};
+use crate::rod::Rod;
+
+/// Reusable buffers of one rod's step.
+#[derive(Debug)]
+pub struct Workspace {
+    pub(crate) dv: Vec<Vec2>,
+    pub(crate) x_theta: Vec<Vec2>,
+    pub(crate) v_theta: Vec<Vec2>,
+    pub(crate) forces: Vec<Vec2>,
+    pub(crate) filter: Vec<Mat2>,
+    pub(crate) z: Vec<Vec2>,
+    pub(crate) rhs: Vec<f64>,
+    pub(crate) band: BlockBand,
+    pub(crate) low_rank: LowRank,
+    pub(crate) left: [Vec<f64>; MAX_RANK],
+    pub(crate) solver: AnySolver,
+    pub(crate) woodbury: Woodbury,
+    pub(crate) residuals: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers for `rod` with the given linear solver.
+    pub fn new(rod: &Rod, kind: LinearSolverKind) -> Workspace {
+        let n = rod.nodes();
+        let band = BlockBand::new(n, rod.is_closed());
+        Workspace {
+            dv: vec![Vec2::zeros(); n],
+            x_theta: vec![Vec2::zeros(); n],
+            v_theta: vec![Vec2::zeros(); n],
+            forces: vec![Vec2::zeros(); n],
+            filter: vec![Mat2::identity(); n],
+            z: vec![Vec2::zeros(); n],
+            rhs: vec![0.0; 2 * n],
+            low_rank: LowRank::new(n),
+            left: std::array::from_fn(|_| vec![0.0; 2 * n]),
+            solver: AnySolver::new(kind, &band),
+            woodbury: Woodbury::new(2 * n),
+            band,
+            residuals: Vec::with_capacity(64),
+        }
+    }
+
+    /// Whether this workspace fits `rod` and solver `kind`.
+    pub fn fits(&self, rod: &Rod, kind: LinearSolverKind) -> bool {
+        self.dv.len() == rod.nodes() && self.band.is_closed() == rod.is_closed() && self.solver.kind() == kind
+    }
+
+    /// Force-scaled Newton residuals (N) of the last solve, one per
+    /// evaluation, the last one the converged (or final) value.
+    pub fn residual_history(&self) -> &[f64] {
+        &self.residuals
+    }
+
+    /// Total force on each node at the last evaluation (x_θ, v_θ), N.
+    pub fn forces(&self) -> &[Vec2] {
+        &self.forces
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        let v = std::mem::size_of::<Vec2>();
+        (self.dv.capacity()
+            + self.x_theta.capacity()
+            + self.v_theta.capacity()
+            + self.forces.capacity()
+            + self.z.capacity())
+            * v
+            + self.filter.capacity() * std::mem::size_of::<Mat2>()
+            + (self.rhs.capacity() + self.residuals.capacity()) * 8
+            + self.left.iter().map(|l| l.capacity() * 8).sum::<usize>()
+            + self.band.heap_bytes()
+            + self.low_rank.heap_bytes()
+            + self.solver.heap_bytes()
+            + self.woodbury.heap_bytes()
+    }
+}

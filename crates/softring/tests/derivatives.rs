@@ -1,0 +1,304 @@
+//! Must show 1: every term's gradient and Hessian match central finite
+//! differences (relative error < 1e-6) at random, non-symmetric
+//! configurations; damping's velocity Jacobian likewise.
+
+use nalgebra::{DMatrix, DVector};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+use softring::linalg::{BlockBand, LowRank, MatrixSink};
+use softring::terms::{bend, damping, gravity, pressure, stretch};
+use softring::{Damping, Gas, Material, Rod, Vec2};
+
+const H: f64 = 1e-6;
+const TOL: f64 = 1e-6;
+
+/// A wobbly star-shaped polygon (never self-crossing) or an open zig-zag.
+fn random_shape(rng: &mut SmallRng, n: usize, closed: bool) -> Vec<Vec2> {
+    (0..n)
+        .map(|i| {
+            if closed {
+                let a = std::f64::consts::TAU * (i as f64 + rng.random_range(-0.3..0.3)) / n as f64;
+                let r = 0.15 * (1.0 + rng.random_range(-0.25..0.25));
+                Vec2::new(0.3 + r * a.cos(), -0.1 + r * a.sin())
+            } else {
+                Vec2::new(
+                    0.05 * i as f64 + rng.random_range(-0.01..0.01),
+                    rng.random_range(-0.02..0.02),
+                )
+            }
+        })
+        .collect()
+}
+
+fn flat(x: &[Vec2]) -> DVector<f64> {
+    DVector::from_iterator(2 * x.len(), x.iter().flat_map(|p| [p.x, p.y]))
+}
+
+fn unflat(v: &DVector<f64>) -> Vec<Vec2> {
+    (0..v.len() / 2)
+        .map(|i| Vec2::new(v[2 * i], v[2 * i + 1]))
+        .collect()
+}
+
+fn rel_err_vec(a: &DVector<f64>, b: &DVector<f64>) -> f64 {
+    (a - b).amax() / b.amax()
+}
+
+fn rel_err_mat(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    (a - b).amax() / b.amax()
+}
+
+/// Checks an energy term given as (energy, gradient+Hessian) closures.
+fn check_term(
+    name: &str,
+    x0: &[Vec2],
+    closed: bool,
+    energy: &dyn Fn(&[Vec2]) -> f64,
+    deriv: &dyn Fn(&[Vec2], &mut [Vec2], Option<&mut MatrixSink>),
+) {
+    let n = x0.len();
+    let grad_of = |x: &[Vec2]| {
+        let mut g = vec![Vec2::zeros(); n];
+        deriv(x, &mut g, None);
+        flat(&g)
+    };
+    let mut band = BlockBand::new(n, closed);
+    let mut low = LowRank::new(n);
+    let mut g = vec![Vec2::zeros(); n];
+    deriv(
+        x0,
+        &mut g,
+        Some(&mut MatrixSink {
+            band: &mut band,
+            low_rank: &mut low,
+            scale: 1.0,
+        }),
+    );
+    let g = flat(&g);
+    let mut hess = band.to_dense();
+    low.add_to_dense(&mut hess);
+    let x = flat(x0);
+    let mut g_fd = DVector::zeros(2 * n);
+    let mut h_fd = DMatrix::zeros(2 * n, 2 * n);
+    for k in 0..2 * n {
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[k] += H;
+        xm[k] -= H;
+        g_fd[k] = (energy(&unflat(&xp)) - energy(&unflat(&xm))) / (2.0 * H);
+        h_fd.set_column(k, &((grad_of(&unflat(&xp)) - grad_of(&unflat(&xm))) / (2.0 * H)));
+    }
+    let eg = rel_err_vec(&g, &g_fd);
+    let eh = rel_err_mat(&hess, &h_fd);
+    assert!(eg < TOL, "{name}: gradient relative error {eg:e}");
+    assert!(eh < TOL, "{name}: Hessian relative error {eh:e}");
+    assert!(
+        (&hess - hess.transpose()).amax() <= 1e-12 * hess.amax(),
+        "{name}: Hessian not symmetric"
+    );
+}
+
+fn rods(rng: &mut SmallRng) -> Vec<(Rod, Vec<Vec2>)> {
+    let mut out = Vec::new();
+    for (n, closed) in [
+        (3, true),
+        (4, true),
+        (7, true),
+        (12, true),
+        (5, false),
+        (9, false),
+    ] {
+        let rest = random_shape(rng, n, closed);
+        let rod = if closed {
+            Rod::ring(&rest, Material::SEED)
+        } else {
+            Rod::open(&rest, Material::SEED)
+        }
+        .unwrap();
+        let x = random_shape(rng, n, closed);
+        out.push((rod, x));
+    }
+    out
+}
+
+#[test]
+fn stretch_derivatives_match_finite_differences() {
+    let mut rng = SmallRng::seed_from_u64(1);
+    for (rod, x) in rods(&mut rng) {
+        check_term(
+            "stretch",
+            &x,
+            rod.is_closed(),
+            &|x| stretch::energy(&rod, x),
+            &|x, g, h| stretch::accumulate(&rod, x, g, h).unwrap(),
+        );
+    }
+}
+
+#[test]
+fn bend_derivatives_match_finite_differences() {
+    let mut rng = SmallRng::seed_from_u64(2);
+    for (rod, x) in rods(&mut rng) {
+        check_term(
+            "bend",
+            &x,
+            rod.is_closed(),
+            &|x| bend::energy(&rod, x).unwrap(),
+            &|x, g, h| bend::accumulate(&rod, x, g, h).unwrap(),
+        );
+    }
+}
+
+#[test]
+fn bend_handles_sharp_turns_and_rejects_fold_back() {
+    // Turning angles up to ±170°: still exact.
+    let mut rng = SmallRng::seed_from_u64(3);
+    let rod = Rod::open(
+        &[Vec2::new(0.0, 0.0), Vec2::new(0.1, 0.0), Vec2::new(0.2, 0.01)],
+        Material::SEED,
+    )
+    .unwrap();
+    for _ in 0..20 {
+        let phi: f64 = rng.random_range(-170f64..170.0).to_radians();
+        let x = [
+            Vec2::new(-0.1, 0.02),
+            Vec2::new(0.0, 0.0),
+            0.13 * Vec2::new(phi.cos(), phi.sin()),
+        ];
+        check_term(
+            "bend sharp",
+            &x,
+            false,
+            &|x| bend::energy(&rod, x).unwrap(),
+            &|x, g, h| bend::accumulate(&rod, x, g, h).unwrap(),
+        );
+    }
+    let folded = [
+        Vec2::new(0.0, 0.0),
+        Vec2::new(0.1, 0.0),
+        Vec2::new(0.0, 0.0) + Vec2::new(0.02, 0.0),
+    ];
+    let mut g = vec![Vec2::zeros(); 3];
+    assert_eq!(
+        bend::accumulate(&rod, &folded, &mut g, None),
+        Err(softring::StepError::FoldedHinge { node: 1 })
+    );
+}
+
+#[test]
+fn pressure_derivatives_match_finite_differences() {
+    let mut rng = SmallRng::seed_from_u64(4);
+    for (rod, x) in rods(&mut rng).into_iter().filter(|(r, _)| r.is_closed()) {
+        for gas in [
+            Gas::Constant { pressure: 7.5 },
+            Gas::IdealGas {
+                pv: 10.0 * rod.rest_area(),
+            },
+        ] {
+            check_term(
+                "pressure",
+                &x,
+                true,
+                &|x| pressure::energy(&gas, x).unwrap(),
+                &|x, g, h| {
+                    pressure::accumulate(&gas, x, g, h).unwrap();
+                },
+            );
+        }
+    }
+}
+
+#[test]
+fn gravity_and_loads_gradient_matches_finite_differences() {
+    let mut rng = SmallRng::seed_from_u64(5);
+    for (rod, x) in rods(&mut rng) {
+        let loads: Vec<Vec2> = (0..rod.nodes())
+            .map(|_| Vec2::new(rng.random(), rng.random()))
+            .collect();
+        let gvec = Vec2::new(0.3, -9.81);
+        let energy = |x: &[Vec2]| gravity::energy(rod.masses(), gvec, &loads, x);
+        let mut g = vec![Vec2::zeros(); rod.nodes()];
+        gravity::accumulate(rod.masses(), gvec, &loads, &mut g);
+        let x0 = flat(&x);
+        for k in 0..x0.len() {
+            let (mut xp, mut xm) = (x0.clone(), x0.clone());
+            xp[k] += H;
+            xm[k] -= H;
+            let fd = (energy(&unflat(&xp)) - energy(&unflat(&xm))) / (2.0 * H);
+            let an = if k % 2 == 0 { g[k / 2].x } else { g[k / 2].y };
+            assert!(
+                (fd - an).abs() <= TOL * an.abs().max(1e-3),
+                "gravity gradient {k}: {fd} vs {an}"
+            );
+        }
+    }
+}
+
+#[test]
+fn damping_velocity_jacobians_match_finite_differences() {
+    let mut rng = SmallRng::seed_from_u64(6);
+    for (rod, x) in rods(&mut rng) {
+        let n = rod.nodes();
+        let v: Vec<Vec2> = (0..n)
+            .map(|_| Vec2::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0)))
+            .collect();
+        for model in [
+            Damping::Absolute(3.0),
+            Damping::CenterOfMass(3.0),
+            Damping::Deformation(3.0),
+        ] {
+            let rod = rod.clone().with_damping(model).unwrap();
+            let force = |v: &[Vec2]| {
+                let mut f = vec![Vec2::zeros(); n];
+                damping::accumulate(&rod, &x, v, &mut f, None);
+                flat(&f)
+            };
+            let mut band = BlockBand::new(n, rod.is_closed());
+            let mut low = LowRank::new(n);
+            let mut f = vec![Vec2::zeros(); n];
+            damping::accumulate(
+                &rod,
+                &x,
+                &v,
+                &mut f,
+                Some(&mut MatrixSink {
+                    band: &mut band,
+                    low_rank: &mut low,
+                    scale: 1.0,
+                }),
+            );
+            let mut jac = band.to_dense();
+            low.add_to_dense(&mut jac);
+            let v0 = flat(&v);
+            let mut fd = DMatrix::zeros(2 * n, 2 * n);
+            for k in 0..2 * n {
+                let (mut vp, mut vm) = (v0.clone(), v0.clone());
+                vp[k] += H;
+                vm[k] -= H;
+                fd.set_column(k, &((force(&unflat(&vp)) - force(&unflat(&vm))) / (2.0 * H)));
+            }
+            let e = rel_err_mat(&jac, &fd);
+            assert!(e < TOL, "{model:?}: Jacobian relative error {e:e}");
+            // Internal: no net force; Deformation: no net torque about x_cm either.
+            let fsum: Vec2 = f.iter().sum();
+            let fscale = f.iter().map(|f| f.norm()).fold(0.0, f64::max);
+            if !matches!(model, Damping::Absolute(_)) {
+                assert!(
+                    fsum.norm() <= 1e-12 * fscale * n as f64,
+                    "{model:?}: net force {fsum:?}"
+                );
+            }
+            if matches!(model, Damping::Deformation(_)) {
+                let c = softring::math::weighted_mean(rod.masses(), &x);
+                let torque: f64 = x
+                    .iter()
+                    .zip(&f)
+                    .map(|(xi, fi)| softring::math::cross(xi - c, *fi))
+                    .sum();
+                assert!(
+                    torque.abs() <= 1e-12 * fscale * n as f64,
+                    "Deformation torque {torque:e}"
+                );
+            }
+        }
+    }
+}
