@@ -14,6 +14,18 @@ use crate::state::{NodeConstraint, RodState};
 use crate::terms::{bend, damping, gravity, pressure, stretch};
 use crate::workspace::Workspace;
 
+/// Shortest step length of the backtracking line search.
+const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
+
+/// The iterate a Newton loop pass evaluates.
+#[derive(Clone, Copy)]
+enum Trial {
+    Cold,
+    Warm { cold: f64 },
+    Search { before: f64, alpha: f64 },
+    Newton,
+}
+
 /// What one accepted step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepReport {
@@ -114,7 +126,8 @@ pub fn step(
         };
         ws.filter[i] = s;
         ws.z[i] = z;
-        ws.dv[i] = s * (state.accelerations[i] * dt) + z;
+        ws.dv[i] = z;
+        ws.dv_base[i] = s * (state.accelerations[i] * dt) + z;
     }
     let force_scale = rod.total_mass() * env.gravity.norm().max(STANDARD_GRAVITY);
     let tol = settings.newton_tol * force_scale;
@@ -124,34 +137,69 @@ pub fn step(
         ws.residuals.reserve(settings.newton_max_iter + 1);
     }
     let mut iterations = 0;
+    // What the iterate being evaluated is: the two starts (Δv = z with the
+    // free parts zero, and the last step's acceleration continued; the
+    // smaller residual wins), a line-search trial, or a full Newton step.
+    // The line search backtracks on the mass-weighted residual norm ‖m r‖₂,
+    // for which the Newton direction is a descent direction; an iterate whose
+    // forces cannot be evaluated (a fold, an inverted area) counts as a worse
+    // one.
+    let mut trial = Trial::Cold;
     let (pressure, residual) = loop {
         for i in 0..n {
             ws.v_theta[i] = state.velocities[i] + theta * ws.dv[i];
             ws.x_theta[i] = state.positions[i] + theta * dt * ws.v_theta[i];
         }
-        let p = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, None)?;
-        let mut res: f64 = 0.0;
-        for i in 0..n {
-            let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
-            ws.rhs[2 * i] = -r.x;
-            ws.rhs[2 * i + 1] = -r.y;
-            res = res.max(mass[i] * r.norm() / dt);
+        let evaluated = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, None);
+        let (mut res, mut merit): (f64, f64) = (0.0, 0.0);
+        if evaluated.is_ok() {
+            for i in 0..n {
+                let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
+                ws.rhs[2 * i] = -r.x;
+                ws.rhs[2 * i + 1] = -r.y;
+                let f = mass[i] * r.norm() / dt;
+                res = res.max(f);
+                merit += f * f;
+            }
         }
-        ws.residuals.push(res);
+        let worse = |than: f64, alpha: f64| !(merit <= (1.0 - 1e-4 * alpha) * than);
+        match trial {
+            Trial::Cold => {
+                evaluated?;
+                trial = Trial::Warm { cold: merit };
+                std::mem::swap(&mut ws.dv, &mut ws.dv_base);
+                continue;
+            }
+            Trial::Warm { cold } => {
+                trial = Trial::Newton;
+                if evaluated.is_err() || worse(cold, 0.0) {
+                    std::mem::swap(&mut ws.dv, &mut ws.dv_base);
+                    continue;
+                }
+            }
+            Trial::Search { before, alpha } if (evaluated.is_err() || worse(before, alpha)) && alpha > MIN_STEP_LENGTH => {
+                let alpha = 0.5 * alpha;
+                for i in 0..n {
+                    ws.dv[i] = ws.dv_base[i] + alpha * ws.delta[i];
+                }
+                trial = Trial::Search { before, alpha };
+                continue;
+            }
+            _ => {}
+        }
+        let p = evaluated?;
         if !res.is_finite() {
             return Err(StepError::NonFinite);
         }
+        ws.residuals.push(res);
         if res <= tol {
             break (p, res);
         }
         if iterations == settings.newton_max_iter {
-            return Err(StepError::NotConverged {
-                iterations,
-                residual: res,
-                tolerance: tol,
-            });
+            return Err(StepError::NotConverged { iterations, residual: res, tolerance: tol });
         }
         newton_update(rod, state, ws, env, sx, sv)?;
+        trial = Trial::Search { before: merit, alpha: 1.0 };
         iterations += 1;
     };
     let mut max_impulse: f64 = 0.0;
@@ -180,7 +228,8 @@ pub fn step(
     })
 }
 
-/// One Newton update of `ws.dv`: assembles `J = I − W(sx ∂F/∂x + sv ∂F/∂v)`
+/// One Newton update of `ws.dv` (saving the iterate in `dv_base` and the
+/// direction in `delta` for the line search): assembles `J = I − W(sx ∂F/∂x + sv ∂F/∂v)`
 /// at the current iterate, factors its banded part and solves `J δ = rhs`
 /// with the low-rank part by Woodbury.
 fn newton_update(
@@ -238,6 +287,8 @@ fn newton_update(
         if !(d.x.is_finite() && d.y.is_finite()) {
             return Err(StepError::NonFinite);
         }
+        ws.dv_base[i] = ws.dv[i];
+        ws.delta[i] = d;
         ws.dv[i] += d;
     }
     Ok(())

@@ -10,6 +10,8 @@ use crate::rod::Rod;
 #[derive(Debug)]
 pub struct Workspace {
     pub(crate) dv: Vec<Vec2>,
+    pub(crate) dv_base: Vec<Vec2>,
+    pub(crate) delta: Vec<Vec2>,
     pub(crate) x_theta: Vec<Vec2>,
     pub(crate) v_theta: Vec<Vec2>,
     pub(crate) forces: Vec<Vec2>,
@@ -31,6 +33,8 @@ impl Workspace {
         let band = BlockBand::new(n, rod.is_closed());
         Workspace {
             dv: vec![Vec2::zeros(); n],
+            dv_base: vec![Vec2::zeros(); n],
+            delta: vec![Vec2::zeros(); n],
             x_theta: vec![Vec2::zeros(); n],
             v_theta: vec![Vec2::zeros(); n],
             forces: vec![Vec2::zeros(); n],

@@ -1,0 +1,55 @@
+//! Helpers shared by the physics tests.
+#![allow(dead_code)]
+
+use softring::{Gas, Rod, Simulation};
+use std::f64::consts::PI;
+
+/// Equilibrium circumradius of a regular N-gon ring under gas `gas`
+/// (DESIGN §7.2): `EA(R/R̄ − 1) = p(R) R cos(π/N)`, solved by bisection.
+pub fn hoop_radius(rod: &Rod, gas: Gas, rest_radius: f64) -> f64 {
+    let n = rod.nodes() as f64;
+    let ea = rod.stretch_stiffness();
+    let c = (PI / n).cos();
+    let f = |r: f64| ea * (r / rest_radius - 1.0) - gas.pressure_at(ngon_area(n, r)) * r * c;
+    let (mut lo, mut hi) = (0.5 * rest_radius, 10.0 * rest_radius);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 { hi = mid } else { lo = mid }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Area of a regular N-gon of circumradius r.
+pub fn ngon_area(n: f64, r: f64) -> f64 {
+    0.5 * n * r * r * (2.0 * PI / n).sin()
+}
+
+/// Steps `sim` with fixed `dt` for `duration` and returns the angular
+/// frequency of `signal` (rad/s) from its mean-crossings, linearly
+/// interpolated, over whole half-periods.
+pub fn measure_frequency(
+    sim: &mut Simulation,
+    dt: f64,
+    duration: f64,
+    signal: impl Fn(&Simulation) -> f64,
+) -> f64 {
+    let steps = (duration / dt).round() as usize;
+    let mut samples = Vec::with_capacity(steps + 1);
+    samples.push(signal(sim));
+    for _ in 0..steps {
+        sim.step(dt).expect("step");
+        samples.push(signal(sim));
+    }
+    let mean = samples.iter().sum::<f64>() / samples.len() as f64;
+    let mut crossings = Vec::new();
+    for k in 1..samples.len() {
+        let (a, b) = (samples[k - 1] - mean, samples[k] - mean);
+        if a == 0.0 || a * b < 0.0 {
+            crossings.push(dt * ((k - 1) as f64 + a / (a - b)));
+        }
+    }
+    assert!(crossings.len() >= 5, "too few crossings: {}", crossings.len());
+    let half_periods = (crossings.len() - 1) as f64;
+    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / half_periods;
+    2.0 * PI / period
+}
