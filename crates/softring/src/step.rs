@@ -117,6 +117,14 @@ pub fn step(
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(StepError::InvalidTimeStep { dt });
     }
+    let finite = |v: &Vec2| v.x.is_finite() && v.y.is_finite();
+    if !(state.positions.iter().all(finite)
+        && state.velocities.iter().all(finite)
+        && state.accelerations.iter().all(finite)
+        && state.external_forces.iter().all(finite))
+    {
+        return Err(StepError::NonFinite);
+    }
     let theta = settings.theta;
     let mass = rod.masses();
     for i in 0..n {

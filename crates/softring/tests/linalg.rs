@@ -1,0 +1,83 @@
+//! The sparse-part solvers and the Woodbury correction against a dense
+//! solve, on random non-symmetric block-banded matrices that need pivoting.
+
+use nalgebra::{DMatrix, DVector};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+use softring::Mat2;
+use softring::linalg::banded::BandedLu;
+use softring::linalg::dense::DenseLu;
+use softring::linalg::sparse::FaerSparseLu;
+use softring::linalg::woodbury::Woodbury;
+use softring::linalg::{BlockBand, SparseSolver};
+
+fn random_band(rng: &mut SmallRng, nodes: usize, closed: bool) -> BlockBand {
+    let mut band = BlockBand::new(nodes, closed);
+    for i in 0..nodes {
+        for d in -2isize..=2 {
+            if band.column(i, d).is_some() {
+                // Small diagonal blocks force row interchanges.
+                let s = if d == 0 { 0.05 } else { 1.0 };
+                band.add(i, d, s * Mat2::from_fn(|_, _| rng.random_range(-1.0..1.0)));
+            }
+        }
+    }
+    band
+}
+
+fn check(solver: &mut dyn SparseSolver, band: &BlockBand, rng: &mut SmallRng, name: &str) {
+    let n = 2 * band.nodes();
+    let dense = band.to_dense();
+    solver.factor(band).unwrap();
+    let b: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut x = b.clone();
+    solver.solve_in_place(&mut x);
+    let r = &dense * DVector::from_column_slice(&x) - DVector::from_column_slice(&b);
+    let rel = r.amax() / (dense.amax() * DVector::from_column_slice(&x).amax());
+    assert!(rel < 1e-12, "{name}, N = {}: relative residual {rel:e}", band.nodes());
+}
+
+#[test]
+fn sparse_solvers_match_the_dense_product() {
+    let mut rng = SmallRng::seed_from_u64(7);
+    for nodes in [3, 4, 5, 6, 7, 16, 33, 100] {
+        for closed in [true, false] {
+            let band = random_band(&mut rng, nodes, closed);
+            check(&mut BandedLu::new(nodes, closed), &band, &mut rng, "banded");
+            check(&mut FaerSparseLu::new(&band), &band, &mut rng, "faer");
+            check(&mut DenseLu::new(nodes), &band, &mut rng, "dense");
+        }
+    }
+}
+
+#[test]
+fn banded_reordering_keeps_the_ring_band_narrow() {
+    assert_eq!(BandedLu::new(1000, true).bandwidth(), (9, 9));
+    assert_eq!(BandedLu::new(1000, false).bandwidth(), (5, 5));
+}
+
+#[test]
+fn woodbury_matches_the_dense_low_rank_solve() {
+    let mut rng = SmallRng::seed_from_u64(8);
+    for rank in 0..=4 {
+        let nodes = 20;
+        let n = 2 * nodes;
+        let band = random_band(&mut rng, nodes, true);
+        let left: Vec<Vec<f64>> = (0..rank).map(|_| (0..n).map(|_| rng.random_range(-0.3..0.3)).collect()).collect();
+        let right: Vec<Vec<f64>> = (0..rank).map(|_| (0..n).map(|_| rng.random_range(-0.3..0.3)).collect()).collect();
+        let mut full: DMatrix<f64> = band.to_dense();
+        for (l, r) in left.iter().zip(&right) {
+            full += DVector::from_column_slice(l) * DVector::from_column_slice(r).transpose();
+        }
+        let b: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let expected = full.clone().lu().solve(&DVector::from_column_slice(&b)).unwrap();
+        let mut solver = BandedLu::new(nodes, true);
+        solver.factor(&band).unwrap();
+        let mut x = b.clone();
+        let l: Vec<&[f64]> = left.iter().map(|v| v.as_slice()).collect();
+        let r: Vec<&[f64]> = right.iter().map(|v| v.as_slice()).collect();
+        Woodbury::new(n).solve(&mut solver, &l, &r, &mut x).unwrap();
+        let err = (DVector::from_column_slice(&x) - &expected).amax() / expected.amax();
+        assert!(err < 1e-10, "rank {rank}: relative error {err:e}");
+    }
+}
