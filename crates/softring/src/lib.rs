@@ -15,8 +15,10 @@
 //! let rod = Rod::circle(Vec2::new(0.0, 1.0), 0.15, 32, Material::SEED)?
 //!     .with_pressure(Pressure::IdealGas(10.0))?;
 //! let mut sim = Simulation::at_rest(rod, SolverSettings::default())?;
-//! sim.advance(0.1)?;
-//! assert!((sim.center_of_mass().y - (1.0 - 0.5 * 9.81 * 0.01)).abs() < 1e-3);
+//! sim.advance(0.1)?; // 20 steps of dt_max = 5 ms
+//! // Free fall: y = 1 − g t²/2, less backward Euler's lag g·dt·t/2.
+//! let (g, t, dt) = (9.81, 0.1, 5e-3);
+//! assert!((sim.center_of_mass().y - (1.0 - 0.5 * g * t * t - 0.5 * g * dt * t)).abs() < 1e-9);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 

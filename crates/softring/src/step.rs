@@ -17,15 +17,6 @@ use crate::workspace::Workspace;
 /// Shortest step length of the backtracking line search.
 const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
 
-/// The iterate a Newton loop pass evaluates.
-#[derive(Clone, Copy)]
-enum Trial {
-    Cold,
-    Warm { cold: f64 },
-    Search { before: f64, alpha: f64 },
-    Newton,
-}
-
 /// What one accepted step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepReport {
@@ -145,71 +136,64 @@ pub fn step(
         ws.residuals.reserve(settings.newton_max_iter + 1);
     }
     let mut iterations = 0;
-    // What the iterate being evaluated is: the two starts (Δv = z with the
-    // free parts zero, and the last step's acceleration continued; the
-    // smaller residual wins), a line-search trial, or a full Newton step.
-    // The line search backtracks on the mass-weighted residual norm ‖m r‖₂,
-    // for which the Newton direction is a descent direction; an iterate whose
-    // forces cannot be evaluated (a fold, an inverted area) counts as a worse
-    // one.
-    let mut trial = Trial::Cold;
-    let (pressure, residual) = loop {
-        for i in 0..n {
-            ws.v_theta[i] = state.velocities[i] + theta * ws.dv[i];
-            ws.x_theta[i] = state.positions[i] + theta * dt * ws.v_theta[i];
+    // Two starts: Δv = z (the free parts zero) and the last step's
+    // acceleration continued (in `dv_base`); the smaller residual wins.
+    let cold = residual(rod, state, ws, env, dt, theta)?;
+    swap_iterates(ws);
+    let mut current = match residual(rod, state, ws, env, dt, theta) {
+        Ok(warm) if warm.merit <= cold.merit => warm,
+        _ => {
+            swap_iterates(ws);
+            cold
         }
-        let evaluated = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, None);
-        let (mut res, mut merit): (f64, f64) = (0.0, 0.0);
-        if evaluated.is_ok() {
-            for i in 0..n {
-                let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
-                ws.rhs[2 * i] = -r.x;
-                ws.rhs[2 * i + 1] = -r.y;
-                let f = mass[i] * r.norm() / dt;
-                res = res.max(f);
-                merit += f * f;
-            }
-        }
-        let worse = |than: f64, alpha: f64| !(merit <= (1.0 - 1e-4 * alpha) * than);
-        match trial {
-            Trial::Cold => {
-                evaluated?;
-                trial = Trial::Warm { cold: merit };
-                std::mem::swap(&mut ws.dv, &mut ws.dv_base);
-                continue;
-            }
-            Trial::Warm { cold } => {
-                trial = Trial::Newton;
-                if evaluated.is_err() || worse(cold, 0.0) {
-                    std::mem::swap(&mut ws.dv, &mut ws.dv_base);
-                    continue;
-                }
-            }
-            Trial::Search { before, alpha } if (evaluated.is_err() || worse(before, alpha)) && alpha > MIN_STEP_LENGTH => {
-                let alpha = 0.5 * alpha;
-                for i in 0..n {
-                    ws.dv[i] = ws.dv_base[i] + alpha * ws.delta[i];
-                }
-                trial = Trial::Search { before, alpha };
-                continue;
-            }
-            _ => {}
-        }
-        let p = evaluated?;
-        if !res.is_finite() {
-            return Err(StepError::NonFinite);
-        }
-        ws.residuals.push(res);
-        if res <= tol {
-            break (p, res);
+    };
+    loop {
+        ws.residuals.push(current.max);
+        if current.max <= tol {
+            break;
         }
         if iterations == settings.newton_max_iter {
-            return Err(StepError::NotConverged { iterations, residual: res, tolerance: tol });
+            return Err(StepError::NotConverged {
+                iterations,
+                residual: current.max,
+                tolerance: tol,
+            });
         }
-        newton_update(rod, state, ws, env, sx, sv)?;
-        trial = Trial::Search { before: merit, alpha: 1.0 };
+        let step_size = newton_update(rod, state, ws, env, sx, sv, dt)?;
         iterations += 1;
-    };
+        // Also converged: a Newton update δ under the same force-scaled
+        // tolerance, `max_i m_i |δ_i| / dt ≤ tol`. Rounding floors the
+        // residual of fine or stiff rods above the tolerance (forces of
+        // ~EI·ε/l̄³ per node); the update still measures the distance to the
+        // solution.
+        if step_size <= tol {
+            current = residual(rod, state, ws, env, dt, theta)?;
+            ws.residuals.push(current.max);
+            break;
+        }
+        // Backtracking on the mass-weighted residual norm ‖m r‖₂, for which
+        // the Newton direction is a descent direction; an iterate whose
+        // forces cannot be evaluated (a fold, an inverted area) counts as
+        // worse.
+        let mut alpha = 1.0;
+        current = loop {
+            match residual(rod, state, ws, env, dt, theta) {
+                Ok(next)
+                    if next.merit <= (1.0 - 1e-4 * alpha) * current.merit || alpha <= MIN_STEP_LENGTH =>
+                {
+                    break next;
+                }
+                Err(e) if alpha <= MIN_STEP_LENGTH => return Err(e),
+                _ => {
+                    alpha *= 0.5;
+                    for i in 0..n {
+                        ws.dv[i] = ws.dv_base[i] + alpha * ws.delta[i];
+                    }
+                }
+            }
+        };
+    }
+    let (pressure, residual) = (current.pressure, current.max);
     let mut max_impulse: f64 = 0.0;
     for i in 0..n {
         let dv = ws.dv[i];
@@ -236,10 +220,62 @@ pub fn step(
     })
 }
 
+/// The residual at the iterate `ws.dv`.
+#[derive(Clone, Copy)]
+struct Residual {
+    /// Force-scaled max norm `max_i m_i |r_i| / dt`, N.
+    max: f64,
+    /// Squared mass-weighted norm `Σ (m_i |r_i| / dt)²`: the line search merit.
+    merit: f64,
+    /// Gas pressure at x_θ.
+    pressure: f64,
+}
+
+/// Evaluates the forces at the iterate `ws.dv` (into `ws.forces`) and the
+/// negated residual (into `ws.rhs`).
+fn residual(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    dt: f64,
+    theta: f64,
+) -> Result<Residual, StepError> {
+    let mass = rod.masses();
+    for i in 0..rod.nodes() {
+        ws.v_theta[i] = state.velocities[i] + theta * ws.dv[i];
+        ws.x_theta[i] = state.positions[i] + theta * dt * ws.v_theta[i];
+    }
+    let pressure = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, None)?;
+    let (mut max, mut merit): (f64, f64) = (0.0, 0.0);
+    for i in 0..rod.nodes() {
+        let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
+        ws.rhs[2 * i] = -r.x;
+        ws.rhs[2 * i + 1] = -r.y;
+        let f = mass[i] * r.norm() / dt;
+        max = max.max(f);
+        merit += f * f;
+    }
+    if !max.is_finite() {
+        return Err(StepError::NonFinite);
+    }
+    Ok(Residual { max, merit, pressure })
+}
+
+/// Swaps the current iterate (Δv, x_θ, v_θ, forces, residual) with the spare.
+fn swap_iterates(ws: &mut Workspace) {
+    std::mem::swap(&mut ws.dv, &mut ws.dv_base);
+    std::mem::swap(&mut ws.forces, &mut ws.forces_spare);
+    std::mem::swap(&mut ws.rhs, &mut ws.rhs_spare);
+    std::mem::swap(&mut ws.x_theta, &mut ws.x_theta_spare);
+    std::mem::swap(&mut ws.v_theta, &mut ws.v_theta_spare);
+}
+
 /// One Newton update of `ws.dv` (saving the iterate in `dv_base` and the
 /// direction in `delta` for the line search): assembles `J = I − W(sx ∂F/∂x + sv ∂F/∂v)`
 /// at the current iterate, factors its banded part and solves `J δ = rhs`
-/// with the low-rank part by Woodbury.
+/// with the low-rank part by Woodbury. Returns the force-scaled size of the
+/// update, `max_i m_i |δ_i| / dt`.
 fn newton_update(
     rod: &Rod,
     state: &RodState,
@@ -247,7 +283,8 @@ fn newton_update(
     env: &Environment,
     sx: f64,
     sv: f64,
-) -> Result<(), StepError> {
+    dt: f64,
+) -> Result<f64, StepError> {
     let n = rod.nodes();
     let mass = rod.masses();
     evaluate_forces(
@@ -290,6 +327,7 @@ fn newton_update(
             &mut ws.rhs,
         )
         .map_err(|_| StepError::Singular)?;
+    let mut largest: f64 = 0.0;
     for i in 0..n {
         let d = Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]);
         if !(d.x.is_finite() && d.y.is_finite()) {
@@ -298,6 +336,7 @@ fn newton_update(
         ws.dv_base[i] = ws.dv[i];
         ws.delta[i] = d;
         ws.dv[i] += d;
+        largest = largest.max(mass[i] * d.norm() / dt);
     }
-    Ok(())
+    Ok(largest)
 }

@@ -15,6 +15,10 @@ pub struct Workspace {
     pub(crate) x_theta: Vec<Vec2>,
     pub(crate) v_theta: Vec<Vec2>,
     pub(crate) forces: Vec<Vec2>,
+    pub(crate) forces_spare: Vec<Vec2>,
+    pub(crate) x_theta_spare: Vec<Vec2>,
+    pub(crate) v_theta_spare: Vec<Vec2>,
+    pub(crate) rhs_spare: Vec<f64>,
     pub(crate) filter: Vec<Mat2>,
     pub(crate) z: Vec<Vec2>,
     pub(crate) rhs: Vec<f64>,
@@ -38,6 +42,10 @@ impl Workspace {
             x_theta: vec![Vec2::zeros(); n],
             v_theta: vec![Vec2::zeros(); n],
             forces: vec![Vec2::zeros(); n],
+            forces_spare: vec![Vec2::zeros(); n],
+            x_theta_spare: vec![Vec2::zeros(); n],
+            v_theta_spare: vec![Vec2::zeros(); n],
+            rhs_spare: vec![0.0; 2 * n],
             filter: vec![Mat2::identity(); n],
             z: vec![Vec2::zeros(); n],
             rhs: vec![0.0; 2 * n],
@@ -68,15 +76,24 @@ impl Workspace {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        let v = std::mem::size_of::<Vec2>();
-        (self.dv.capacity()
-            + self.x_theta.capacity()
-            + self.v_theta.capacity()
-            + self.forces.capacity()
-            + self.z.capacity())
-            * v
+        let vec2s = [
+            &self.dv,
+            &self.dv_base,
+            &self.delta,
+            &self.x_theta,
+            &self.v_theta,
+            &self.forces,
+            &self.forces_spare,
+            &self.x_theta_spare,
+            &self.v_theta_spare,
+            &self.z,
+        ];
+        vec2s
+            .iter()
+            .map(|v| v.capacity() * std::mem::size_of::<Vec2>())
+            .sum::<usize>()
             + self.filter.capacity() * std::mem::size_of::<Mat2>()
-            + (self.rhs.capacity() + self.residuals.capacity()) * 8
+            + (self.rhs.capacity() + self.rhs_spare.capacity() + self.residuals.capacity()) * 8
             + self.left.iter().map(|l| l.capacity() * 8).sum::<usize>()
             + self.band.heap_bytes()
             + self.low_rank.heap_bytes()

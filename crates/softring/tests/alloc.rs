@@ -48,7 +48,9 @@ fn steady_steps_allocate_nothing() {
             .unwrap()
             .with_damping(damping)
             .unwrap();
-        let state = RodState::at_rest(&rod).with_rigid_velocity(&rod, Vec2::new(1.0, 2.0), 5.0).unwrap();
+        let state = RodState::at_rest(&rod)
+            .with_rigid_velocity(&rod, Vec2::new(1.0, 2.0), 5.0)
+            .unwrap();
         let mut sim = Simulation::new(rod, state, Environment::default(), SolverSettings::default()).unwrap();
         sim.advance(0.05).unwrap(); // warm-up
         let mut iterations = 0;
@@ -59,11 +61,17 @@ fn steady_steps_allocate_nothing() {
             sim.advance(0.1).unwrap();
         });
         assert!(iterations > 0);
-        assert_eq!(count, 0, "{pressure:?}, {damping:?}: {count} allocations in 50 steps and an advance");
+        assert_eq!(
+            count, 0,
+            "{pressure:?}, {damping:?}: {count} allocations in 50 steps and an advance"
+        );
     }
     // An open rod with a clamped root, sagging under gravity.
     let pts: Vec<Vec2> = (0..40).map(|k| Vec2::new(0.02 * k as f64, 0.0)).collect();
-    let rod = Rod::open(&pts, Material::SEED).unwrap().with_damping(Damping::Absolute(1.0)).unwrap();
+    let rod = Rod::open(&pts, Material::SEED)
+        .unwrap()
+        .with_damping(Damping::Absolute(1.0))
+        .unwrap();
     let mut state = RodState::at_rest(&rod);
     state.clamp(0).unwrap();
     state.clamp(1).unwrap();

@@ -16,13 +16,22 @@ const SEGMENTS: usize = 120;
 /// Tip drop δ/L under tip load `alpha · EI/L²`.
 fn tip_drop(alpha: f64) -> f64 {
     let l = L / (SEGMENTS as f64 - 0.5);
-    let points: Vec<Vec2> = (0..=SEGMENTS).map(|k| Vec2::new(-0.5 * l + k as f64 * l, 0.0)).collect();
+    let points: Vec<Vec2> = (0..=SEGMENTS)
+        .map(|k| Vec2::new(-0.5 * l + k as f64 * l, 0.0))
+        .collect();
     let rod = Rod::open(&points, Material::SEED).unwrap();
     let load = alpha * rod.bend_stiffness() / (L * L);
     let mut state = RodState::at_rest(&rod);
     state.clamp(0).unwrap();
     state.clamp(1).unwrap();
-    let settings = SolverSettings { dt_max: 200.0, dt_min: 1e-3, newton_tol: 3e-11, newton_max_iter: 60, theta: 1.0, ..Default::default() };
+    let settings = SolverSettings {
+        dt_max: 200.0,
+        dt_min: 1e-3,
+        newton_tol: 1e-12,
+        newton_max_iter: 60,
+        theta: 1.0,
+        ..Default::default()
+    };
     let mut sim = Simulation::new(rod, state, Environment::zero_gravity(), settings).unwrap();
     // Ramp the load in over a few steps, then hold it until at rest.
     for ramp in 1..=40 {
@@ -42,7 +51,10 @@ fn small_tip_load_matches_euler_bernoulli() {
     let drop = tip_drop(alpha);
     let err = (drop - expected).abs() / expected;
     println!("small load: δ/L = {drop:.6e}, PL³/(3EI L) = {expected:.6e}, error {err:.2e}");
-    assert!(err < 0.01, "δ/L = {drop:e}, expected {expected:e} (error {err:.2e})");
+    assert!(
+        err < 0.01,
+        "δ/L = {drop:e}, expected {expected:e} (error {err:.2e})"
+    );
 }
 
 #[test]
@@ -51,6 +63,9 @@ fn large_tip_load_matches_the_elastica() {
         let drop = tip_drop(alpha);
         let err = (drop - expected).abs() / expected;
         println!("PL²/EI = {alpha}: δ/L = {drop:.4}, elastica {expected}, error {err:.2e}");
-        assert!(err < 0.01, "PL²/EI = {alpha}: δ/L = {drop:.4}, elastica {expected} (error {err:.2e})");
+        assert!(
+            err < 0.01,
+            "PL²/EI = {alpha}: δ/L = {drop:.4}, elastica {expected} (error {err:.2e})"
+        );
     }
 }

@@ -3,13 +3,16 @@
 //! equilibrium of DESIGN §7.2; the ideal gas keeps p·A constant.
 
 use softring::{
-    Damping, Environment, Gas, LinearSolverKind, Material, Pressure, Rod, RodState, Simulation, SolverSettings,
-    Vec2,
+    Damping, Environment, Gas, LinearSolverKind, Material, Pressure, Rod, RodState, Simulation,
+    SolverSettings, Vec2,
 };
 use std::f64::consts::PI;
 
 fn settings(theta: f64) -> SolverSettings {
-    SolverSettings { theta, ..SolverSettings::default() }
+    SolverSettings {
+        theta,
+        ..SolverSettings::default()
+    }
 }
 
 /// A seed ring (R = 0.15 m, N = 32) squashed into an ellipse so that the
@@ -21,7 +24,9 @@ fn thrown_ring(pressure: Pressure, damping: Damping) -> (Rod, RodState) {
         .unwrap()
         .with_damping(damping)
         .unwrap();
-    let mut state = RodState::at_rest(&rod).with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0).unwrap();
+    let mut state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0)
+        .unwrap();
     for x in &mut state.positions {
         x.x *= 1.02;
         x.y = 1.0 + (x.y - 1.0) * 0.98;
@@ -45,7 +50,10 @@ fn free_flight_center_of_mass_follows_the_discrete_ballistic_recursion() {
             v = v_new;
             worst = worst.max((sim.center_of_mass() - x).norm());
         }
-        assert!(worst < 1e-9, "θ = {theta}: centre of mass off the recursion by {worst:e} m");
+        assert!(
+            worst < 1e-9,
+            "θ = {theta}: centre of mass off the recursion by {worst:e} m"
+        );
         // The shape did work: the ring is not a rigid body here.
         let area_ratio = sim.state.area() / sim.rod.rest_area();
         assert!((area_ratio - 1.0).abs() > 1e-4, "area ratio {area_ratio}");
@@ -59,8 +67,13 @@ fn spin_loss(theta: f64, damping: Damping) -> f64 {
         .unwrap()
         .with_damping(damping)
         .unwrap();
-    let state = RodState::at_rest(&rod).with_rigid_velocity(&rod, Vec2::zeros(), 20.0).unwrap();
-    let s = SolverSettings { newton_tol: 1e-10, ..settings(theta) };
+    let state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::zeros(), 20.0)
+        .unwrap();
+    let s = SolverSettings {
+        newton_tol: 1e-10,
+        ..settings(theta)
+    };
     let mut sim = Simulation::new(rod, state, Environment::zero_gravity(), s).unwrap();
     let l0 = sim.state.angular_momentum(&sim.rod);
     let mut worst: f64 = 0.0;
@@ -76,14 +89,23 @@ fn spinning_ring_keeps_angular_momentum_at_midpoint() {
     let free = spin_loss(0.5, Damping::None);
     let deform = spin_loss(0.5, Damping::Deformation(10.0));
     assert!(free < 1e-9, "θ = ½, no damping: relative L drift {free:e}");
-    assert!(deform < 1e-9, "θ = ½, Deformation damping: relative L drift {deform:e}");
+    assert!(
+        deform < 1e-9,
+        "θ = ½, Deformation damping: relative L drift {deform:e}"
+    );
     // Backward Euler bleeds spin: record how much (printed with --nocapture).
     let euler = spin_loss(1.0, Damping::None);
     let com = spin_loss(0.5, Damping::CenterOfMass(10.0));
     println!("relative angular momentum loss over 2 s: θ=1 {euler:.3e}, θ=½ CM damping {com:.3e}");
-    assert!(euler > 1e3 * free.max(1e-12), "backward Euler should lose spin, lost {euler:e}");
+    assert!(
+        euler > 1e3 * free.max(1e-12),
+        "backward Euler should lose spin, lost {euler:e}"
+    );
     // CenterOfMass damping brakes rigid spin (the reason Deformation exists).
-    assert!(com > 0.5, "CM damping γ = 10/s over 2 s should brake spin, lost {com}");
+    assert!(
+        com > 0.5,
+        "CM damping γ = 10/s over 2 s should brake spin, lost {com}"
+    );
 }
 
 /// Equilibrium circumradius of DESIGN §7.2, `EA(R/R̄ − 1) = p(R) R cos(π/N)`.
@@ -104,7 +126,10 @@ fn hoop_radius(rod: &Rod, gas: Gas, rest_radius: f64) -> f64 {
 #[test]
 fn inflated_ring_reaches_the_hoop_equilibrium_and_keeps_pa_constant() {
     // A soft ring (E = 0.2 MPa) so inflation strains it by several percent.
-    let material = Material { youngs_modulus: 2e5, ..Material::SEED };
+    let material = Material {
+        youngs_modulus: 2e5,
+        ..Material::SEED
+    };
     let r0 = 0.15;
     for law in [Pressure::Constant(20.0), Pressure::IdealGas(20.0)] {
         let rod = Rod::circle(Vec2::zeros(), r0, 48, material)
@@ -120,7 +145,10 @@ fn inflated_ring_reaches_the_hoop_equilibrium_and_keeps_pa_constant() {
             Gas::IdealGas { pv } => Some(pv),
             _ => None,
         };
-        let s = SolverSettings { newton_tol: 1e-10, ..settings(1.0) };
+        let s = SolverSettings {
+            newton_tol: 1e-10,
+            ..settings(1.0)
+        };
         let mut sim = Simulation::new(rod, state, Environment::zero_gravity(), s).unwrap();
         for _ in 0..600 {
             let report = sim.step(5e-3).unwrap();
@@ -134,18 +162,33 @@ fn inflated_ring_reaches_the_hoop_equilibrium_and_keeps_pa_constant() {
         let mean = radii.iter().sum::<f64>() / radii.len() as f64;
         let err = (mean - expected).abs() / expected;
         let spread = radii.iter().map(|r| (r - mean).abs()).fold(0.0, f64::max) / mean;
-        assert!(err < 1e-3, "{law:?}: R = {mean}, DESIGN §7.2 gives {expected} (error {err:e})");
+        assert!(
+            err < 1e-3,
+            "{law:?}: R = {mean}, DESIGN §7.2 gives {expected} (error {err:e})"
+        );
         assert!(spread < 1e-6, "{law:?}: not round, spread {spread:e}");
-        assert!(expected / r0 - 1.0 > 0.02, "test must strain the ring: {}", expected / r0);
+        assert!(
+            expected / r0 - 1.0 > 0.02,
+            "test must strain the ring: {}",
+            expected / r0
+        );
     }
 }
 
 #[test]
 fn linear_solvers_agree_on_a_newton_step() {
     let mut results = Vec::new();
-    for kind in [LinearSolverKind::Banded, LinearSolverKind::FaerSparse, LinearSolverKind::Dense] {
+    for kind in [
+        LinearSolverKind::Banded,
+        LinearSolverKind::FaerSparse,
+        LinearSolverKind::Dense,
+    ] {
         let (rod, state) = thrown_ring(Pressure::IdealGas(10.0), Damping::Deformation(3.0));
-        let s = SolverSettings { linear_solver: kind, newton_tol: 1e-10, ..settings(0.5) };
+        let s = SolverSettings {
+            linear_solver: kind,
+            newton_tol: 1e-10,
+            ..settings(0.5)
+        };
         let mut sim = Simulation::new(rod, state, Environment::default(), s).unwrap();
         for _ in 0..20 {
             sim.step(5e-3).unwrap();
@@ -153,7 +196,11 @@ fn linear_solvers_agree_on_a_newton_step() {
         results.push(sim.state.positions.clone());
     }
     for other in &results[1..] {
-        let diff = results[0].iter().zip(other).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        let diff = results[0]
+            .iter()
+            .zip(other)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
         assert!(diff < 1e-12, "solvers disagree by {diff:e} m");
     }
 }

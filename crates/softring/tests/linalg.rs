@@ -12,12 +12,17 @@ use softring::linalg::woodbury::Woodbury;
 use softring::linalg::{BlockBand, SparseSolver};
 
 fn random_band(rng: &mut SmallRng, nodes: usize, closed: bool) -> BlockBand {
+    random_band_with_diagonal(rng, nodes, closed, 0.05)
+}
+
+/// Diagonal blocks scaled by `diag` (small: row interchanges needed).
+fn random_band_with_diagonal(rng: &mut SmallRng, nodes: usize, closed: bool, diag: f64) -> BlockBand {
     let mut band = BlockBand::new(nodes, closed);
     for i in 0..nodes {
         for d in -2isize..=2 {
             if band.column(i, d).is_some() {
                 // Small diagonal blocks force row interchanges.
-                let s = if d == 0 { 0.05 } else { 1.0 };
+                let s = if d == 0 { diag } else { 1.0 };
                 band.add(i, d, s * Mat2::from_fn(|_, _| rng.random_range(-1.0..1.0)));
             }
         }
@@ -34,7 +39,11 @@ fn check(solver: &mut dyn SparseSolver, band: &BlockBand, rng: &mut SmallRng, na
     solver.solve_in_place(&mut x);
     let r = &dense * DVector::from_column_slice(&x) - DVector::from_column_slice(&b);
     let rel = r.amax() / (dense.amax() * DVector::from_column_slice(&x).amax());
-    assert!(rel < 1e-12, "{name}, N = {}: relative residual {rel:e}", band.nodes());
+    assert!(
+        rel < 1e-12,
+        "{name}, N = {}: relative residual {rel:e}",
+        band.nodes()
+    );
 }
 
 #[test]
@@ -51,6 +60,26 @@ fn sparse_solvers_match_the_dense_product() {
 }
 
 #[test]
+fn banded_lu_keeps_heavy_diagonals_and_pivots_light_ones() {
+    let mut rng = SmallRng::seed_from_u64(9);
+    for closed in [true, false] {
+        let mut heavy = random_band_with_diagonal(&mut rng, 50, closed, 1.0);
+        for i in 0..50 {
+            heavy.add(i, 0, 10.0 * Mat2::identity());
+        }
+        let mut lu = BandedLu::new(50, closed);
+        check(&mut lu, &heavy, &mut rng, "banded, heavy diagonal");
+        assert!(
+            !lu.pivoted(),
+            "a diagonally dominant matrix needs no interchanges"
+        );
+        let light = random_band(&mut rng, 50, closed);
+        check(&mut lu, &light, &mut rng, "banded, light diagonal");
+        assert!(lu.pivoted(), "small diagonal pivots must be swapped");
+    }
+}
+
+#[test]
 fn banded_reordering_keeps_the_ring_band_narrow() {
     assert_eq!(BandedLu::new(1000, true).bandwidth(), (9, 9));
     assert_eq!(BandedLu::new(1000, false).bandwidth(), (5, 5));
@@ -63,8 +92,12 @@ fn woodbury_matches_the_dense_low_rank_solve() {
         let nodes = 20;
         let n = 2 * nodes;
         let band = random_band(&mut rng, nodes, true);
-        let left: Vec<Vec<f64>> = (0..rank).map(|_| (0..n).map(|_| rng.random_range(-0.3..0.3)).collect()).collect();
-        let right: Vec<Vec<f64>> = (0..rank).map(|_| (0..n).map(|_| rng.random_range(-0.3..0.3)).collect()).collect();
+        let left: Vec<Vec<f64>> = (0..rank)
+            .map(|_| (0..n).map(|_| rng.random_range(-0.3..0.3)).collect())
+            .collect();
+        let right: Vec<Vec<f64>> = (0..rank)
+            .map(|_| (0..n).map(|_| rng.random_range(-0.3..0.3)).collect())
+            .collect();
         let mut full: DMatrix<f64> = band.to_dense();
         for (l, r) in left.iter().zip(&right) {
             full += DVector::from_column_slice(l) * DVector::from_column_slice(r).transpose();

@@ -11,7 +11,11 @@ const N: usize = 64;
 const R: f64 = 0.15;
 
 fn midpoint() -> SolverSettings {
-    SolverSettings { theta: 0.5, newton_tol: 1e-10, ..SolverSettings::default() }
+    SolverSettings {
+        theta: 0.5,
+        newton_tol: 1e-10,
+        ..SolverSettings::default()
+    }
 }
 
 /// Centre-relative polar coordinates of node i.
@@ -31,7 +35,8 @@ fn flexural_modes_match_the_inextensible_ring_formula() {
         for n in [2u32, 3] {
             let nf = n as f64;
             let n2 = nf * nf;
-            let omega = (n2 * (n2 - 1.0) / (n2 + 1.0) * ((n2 - 1.0) * ei + p * R * R * R) / (mu * R.powi(4))).sqrt();
+            let omega =
+                (n2 * (n2 - 1.0) / (n2 + 1.0) * ((n2 - 1.0) * ei + p * R * R * R) / (mu * R.powi(4))).sqrt();
             // Inextensible mode shape: u_r = ε R cos nθ, u_θ = −ε R sin(nθ)/n.
             let mut state = RodState::at_rest(&rod);
             let eps = 2e-3;
@@ -40,14 +45,20 @@ fn flexural_modes_match_the_inextensible_ring_formula() {
                 let (er, et) = (Vec2::new(th.cos(), th.sin()), Vec2::new(-th.sin(), th.cos()));
                 *x += eps * R * ((nf * th).cos() * er - (nf * th).sin() / nf * et);
             }
-            let mut sim = Simulation::new(rod.clone(), state, Environment::zero_gravity(), midpoint()).unwrap();
+            let mut sim =
+                Simulation::new(rod.clone(), state, Environment::zero_gravity(), midpoint()).unwrap();
             let period = TAU / omega;
             let dt = period / 200.0;
             let measured = measure_frequency(&mut sim, dt, 5.0 * period, |s| {
-                (0..N).map(|i| polar(s, i)).map(|(r, th)| r * (nf * th).cos()).sum::<f64>()
+                (0..N)
+                    .map(|i| polar(s, i))
+                    .map(|(r, th)| r * (nf * th).cos())
+                    .sum::<f64>()
             });
             let err = (measured - omega).abs() / omega;
-            println!("n = {n}, pR³/EI = {pr3_over_ei}: ω = {measured:.4}, formula {omega:.4}, error {err:.2e}");
+            println!(
+                "n = {n}, pR³/EI = {pr3_over_ei}: ω = {measured:.4}, formula {omega:.4}, error {err:.2e}"
+            );
             assert!(
                 err < 0.02,
                 "mode n = {n}, pR³/EI = {pr3_over_ei}: ω = {measured:.4} rad/s, formula {omega:.4} (error {err:.2e})"
@@ -86,8 +97,16 @@ fn breathing_mode_matches_its_formula_for_both_laws() {
         });
         let err = (measured - omega_design).abs() / omega_design;
         let err_ngon = (measured - omega_ngon).abs() / omega_ngon;
-        println!("{law:?}: ω₀ = {measured:.3}, DESIGN {omega_design:.3} ({err:.2e}), N-gon {omega_ngon:.3} ({err_ngon:.2e})");
-        assert!(err < 0.03, "{law:?}: ω₀ = {measured:.3}, DESIGN formula {omega_design:.3} (error {err:.2e})");
-        assert!(err_ngon < 2e-3, "{law:?}: ω₀ = {measured:.3}, N-gon formula {omega_ngon:.3} (error {err_ngon:.2e})");
+        println!(
+            "{law:?}: ω₀ = {measured:.3}, DESIGN {omega_design:.3} ({err:.2e}), N-gon {omega_ngon:.3} ({err_ngon:.2e})"
+        );
+        assert!(
+            err < 0.03,
+            "{law:?}: ω₀ = {measured:.3}, DESIGN formula {omega_design:.3} (error {err:.2e})"
+        );
+        assert!(
+            err_ngon < 2e-3,
+            "{law:?}: ω₀ = {measured:.3}, N-gon formula {omega_ngon:.3} (error {err_ngon:.2e})"
+        );
     }
 }

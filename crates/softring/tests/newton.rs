@@ -14,14 +14,21 @@ fn newton_converges_quadratically_on_a_squashed_ideal_gas_ring() {
         .unwrap()
         .with_damping(Damping::CenterOfMass(2.0))
         .unwrap();
-    let mut state = RodState::at_rest(&rod).with_rigid_velocity(&rod, Vec2::new(1.0, -3.0), 4.0).unwrap();
+    let mut state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(1.0, -3.0), 4.0)
+        .unwrap();
     // Squash to an ellipse of aspect 0.6 (area −40 %) with a lopsided bulge.
     for x in &mut state.positions {
         let y = 0.6 * x.y;
         *x = Vec2::new(x.x * (1.0 + 0.3 * (x.x / 0.15).max(0.0).powi(2)) / 1.1, y);
     }
     for theta in [1.0, 0.5] {
-        let settings = SolverSettings { theta, newton_tol: 1e-11, newton_max_iter: 40, ..Default::default() };
+        let settings = SolverSettings {
+            theta,
+            newton_tol: 1e-11,
+            newton_max_iter: 40,
+            ..Default::default()
+        };
         let mut sim = Simulation::new(rod.clone(), state.clone(), Environment::default(), settings).unwrap();
         sim.step(1e-2).unwrap();
         let h = sim.workspace().residual_history().to_vec();
@@ -31,11 +38,19 @@ fn newton_converges_quadratically_on_a_squashed_ideal_gas_ring() {
         let mut checked = 0;
         for w in h.windows(2) {
             if w[0] < 1e-3 * r0 && w[1] > FLOOR {
-                assert!(w[1] < 1e-2 * w[0], "θ = {theta}: residual {:.3e} → {:.3e}, not quadratic: {h_text:?}", w[0], w[1]);
+                assert!(
+                    w[1] < 1e-2 * w[0],
+                    "θ = {theta}: residual {:.3e} → {:.3e}, not quadratic: {h_text:?}",
+                    w[0],
+                    w[1]
+                );
                 checked += 1;
             }
         }
-        assert!(checked >= 1, "θ = {theta}: no iterations near the solution to check: {h_text:?}");
+        assert!(
+            checked >= 1,
+            "θ = {theta}: no iterations near the solution to check: {h_text:?}"
+        );
     }
 }
 
@@ -47,16 +62,24 @@ fn free_flight_ideal_gas_ring_averages_at_most_four_iterations() {
         .unwrap()
         .with_damping(Damping::CenterOfMass(1.0))
         .unwrap();
-    let mut state = RodState::at_rest(&rod).with_rigid_velocity(&rod, Vec2::new(-2.5, -7.5), 3.0).unwrap();
+    let mut state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(-2.5, -7.5), 3.0)
+        .unwrap();
     for x in &mut state.positions {
         x.x *= 1.01;
     }
     for theta in [1.0, 0.5] {
-        let settings = SolverSettings { theta, ..Default::default() };
+        let settings = SolverSettings {
+            theta,
+            ..Default::default()
+        };
         let mut sim = Simulation::new(rod.clone(), state.clone(), Environment::default(), settings).unwrap();
         let stats = sim.advance(1.0).unwrap();
         let mean = stats.mean_iterations();
-        println!("θ = {theta}: {} steps, {mean:.2} iterations per step", stats.accepted);
+        println!(
+            "θ = {theta}: {} steps, {mean:.2} iterations per step",
+            stats.accepted
+        );
         assert_eq!(stats.rejected, 0);
         assert!(mean <= 4.0, "θ = {theta}: {mean} Newton iterations per step");
     }

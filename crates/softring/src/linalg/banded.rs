@@ -5,8 +5,12 @@
 //! 4 positions apart, so the cyclic block band becomes a plain band of 2×2
 //! blocks with half-width 4: kl = ku = 9 scalar diagonals (an open rod keeps
 //! its natural order: half-width 2, kl = ku = 5). The factorisation is the
-//! textbook band elimination with row interchanges (fill-in widens the upper
-//! band to kl + ku), O(N·kl·(kl+ku)) work, no allocation after construction.
+//! textbook band elimination, O(N·kl·ku) work, no allocation after
+//! construction. It first keeps the diagonal pivots (threshold pivoting:
+//! each must be at least 0.1 of its column's largest entry, which the
+//! diagonally heavy Newton matrix I − W A nearly always passes), so the band
+//! does not grow; if one fails it starts over with partial pivoting, whose
+//! interchanges widen the upper band to kl + ku.
 
 use super::{BlockBand, FactorError, HALF_BAND, SparseSolver};
 
@@ -23,6 +27,8 @@ pub struct BandedLu {
     /// Band position of each node.
     pos: Vec<usize>,
     scratch: Vec<f64>,
+    /// Upper bandwidth of the factor U: ku, or kl + ku after interchanges.
+    upper: usize,
 }
 
 impl BandedLu {
@@ -65,6 +71,7 @@ impl BandedLu {
             ipiv: vec![0; n],
             pos,
             scratch: vec![0.0; n],
+            upper: kl + ku,
         }
     }
 
@@ -79,11 +86,12 @@ impl BandedLu {
     }
 }
 
-impl SparseSolver for BandedLu {
-    fn factor(&mut self, a: &BlockBand) -> Result<(), FactorError> {
-        let (n, kl, ku) = (self.n, self.kl, self.ku);
-        let kv = kl + ku;
-        let ldab = self.ldab;
+/// A diagonal pivot at least this fraction of its column's largest entry is
+/// kept without a row interchange (threshold pivoting).
+const PIVOT_THRESHOLD: f64 = 0.1;
+
+impl BandedLu {
+    fn fill(&mut self, a: &BlockBand) {
         self.ab.fill(0.0);
         a.for_each(|i, j, b| {
             let (pi, pj) = (2 * self.pos[i], 2 * self.pos[j]);
@@ -94,19 +102,34 @@ impl SparseSolver for BandedLu {
                 }
             }
         });
+    }
+
+    /// Band elimination. Without `pivoting` it keeps every diagonal pivot
+    /// that passes the threshold test, so the upper band does not grow, and
+    /// returns `Ok(false)` at the first one that fails (the caller refills
+    /// and pivots). With `pivoting`, partial pivoting.
+    fn eliminate(&mut self, pivoting: bool) -> Result<bool, FactorError> {
+        let (n, kl, ku) = (self.n, self.kl, self.ku);
+        let kv = kl + ku;
+        let ldab = self.ldab;
         let ab = &mut self.ab;
         let mut ju = 0;
         for j in 0..n {
             let km = kl.min(n - 1 - j);
             let col = kv + j * ldab;
             let mut t = 0;
-            let mut best = ab[col].abs();
+            let mut best = 0.0f64;
             for s in 1..=km {
                 let v = ab[col + s].abs();
                 if v > best {
                     best = v;
                     t = s;
                 }
+            }
+            if ab[col].abs() >= best * if pivoting { 1.0 } else { PIVOT_THRESHOLD } {
+                t = 0;
+            } else if !pivoting {
+                return Ok(false);
             }
             self.ipiv[j] = j + t;
             let piv = ab[col + t];
@@ -133,6 +156,23 @@ impl SparseSolver for BandedLu {
                     }
                 }
             }
+        }
+        self.upper = if pivoting { kv } else { ku };
+        Ok(true)
+    }
+
+    /// Whether the last factorisation needed row interchanges.
+    pub fn pivoted(&self) -> bool {
+        self.upper > self.ku
+    }
+}
+
+impl SparseSolver for BandedLu {
+    fn factor(&mut self, a: &BlockBand) -> Result<(), FactorError> {
+        self.fill(a);
+        if !self.eliminate(false)? {
+            self.fill(a);
+            self.eliminate(true)?;
         }
         Ok(())
     }
@@ -161,7 +201,7 @@ impl SparseSolver for BandedLu {
             let col = kv + j * ldab;
             x[j] /= self.ab[col];
             let xj = x[j];
-            for i in j.saturating_sub(kv)..j {
+            for i in j.saturating_sub(self.upper)..j {
                 x[i] -= self.ab[col + i - j] * xj;
             }
         }
