@@ -58,6 +58,7 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 struct Row {
+    iteration_us: f64,
     step_us: f64,
     iterations: f64,
     factor_solve_us: f64,
@@ -80,6 +81,14 @@ fn measure(nodes: usize, kind: LinearSolverKind, samples: usize) -> Row {
         iterations += report.iterations;
     }
     let allocations = ALLOCATIONS.load(Ordering::Relaxed) - allocs_before;
+    // One Newton iteration on its own: evaluate with Jacobian, assemble,
+    // factor, Woodbury solve, update.
+    let mut its = Vec::with_capacity(samples);
+    for _ in 0..samples {
+        let t = Instant::now();
+        sim.newton_iteration(DT).unwrap();
+        its.push(t.elapsed().as_secs_f64() * 1e6);
+    }
     // Factor + one solve of a Newton matrix of this size alone.
     let mut band = BlockBand::new(nodes, true);
     for i in 0..nodes {
@@ -98,6 +107,7 @@ fn measure(nodes: usize, kind: LinearSolverKind, samples: usize) -> Row {
         fs.push(t.elapsed().as_secs_f64() * 1e6);
     }
     Row {
+        iteration_us: median(&mut its),
         step_us: median(&mut times),
         iterations: iterations as f64 / samples as f64,
         factor_solve_us: median(&mut fs),
@@ -136,22 +146,24 @@ fn main() {
             };
             let r = measure(nodes, kind, samples);
             if kind == LinearSolverKind::Banded {
-                banded.push((nodes, r.step_us));
+                banded.push((nodes, r.step_us, r.iteration_us));
             }
             println!(
                 "| {kind:?} | {nodes} | {:.1} | {:.2} | {:.1} | {:.1} | {:.2} | {:.0} |",
                 r.step_us,
                 r.iterations,
-                r.step_us / r.iterations.max(1.0),
+                r.iteration_us,
                 r.factor_solve_us,
                 r.allocations_per_step,
                 r.bytes_per_node
             );
         }
     }
-    let t = |n: usize| banded.iter().find(|(m, _)| *m == n).map(|(_, t)| *t).unwrap();
+    let t = |n: usize| banded.iter().find(|(m, ..)| *m == n).copied().unwrap();
+    let (big, small) = (t(8192), t(512));
     println!(
-        "\nBanded growth t(8192)/t(512) per step: {:.1} (linear cost: 16)",
-        t(8192) / t(512)
+        "\nBanded growth t(8192)/t(512): per Newton iteration {:.1}, per step {:.1} (linear cost: 16)",
+        big.2 / small.2,
+        big.1 / small.1
     );
 }

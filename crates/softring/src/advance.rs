@@ -244,6 +244,19 @@ impl Simulation {
         &self.workspace
     }
 
+    /// One Newton iteration at the last step's iterate (see
+    /// [`newton_iteration`](crate::step::newton_iteration)), for timing.
+    pub fn newton_iteration(&mut self, dt: f64) -> Result<f64, crate::error::StepError> {
+        crate::step::newton_iteration(
+            &self.rod,
+            &self.state,
+            &mut self.workspace,
+            &self.env,
+            &self.settings,
+            dt,
+        )
+    }
+
     /// The time step controller.
     pub fn controller(&self) -> &TimeStepController {
         &self.controller

@@ -22,6 +22,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+// `!(x > y)` is deliberate throughout: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Node loops walk several per-node arrays in step; an index reads best.
+#![allow(clippy::needless_range_loop)]
+
 pub mod advance;
 pub mod error;
 pub mod linalg;

@@ -220,6 +220,23 @@ pub fn step(
     })
 }
 
+/// One Newton iteration (assemble, factor, solve, update) at the iterate the
+/// workspace holds from the last [`step`] of this rod and state, with that
+/// step's residual as right-hand side. `step` runs the same code; this entry
+/// point exists to time an iteration on its own. Returns the force-scaled
+/// update size.
+pub fn newton_iteration(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    settings: &SolverSettings,
+    dt: f64,
+) -> Result<f64, StepError> {
+    let theta = settings.theta;
+    newton_update(rod, state, ws, env, theta * theta * dt * dt, theta * dt, dt)
+}
+
 /// The residual at the iterate `ws.dv`.
 #[derive(Clone, Copy)]
 struct Residual {

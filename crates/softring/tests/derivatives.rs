@@ -48,13 +48,16 @@ fn rel_err_mat(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     (a - b).amax() / b.amax()
 }
 
+/// A term's gradient (added to the slice) and, if asked, Hessian.
+type Derivatives<'a> = dyn Fn(&[Vec2], &mut [Vec2], Option<&mut MatrixSink>) + 'a;
+
 /// Checks an energy term given as (energy, gradient+Hessian) closures.
 fn check_term(
     name: &str,
     x0: &[Vec2],
     closed: bool,
     energy: &dyn Fn(&[Vec2]) -> f64,
-    deriv: &dyn Fn(&[Vec2], &mut [Vec2], Option<&mut MatrixSink>),
+    deriv: &Derivatives<'_>,
 ) {
     let n = x0.len();
     let grad_of = |x: &[Vec2]| {

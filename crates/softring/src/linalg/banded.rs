@@ -6,13 +6,26 @@
 //! blocks with half-width 4: kl = ku = 9 scalar diagonals (an open rod keeps
 //! its natural order: half-width 2, kl = ku = 5). The factorisation is the
 //! textbook band elimination, O(N·kl·ku) work, no allocation after
-//! construction. It first keeps the diagonal pivots (threshold pivoting:
-//! each must be at least 0.1 of its column's largest entry, which the
-//! diagonally heavy Newton matrix I − W A nearly always passes), so the band
-//! does not grow; if one fails it starts over with partial pivoting, whose
-//! interchanges widen the upper band to kl + ku.
+//! construction. It first keeps the diagonal pivots, so the band does not
+//! grow: the Newton matrix I − W A is M⁻¹(M − A) on free nodes, a row
+//! scaling of a symmetric matrix that is positive definite unless the step
+//! is long and the ring strongly compressed, and elimination without
+//! interchanges is stable for it. If a pivot comes out non-positive or tiny,
+//! it starts over with partial pivoting, whose interchanges widen the upper
+//! band to kl + ku.
 
-use super::{BlockBand, FactorError, HALF_BAND, SparseSolver};
+use super::{BlockBand, FactorError, HALF_BAND, MAX_RANK, SparseSolver};
+
+/// Views a slice of `M·k` values as `k` rows of `M`.
+fn bytemuck_rows<const M: usize>(v: &mut [f64]) -> &mut [[f64; M]] {
+    let (rows, rest) = v.as_chunks_mut::<M>();
+    debug_assert!(rest.is_empty());
+    rows
+}
+
+/// Right-hand sides one fused solve takes: the residual and the low-rank
+/// columns.
+const MAX_RHS: usize = MAX_RANK + 1;
 
 /// A band LU factorisation, sized for one rod.
 #[derive(Debug, Clone)]
@@ -20,14 +33,20 @@ pub struct BandedLu {
     n: usize,
     kl: usize,
     ku: usize,
+    /// Leading dimension of the current layout, `kl + upper + 1`.
     ldab: usize,
-    /// Column-major band storage: entry (r, c) at `ab[kl + ku + r − c + c·ldab]`.
+    /// Column-major band storage: entry (r, c) at `ab[upper + r − c + c·ldab]`.
     ab: Vec<f64>,
     ipiv: Vec<usize>,
     /// Band position of each node.
     pos: Vec<usize>,
     scratch: Vec<f64>,
-    /// Upper bandwidth of the factor U: ku, or kl + ku after interchanges.
+    /// Interleaved right-hand sides of `solve_many_in_place`.
+    multi: Vec<f64>,
+    /// |original diagonal| of the last matrix filled in.
+    diag: Vec<f64>,
+    /// Upper bandwidth of the factor U and of the layout: ku without row
+    /// interchanges (a compact layout), kl + ku with them (room for fill-in).
     upper: usize,
 }
 
@@ -61,7 +80,7 @@ impl BandedLu {
         let n = 2 * nodes;
         let kl = (2 * width + 1).min(n - 1);
         let ku = kl;
-        let ldab = 2 * kl + ku + 1;
+        let ldab = 2 * kl + ku + 1; // the widest layout
         BandedLu {
             n,
             kl,
@@ -71,6 +90,8 @@ impl BandedLu {
             ipiv: vec![0; n],
             pos,
             scratch: vec![0.0; n],
+            diag: vec![0.0; n],
+            multi: vec![0.0; n * MAX_RHS],
             upper: kl + ku,
         }
     }
@@ -82,17 +103,21 @@ impl BandedLu {
 
     #[inline]
     fn idx(&self, r: usize, c: usize) -> usize {
-        self.kl + self.ku + r - c + c * self.ldab
+        self.upper + r - c + c * self.ldab
     }
 }
 
-/// A diagonal pivot at least this fraction of its column's largest entry is
-/// kept without a row interchange (threshold pivoting).
-const PIVOT_THRESHOLD: f64 = 0.1;
+/// Without interchanges, a pivot must stay above this fraction of its
+/// original diagonal entry.
+const PIVOT_FLOOR: f64 = 1e-10;
 
 impl BandedLu {
-    fn fill(&mut self, a: &BlockBand) {
-        self.ab.fill(0.0);
+    /// Copies `a` into the band storage: a compact layout, or with `fill_in`
+    /// one with kl more rows above the band for the fill of row interchanges.
+    fn fill(&mut self, a: &BlockBand, fill_in: bool) {
+        self.upper = if fill_in { self.kl + self.ku } else { self.ku };
+        self.ldab = self.kl + self.upper + 1;
+        self.ab[..self.ldab * self.n].fill(0.0);
         a.for_each(|i, j, b| {
             let (pi, pj) = (2 * self.pos[i], 2 * self.pos[j]);
             for r in 0..2 {
@@ -102,15 +127,19 @@ impl BandedLu {
                 }
             }
         });
+        for (j, d) in self.diag.iter_mut().enumerate() {
+            *d = self.ab[self.upper + j * self.ldab].abs();
+        }
     }
 
-    /// Band elimination. Without `pivoting` it keeps every diagonal pivot
-    /// that passes the threshold test, so the upper band does not grow, and
-    /// returns `Ok(false)` at the first one that fails (the caller refills
-    /// and pivots). With `pivoting`, partial pivoting.
+    /// Band elimination. Without `pivoting` it keeps the diagonal pivots, so
+    /// the upper band does not grow, and returns `Ok(false)` at the first
+    /// pivot that is not positive and above [`PIVOT_FLOOR`] times its original
+    /// diagonal (the caller refills and pivots). With `pivoting`, partial
+    /// pivoting.
     fn eliminate(&mut self, pivoting: bool) -> Result<bool, FactorError> {
         let (n, kl, ku) = (self.n, self.kl, self.ku);
-        let kv = kl + ku;
+        let kv = self.upper;
         let ldab = self.ldab;
         let ab = &mut self.ab;
         let mut ju = 0;
@@ -118,17 +147,16 @@ impl BandedLu {
             let km = kl.min(n - 1 - j);
             let col = kv + j * ldab;
             let mut t = 0;
-            let mut best = 0.0f64;
-            for s in 1..=km {
-                let v = ab[col + s].abs();
-                if v > best {
-                    best = v;
-                    t = s;
+            if pivoting {
+                let mut best = ab[col].abs();
+                for s in 1..=km {
+                    let v = ab[col + s].abs();
+                    if v > best {
+                        best = v;
+                        t = s;
+                    }
                 }
-            }
-            if ab[col].abs() >= best * if pivoting { 1.0 } else { PIVOT_THRESHOLD } {
-                t = 0;
-            } else if !pivoting {
+            } else if !(ab[col] > PIVOT_FLOOR * self.diag[j]) {
                 return Ok(false);
             }
             self.ipiv[j] = j + t;
@@ -147,18 +175,76 @@ impl BandedLu {
             for s in 1..=km {
                 ab[col + s] *= inv;
             }
+            // Columns right of j live past (j + 1)·ldab: split to update them
+            // against the multipliers of column j without index checks.
+            let (left, right) = ab.split_at_mut((j + 1) * ldab);
+            let multipliers = &left[col + 1..=col + km];
             for c in j + 1..=ju {
-                let base = kv + c * ldab - c;
-                let f = ab[base + j];
+                let at = (c - j - 1) * ldab + kv + j - c;
+                let f = right[at];
                 if f != 0.0 {
-                    for s in 1..=km {
-                        ab[base + j + s] -= ab[col + s] * f;
+                    for (t, l) in right[at + 1..=at + km].iter_mut().zip(multipliers) {
+                        *t -= l * f;
                     }
                 }
             }
         }
-        self.upper = if pivoting { kv } else { ku };
         Ok(true)
+    }
+
+    /// Forward and back substitution for `M` right-hand sides at once
+    /// (`b` and `more`, M = 1 + more.len()), interleaved in `multi`.
+    fn solve_fused<const M: usize>(&mut self, b: &mut [f64], more: &mut [Vec<f64>]) {
+        let (n, kl, kv, ldab) = (self.n, self.kl, self.upper, self.ldab);
+        let x: &mut [[f64; M]] = bytemuck_rows(&mut self.multi[..n * M]);
+        for (node, &p) in self.pos.iter().enumerate() {
+            for r in 0..2 {
+                let (row, dof) = (2 * p + r, 2 * node + r);
+                x[row][0] = b[dof];
+                for (c, v) in more.iter().enumerate() {
+                    x[row][1 + c] = v[dof];
+                }
+            }
+        }
+        for j in 0..n {
+            let p = self.ipiv[j];
+            if p != j {
+                x.swap(j, p);
+            }
+            let col = kv + j * ldab;
+            let xj = x[j];
+            for s in 1..=kl.min(n - 1 - j) {
+                let l = self.ab[col + s];
+                let row = &mut x[j + s];
+                for c in 0..M {
+                    row[c] -= l * xj[c];
+                }
+            }
+        }
+        for j in (0..n).rev() {
+            let col = kv + j * ldab;
+            let inv = 1.0 / self.ab[col];
+            for c in 0..M {
+                x[j][c] *= inv;
+            }
+            let xj = x[j];
+            for i in j.saturating_sub(kv)..j {
+                let u = self.ab[col + i - j];
+                let row = &mut x[i];
+                for c in 0..M {
+                    row[c] -= u * xj[c];
+                }
+            }
+        }
+        for (node, &p) in self.pos.iter().enumerate() {
+            for r in 0..2 {
+                let (row, dof) = (2 * p + r, 2 * node + r);
+                b[dof] = x[row][0];
+                for (c, v) in more.iter_mut().enumerate() {
+                    v[dof] = x[row][1 + c];
+                }
+            }
+        }
     }
 
     /// Whether the last factorisation needed row interchanges.
@@ -169,16 +255,16 @@ impl BandedLu {
 
 impl SparseSolver for BandedLu {
     fn factor(&mut self, a: &BlockBand) -> Result<(), FactorError> {
-        self.fill(a);
+        self.fill(a, false);
         if !self.eliminate(false)? {
-            self.fill(a);
+            self.fill(a, true);
             self.eliminate(true)?;
         }
         Ok(())
     }
 
     fn solve_in_place(&mut self, b: &mut [f64]) {
-        let (n, kl, kv, ldab) = (self.n, self.kl, self.kl + self.ku, self.ldab);
+        let (n, kl, kv, ldab) = (self.n, self.kl, self.upper, self.ldab);
         let x = &mut self.scratch;
         for (node, &p) in self.pos.iter().enumerate() {
             x[2 * p] = b[2 * node];
@@ -201,7 +287,7 @@ impl SparseSolver for BandedLu {
             let col = kv + j * ldab;
             x[j] /= self.ab[col];
             let xj = x[j];
-            for i in j.saturating_sub(self.upper)..j {
+            for i in j.saturating_sub(kv)..j {
                 x[i] -= self.ab[col + i - j] * xj;
             }
         }
@@ -211,8 +297,21 @@ impl SparseSolver for BandedLu {
         }
     }
 
+    /// One pass over the factors for all right-hand sides (the Woodbury
+    /// solves): the factors are streamed from memory once, not k + 1 times.
+    fn solve_many_in_place(&mut self, b: &mut [f64], more: &mut [Vec<f64>]) {
+        match more.len() {
+            0 => self.solve_in_place(b),
+            1 => self.solve_fused::<2>(b, more),
+            2 => self.solve_fused::<3>(b, more),
+            3 => self.solve_fused::<4>(b, more),
+            4 => self.solve_fused::<5>(b, more),
+            k => panic!("at most {MAX_RANK} extra right-hand sides, got {k}"),
+        }
+    }
+
     fn heap_bytes(&self) -> usize {
-        (self.ab.capacity() + self.scratch.capacity()) * 8
+        (self.ab.capacity() + self.scratch.capacity() + self.diag.capacity() + self.multi.capacity()) * 8
             + (self.ipiv.capacity() + self.pos.capacity()) * std::mem::size_of::<usize>()
     }
 }

@@ -230,6 +230,14 @@ pub trait SparseSolver {
     fn factor(&mut self, a: &BlockBand) -> Result<(), FactorError>;
     /// Overwrites `b` (node-major, length 2N) with `A⁻¹ b`.
     fn solve_in_place(&mut self, b: &mut [f64]);
+    /// Overwrites `b` and every vector in `more` with A⁻¹ times itself
+    /// (`more` holds at most [`MAX_RANK`] vectors).
+    fn solve_many_in_place(&mut self, b: &mut [f64], more: &mut [Vec<f64>]) {
+        self.solve_in_place(b);
+        for v in more {
+            self.solve_in_place(v);
+        }
+    }
     /// Heap bytes held.
     fn heap_bytes(&self) -> usize;
 }
@@ -281,6 +289,9 @@ impl SparseSolver for AnySolver {
     }
     fn solve_in_place(&mut self, b: &mut [f64]) {
         self.inner().solve_in_place(b)
+    }
+    fn solve_many_in_place(&mut self, b: &mut [f64], more: &mut [Vec<f64>]) {
+        self.inner().solve_many_in_place(b, more)
     }
     fn heap_bytes(&self) -> usize {
         match self {

@@ -30,13 +30,12 @@ impl Woodbury {
         b: &mut [f64],
     ) -> Result<(), FactorError> {
         let k = left.len();
-        solver.solve_in_place(b);
-        if k == 0 {
-            return Ok(());
-        }
         for (z, u) in self.z.iter_mut().zip(left) {
             z.copy_from_slice(u);
-            solver.solve_in_place(z);
+        }
+        solver.solve_many_in_place(b, &mut self.z[..k]);
+        if k == 0 {
+            return Ok(());
         }
         // Capacitance C = I + Uᵀ Z (padded with identity to MAX_RANK).
         let mut cap = SMatrix::<f64, MAX_RANK, MAX_RANK>::identity();
