@@ -246,7 +246,7 @@ impl Simulation {
 
     /// One Newton iteration at the last step's iterate (see
     /// [`newton_iteration`](crate::step::newton_iteration)), for timing.
-    pub fn newton_iteration(&mut self, dt: f64) -> Result<f64, crate::error::StepError> {
+    pub fn newton_iteration(&mut self, dt: f64) -> Result<crate::step::Update, crate::error::StepError> {
         crate::step::newton_iteration(
             &self.rod,
             &self.state,

@@ -147,30 +147,25 @@ pub fn step(
             cold
         }
     };
+    // The tolerance, raised to the rounding floor of the residual where that
+    // is higher: for very fine or stiff rods the forces that one rounding of
+    // the coordinates makes (~EI·ε·|x|/l̄⁴ per node) exceed the tolerance.
+    let mut reachable = tol;
     loop {
         ws.residuals.push(current.max);
-        if current.max <= tol {
+        if current.max <= reachable {
             break;
         }
         if iterations == settings.newton_max_iter {
             return Err(StepError::NotConverged {
                 iterations,
                 residual: current.max,
-                tolerance: tol,
+                tolerance: reachable,
             });
         }
-        let step_size = newton_update(rod, state, ws, env, sx, sv, dt)?;
+        let update = newton_update(rod, state, ws, env, sx, sv, dt)?;
+        reachable = tol.max(update.floor);
         iterations += 1;
-        // Also converged: a Newton update δ under the same force-scaled
-        // tolerance, `max_i m_i |δ_i| / dt ≤ tol`. Rounding floors the
-        // residual of fine or stiff rods above the tolerance (forces of
-        // ~EI·ε/l̄³ per node); the update still measures the distance to the
-        // solution.
-        if step_size <= tol {
-            current = residual(rod, state, ws, env, dt, theta)?;
-            ws.residuals.push(current.max);
-            break;
-        }
         // Backtracking on the mass-weighted residual norm ‖m r‖₂, for which
         // the Newton direction is a descent direction; an iterate whose
         // forces cannot be evaluated (a fold, an inverted area) counts as
@@ -223,8 +218,7 @@ pub fn step(
 /// One Newton iteration (assemble, factor, solve, update) at the iterate the
 /// workspace holds from the last [`step`] of this rod and state, with that
 /// step's residual as right-hand side. `step` runs the same code; this entry
-/// point exists to time an iteration on its own. Returns the force-scaled
-/// update size.
+/// point exists to time an iteration on its own.
 pub fn newton_iteration(
     rod: &Rod,
     state: &RodState,
@@ -232,10 +226,25 @@ pub fn newton_iteration(
     env: &Environment,
     settings: &SolverSettings,
     dt: f64,
-) -> Result<f64, StepError> {
+) -> Result<Update, StepError> {
     let theta = settings.theta;
     newton_update(rod, state, ws, env, theta * theta * dt * dt, theta * dt, dt)
 }
+
+/// What one Newton update did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Update {
+    /// Force-scaled size of the update, `max_i m_i |δ_i| / dt`, N.
+    pub size: f64,
+    /// Estimated rounding floor of the force residual at this iterate,
+    /// `8 ε max_i |A_ii|/(θ²dt²) · max_i |x_θ,i|`, N: the residual cannot be
+    /// resolved below the forces that one rounding of the coordinates makes.
+    pub floor: f64,
+}
+
+/// Rounding of a coordinate perturbs a node's force through its own and
+/// its neighbours' stiffness: this many times the diagonal one covers it.
+const ROUNDING_FLOOR_FACTOR: f64 = 8.0;
 
 /// The residual at the iterate `ws.dv`.
 #[derive(Clone, Copy)]
@@ -249,7 +258,8 @@ struct Residual {
 }
 
 /// Evaluates the forces at the iterate `ws.dv` (into `ws.forces`) and the
-/// negated residual (into `ws.rhs`).
+/// negated residual (into `ws.rhs`); `ws.x_theta` holds x_θ relative to node
+/// 0's start position.
 fn residual(
     rod: &Rod,
     state: &RodState,
@@ -259,9 +269,14 @@ fn residual(
     theta: f64,
 ) -> Result<Residual, StepError> {
     let mass = rod.masses();
+    // Every force is translation invariant, so they are evaluated in
+    // coordinates relative to node 0's start position: positions far from
+    // the world origin then keep their precision (the rounding of x_θ sets
+    // the floor of the residual).
+    let origin = state.positions[0];
     for i in 0..rod.nodes() {
         ws.v_theta[i] = state.velocities[i] + theta * ws.dv[i];
-        ws.x_theta[i] = state.positions[i] + theta * dt * ws.v_theta[i];
+        ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * ws.v_theta[i];
     }
     let pressure = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, None)?;
     let (mut max, mut merit): (f64, f64) = (0.0, 0.0);
@@ -291,8 +306,7 @@ fn swap_iterates(ws: &mut Workspace) {
 /// One Newton update of `ws.dv` (saving the iterate in `dv_base` and the
 /// direction in `delta` for the line search): assembles `J = I − W(sx ∂F/∂x + sv ∂F/∂v)`
 /// at the current iterate, factors its banded part and solves `J δ = rhs`
-/// with the low-rank part by Woodbury. Returns the force-scaled size of the
-/// update, `max_i m_i |δ_i| / dt`.
+/// with the low-rank part by Woodbury.
 fn newton_update(
     rod: &Rod,
     state: &RodState,
@@ -301,7 +315,7 @@ fn newton_update(
     sx: f64,
     sv: f64,
     dt: f64,
-) -> Result<f64, StepError> {
+) -> Result<Update, StepError> {
     let n = rod.nodes();
     let mass = rod.masses();
     evaluate_forces(
@@ -313,16 +327,23 @@ fn newton_update(
         &mut ws.forces,
         Some((&mut ws.band, &mut ws.low_rank, sx, sv)),
     )?;
-    // J = I − W A, row by row (W_i = S_i/m_i).
+    // J = I − W A, row by row (W_i = S_i/m_i); on the way, the largest
+    // diagonal stiffness |A_ii|/(θ²dt²) and coordinate, for the rounding floor.
+    let (mut stiffness, mut extent): (f64, f64) = (0.0, 0.0);
     for i in 0..n {
         let w = ws.filter[i] / mass[i];
+        extent = extent.max(ws.x_theta[i].amax());
         for (s, block) in ws.band.row_mut(i).iter_mut().enumerate() {
+            if s == crate::linalg::HALF_BAND {
+                stiffness = stiffness.max(block.amax() / sx);
+            }
             *block = -(w * *block);
             if s == crate::linalg::HALF_BAND {
                 *block += Mat2::identity();
             }
         }
     }
+    let floor = ROUNDING_FLOOR_FACTOR * f64::EPSILON * stiffness * extent;
     let rank = ws.low_rank.len();
     for k in 0..rank {
         let (c, u) = ws.low_rank.term(k);
@@ -355,5 +376,5 @@ fn newton_update(
         ws.dv[i] += d;
         largest = largest.max(mass[i] * d.norm() / dt);
     }
-    Ok(largest)
+    Ok(Update { size: largest, floor })
 }

@@ -84,3 +84,29 @@ fn free_flight_ideal_gas_ring_averages_at_most_four_iterations() {
         assert!(mean <= 4.0, "θ = {theta}: {mean} Newton iterations per step");
     }
 }
+
+#[test]
+fn fine_rings_far_from_the_origin_converge_at_the_rounding_floor() {
+    // N = 4096 (edges of 0.23 mm): the residual floor that rounding sets is
+    // above the default tolerance; the solve must see that and stop, and
+    // must not care where in the world the ring is.
+    for center in [Vec2::new(0.0, 1.0), Vec2::new(1.0e3, -2.0e3)] {
+        let rod = Rod::circle(center, 0.15, 4096, Material::SEED)
+            .unwrap()
+            .with_pressure(Pressure::IdealGas(10.0))
+            .unwrap()
+            .with_damping(Damping::CenterOfMass(2.0))
+            .unwrap();
+        let state = RodState::at_rest(&rod)
+            .with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0)
+            .unwrap();
+        let mut sim = Simulation::new(rod, state, Environment::default(), SolverSettings::default()).unwrap();
+        let stats = sim.advance(0.05).unwrap();
+        assert_eq!(stats.rejected, 0, "centre {center:?}");
+        assert!(
+            stats.mean_iterations() <= 2.0,
+            "centre {center:?}: {} iterations per step",
+            stats.mean_iterations()
+        );
+    }
+}
