@@ -155,8 +155,9 @@ pub enum StepError {
         /// The step requested.
         dt: f64,
     },
-    /// The state or workspace does not belong to this rod.
-    #[error("state has {got} nodes, the rod has {expected}")]
+    /// A per-node array of the state, or the workspace, does not match the
+    /// rod's node count (or the workspace was built for another solver).
+    #[error("state or workspace sized for {got} nodes, the rod has {expected}")]
     SizeMismatch {
         /// Nodes in the state.
         got: usize,

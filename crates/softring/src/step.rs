@@ -99,9 +99,20 @@ pub fn step(
     dt: f64,
 ) -> Result<StepReport, StepError> {
     let n = rod.nodes();
-    if state.nodes() != n || !ws.fits(rod, settings.linear_solver) {
+    let lengths = [
+        state.positions.len(),
+        state.velocities.len(),
+        state.constraints.len(),
+        state.external_forces.len(),
+        state.accelerations.len(),
+        state.reactions.len(),
+    ];
+    if let Some(&got) = lengths.iter().find(|&&len| len != n) {
+        return Err(StepError::SizeMismatch { got, expected: n });
+    }
+    if !ws.fits(rod, settings.linear_solver) {
         return Err(StepError::SizeMismatch {
-            got: state.nodes(),
+            got: ws.nodes(),
             expected: n,
         });
     }

@@ -58,6 +58,11 @@ impl Workspace {
         }
     }
 
+    /// Number of nodes this workspace is sized for.
+    pub fn nodes(&self) -> usize {
+        self.dv.len()
+    }
+
     /// Whether this workspace fits `rod` and solver `kind`.
     pub fn fits(&self, rod: &Rod, kind: LinearSolverKind) -> bool {
         self.dv.len() == rod.nodes() && self.band.is_closed() == rod.is_closed() && self.solver.kind() == kind
