@@ -10,27 +10,10 @@
 
 use softring::linalg::{AnySolver, BlockBand, LinearSolverKind, SparseSolver};
 use softring::{Damping, Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Vec2};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "../tests/support/counting_alloc.rs"]
+mod counting_alloc;
 
 const SIZES: [usize; 5] = [32, 128, 512, 2048, 8192];
 const DT: f64 = 2e-3;
@@ -73,14 +56,14 @@ fn measure(nodes: usize, kind: LinearSolverKind, samples: usize) -> Row {
     }
     let mut times = Vec::with_capacity(samples);
     let mut iterations = 0;
-    let allocs_before = ALLOCATIONS.load(Ordering::Relaxed);
+    let allocs_before = counting_alloc::allocations();
     for _ in 0..samples {
         let t = Instant::now();
         let report = sim.step(DT).unwrap();
         times.push(t.elapsed().as_secs_f64() * 1e6);
         iterations += report.iterations;
     }
-    let allocations = ALLOCATIONS.load(Ordering::Relaxed) - allocs_before;
+    let allocations = counting_alloc::allocations() - allocs_before;
     // One Newton iteration on its own: evaluate with Jacobian, assemble,
     // factor, Woodbury solve, update.
     let mut its = Vec::with_capacity(samples);

@@ -3,38 +3,20 @@
 //! clamped nodes, on both the closed and the open path, through `advance`.
 
 use softring::{Damping, Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Vec2};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
 
 fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = counting_alloc::allocations();
     f();
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    counting_alloc::allocations() - before
 }
 
 #[test]
 fn steady_steps_allocate_nothing() {
+    // The counter itself works: one Vec, one allocation.
+    assert_eq!(allocations_during(|| drop(std::hint::black_box(Vec::<u8>::with_capacity(16)))), 1);
     let cases = [
         (Pressure::IdealGas(10.0), Damping::CenterOfMass(2.0)),
         (Pressure::IdealGas(10.0), Damping::Deformation(2.0)),
