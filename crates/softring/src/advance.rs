@@ -1,7 +1,7 @@
 //! Adaptive time stepping (DESIGN §5) and [`Simulation`], which bundles one
 //! rod with its state, workspace, settings and controller.
 
-use crate::error::{AdvanceError, BuildError};
+use crate::error::{AdvanceError, BuildError, StepError};
 use crate::math::Vec2;
 use crate::rod::Rod;
 use crate::settings::{Environment, SolverSettings};
@@ -25,10 +25,16 @@ impl TimeStepController {
         TimeStepController { dt: settings.dt_max }
     }
 
-    /// After a failed step of size `dt` (a Newton failure or a non-finite
-    /// value): halve, not below `dt_min`.
-    pub fn reject(&mut self, dt: f64, settings: &SolverSettings) {
-        self.dt = (0.5 * dt).max(settings.dt_min);
+    /// After a failed step of size `dt`: for a contact impulse over the
+    /// limit, `dt ← (0.3ρ + 0.45) dt` with ρ = limit/impulse (DESIGN §5);
+    /// for anything else (a Newton failure, an unsettled active set), half;
+    /// never below `dt_min`.
+    pub fn reject(&mut self, dt: f64, error: &StepError, settings: &SolverSettings) {
+        let factor = match *error {
+            StepError::ImpulseTooLarge { impulse, limit } => 0.3 * (limit / impulse) + 0.45,
+            _ => 0.5,
+        };
+        self.dt = (factor * dt).max(settings.dt_min);
     }
 
     /// After an accepted step of full size: grow by
@@ -57,6 +63,10 @@ pub struct AdvanceStats {
     pub dt_smallest: f64,
     /// Largest accepted dt, s.
     pub dt_largest: f64,
+    /// Largest contact impulse of an accepted step, N·s.
+    pub max_impulse: f64,
+    /// Active-set rounds over all accepted steps.
+    pub rounds: usize,
 }
 
 impl AdvanceStats {
@@ -79,11 +89,24 @@ impl AdvanceStats {
         self.newton_iterations += other.newton_iterations;
         self.dt_smallest = self.dt_smallest.min(other.dt_smallest);
         self.dt_largest = self.dt_largest.max(other.dt_largest);
+        self.max_impulse = self.max_impulse.max(other.max_impulse);
+        self.rounds += other.rounds;
+    }
+
+    /// Counts one accepted step.
+    pub fn record(&mut self, report: &StepReport) {
+        self.accepted += 1;
+        self.newton_iterations += report.iterations;
+        self.rounds += report.rounds;
+        self.dt_smallest = self.dt_smallest.min(report.dt);
+        self.dt_largest = self.dt_largest.max(report.dt);
+        self.max_impulse = self.max_impulse.max(report.max_contact_impulse);
     }
 }
 
 /// Advances `state` by exactly `duration` seconds with adaptive substeps:
-/// a failed step is retried with half the dt; a step failing at `dt_min`
+/// a failed step is retried with a smaller dt (see
+/// [`TimeStepController::reject`]); a step failing at `dt_min`
 /// stops the advance with an error, the state at its last accepted step.
 /// The last substep is clipped to land on `duration`; the controller's dt
 /// carries over to the next call.
@@ -105,28 +128,22 @@ pub fn advance(
         let dt = if clipped { remaining } else { controller.dt };
         match step(rod, state, ws, env, settings, dt) {
             Ok(report) => {
-                stats.accepted += 1;
-                stats.newton_iterations += report.iterations;
-                stats.dt_smallest = stats.dt_smallest.min(dt);
-                stats.dt_largest = stats.dt_largest.max(dt);
+                stats.record(&report);
                 if clipped {
                     elapsed = duration;
                     state.time = start + duration;
                 } else {
                     elapsed += dt;
-                    controller.accept(None, settings);
+                    let margin = settings.impulse_limit.map(|limit| limit / report.max_contact_impulse);
+                    controller.accept(margin, settings);
                 }
             }
             Err(source) => {
                 stats.rejected += 1;
                 if dt <= settings.dt_min {
-                    return Err(AdvanceError {
-                        time: state.time,
-                        dt,
-                        source,
-                    });
+                    return Err(AdvanceError { time: state.time, dt, source });
                 }
-                controller.reject(dt, settings);
+                controller.reject(dt, &source, settings);
             }
         }
     }

@@ -146,6 +146,21 @@ pub enum StepError {
     /// A force, a Jacobian entry or the update became NaN or infinite.
     #[error("a non-finite value appeared in the solve")]
     NonFinite,
+    /// The contact active set kept changing for the allowed rounds.
+    #[error("the contact active set did not settle in {rounds} rounds")]
+    ContactsUnsettled {
+        /// Rounds taken.
+        rounds: usize,
+    },
+    /// The largest contact impulse exceeded the limit (DESIGN §5): retry
+    /// with a smaller step.
+    #[error("contact impulse {impulse:e} N·s exceeds the limit {limit:e} N·s")]
+    ImpulseTooLarge {
+        /// The largest impulse `max_i |R_i| dt`.
+        impulse: f64,
+        /// The limit.
+        limit: f64,
+    },
     /// The Newton matrix was singular.
     #[error("the Newton matrix is singular")]
     Singular,

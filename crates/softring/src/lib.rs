@@ -29,9 +29,11 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod advance;
+pub mod contact;
 pub mod error;
 pub mod linalg;
 pub mod math;
+pub mod newton;
 pub mod rod;
 pub mod settings;
 pub mod state;
@@ -40,6 +42,7 @@ pub mod terms;
 pub mod workspace;
 
 pub use advance::{AdvanceStats, Simulation, TimeStepController, advance};
+pub use contact::{Contact, Surface};
 pub use error::{AdvanceError, BuildError, StepError};
 pub use linalg::LinearSolverKind;
 pub use math::{Mat2, Vec2};

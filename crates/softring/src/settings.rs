@@ -1,5 +1,6 @@
 //! Solver settings and the environment a rod moves in.
 
+use crate::contact::Surface;
 use crate::error::BuildError;
 use crate::linalg::LinearSolverKind;
 use crate::math::Vec2;
@@ -26,6 +27,11 @@ pub struct SolverSettings {
     pub theta: f64,
     /// Solver of the sparse part of the Newton matrix.
     pub linear_solver: LinearSolverKind,
+    /// Largest contact impulse `max_i |R_i| dt` a step may take, N·s
+    /// (DESIGN §5; the seed used 1–5 mN·s); `None` turns the criterion off.
+    pub impulse_limit: Option<f64>,
+    /// Active-set rounds per step before it is rejected (DESIGN §3: ~8).
+    pub max_contact_rounds: usize,
 }
 
 impl Default for SolverSettings {
@@ -37,6 +43,8 @@ impl Default for SolverSettings {
             newton_max_iter: 25,
             theta: 1.0,
             linear_solver: LinearSolverKind::Banded,
+            impulse_limit: Some(1e-3),
+            max_contact_rounds: 8,
         }
     }
 }
@@ -59,6 +67,12 @@ impl SolverSettings {
                 value: 0.0,
             });
         }
+        if let Some(limit) = self.impulse_limit {
+            positive("impulse_limit", limit)?;
+        }
+        if self.max_contact_rounds == 0 {
+            return Err(BuildError::NotPositive { field: "max_contact_rounds", value: 0.0 });
+        }
         if !(0.5..=1.0).contains(&self.theta) {
             return Err(BuildError::OutOfRange {
                 field: "theta",
@@ -71,25 +85,28 @@ impl SolverSettings {
 }
 
 /// The world a rod moves in.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Environment {
     /// Gravitational acceleration, m/s².
     pub gravity: Vec2,
+    /// The surfaces the rod can touch (contact states name them by index).
+    pub surfaces: Vec<Surface>,
 }
 
 impl Default for Environment {
     fn default() -> Self {
-        Environment {
-            gravity: Vec2::new(0.0, -9.81),
-        }
+        Environment { gravity: Vec2::new(0.0, -9.81), surfaces: Vec::new() }
     }
 }
 
 impl Environment {
+    /// Standard gravity (−9.81 ŷ) over the given surfaces.
+    pub fn with_surfaces(surfaces: Vec<Surface>) -> Environment {
+        Environment { surfaces, ..Environment::default() }
+    }
+
     /// No gravity.
     pub fn zero_gravity() -> Environment {
-        Environment {
-            gravity: Vec2::zeros(),
-        }
+        Environment { gravity: Vec2::zeros(), surfaces: Vec::new() }
     }
 }

@@ -1,6 +1,7 @@
 //! The dynamic state of one rod: positions, velocities, node constraints,
 //! external loads and the gas.
 
+use crate::contact::Contact;
 use crate::error::BuildError;
 use crate::math::{Vec2, perp, polygon_area, weighted_mean};
 use crate::rod::{Pressure, Rod, finite};
@@ -66,6 +67,11 @@ pub struct RodState {
     /// Reaction force per node of the last accepted step,
     /// `R_i = m_i Δv_i/dt − F_i` (DESIGN §3), N: non-zero at constrained nodes.
     pub reactions: Vec<Vec2>,
+    /// Contact state per node, carried into the next step (which refines it).
+    pub contacts: Vec<Contact>,
+    /// Normal contact force per node of the last accepted step, N (the
+    /// lagged λ of kinetic friction).
+    pub normal_forces: Vec<f64>,
 }
 
 impl RodState {
@@ -89,6 +95,8 @@ impl RodState {
             gas,
             accelerations: vec![Vec2::zeros(); n],
             reactions: vec![Vec2::zeros(); n],
+            contacts: vec![Contact::Free; n],
+            normal_forces: vec![0.0; n],
         }
     }
 
@@ -185,5 +193,7 @@ impl RodState {
             + self.reactions.capacity())
             * v
             + self.constraints.capacity() * std::mem::size_of::<NodeConstraint>()
+            + self.contacts.capacity() * std::mem::size_of::<Contact>()
+            + self.normal_forces.capacity() * 8
     }
 }

@@ -1,91 +1,37 @@
-//! One implicit step: the θ-scheme in Δv with the Baraff–Witkin filter,
-//! solved by Newton's method (DESIGN §3).
-//!
-//! Unknown Δv; `v⁺ = v + Δv`, `v_θ = v + θΔv`, `x⁺ = x + dt v_θ`, forces at
-//! `x_θ = x + θ dt v_θ`, `v_θ`. Residual `r = Δv − dt W F(x_θ, v_θ) − z` with
-//! `W_i = S_i/m_i`; Newton matrix `I − W (θ²dt² ∂F/∂x + θ dt ∂F/∂v)`.
+//! One implicit step (DESIGN §3): the contact active set, re-solved from
+//! the same start state until no node changes, around the Newton solve of
+//! [`crate::newton`]; then the impulse check and the commit.
 
+use crate::contact::{self, Contact};
 use crate::error::StepError;
-use crate::linalg::{LowRank, MatrixSink, SparseSolver};
-use crate::math::{Mat2, Vec2};
+use crate::math::Vec2;
+use crate::newton::solve;
 use crate::rod::Rod;
-use crate::settings::{Environment, STANDARD_GRAVITY, SolverSettings};
+use crate::settings::{Environment, SolverSettings};
 use crate::state::{NodeConstraint, RodState};
-use crate::terms::{bend, damping, gravity, pressure, stretch};
 use crate::workspace::Workspace;
 
-/// Shortest step length of the backtracking line search.
-const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
+pub use crate::newton::{Update, evaluate_forces, newton_iteration};
 
 /// What one accepted step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepReport {
     /// The step size, s.
     pub dt: f64,
-    /// Newton iterations (linear solves).
+    /// Newton iterations (linear solves) over all active-set rounds.
     pub iterations: usize,
+    /// Active-set rounds (Newton solves from the start state).
+    pub rounds: usize,
     /// Final force-scaled residual, N.
     pub residual: f64,
     /// Gas pressure at the end of the step, N/m.
     pub pressure: f64,
-    /// Largest reaction impulse `|R_i| dt` at a constrained node, N·s.
+    /// Largest reaction impulse `|R_i| dt` at a node in contact, N·s.
+    pub max_contact_impulse: f64,
+    /// Largest reaction impulse at a clamped (fixed) node, N·s.
     pub max_constraint_impulse: f64,
-}
-
-/// The total force `F(x, v)` on every node, into `forces`; with `jacobian`,
-/// also `scale_x ∂F/∂x + scale_v ∂F/∂v` into its band and low-rank parts
-/// (cleared first). Returns the gas pressure at `x`.
-#[allow(clippy::too_many_arguments)]
-pub fn evaluate_forces(
-    rod: &Rod,
-    state: &RodState,
-    env: &Environment,
-    x: &[Vec2],
-    v: &[Vec2],
-    forces: &mut [Vec2],
-    jacobian: Option<(&mut crate::linalg::BlockBand, &mut LowRank, f64, f64)>,
-) -> Result<f64, StepError> {
-    forces.fill(Vec2::zeros());
-    // Energy terms add their gradients (−F) and `−scale_x ×` their Hessians.
-    let (mut sink_x, jac_v) = match jacobian {
-        Some((band, low_rank, sx, sv)) => {
-            band.clear();
-            low_rank.clear();
-            (
-                Some(MatrixSink {
-                    band,
-                    low_rank,
-                    scale: -sx,
-                }),
-                Some(sv),
-            )
-        }
-        None => (None, None),
-    };
-    stretch::accumulate(rod, x, forces, sink_x.as_mut())?;
-    bend::accumulate(rod, x, forces, sink_x.as_mut())?;
-    let p = if rod.is_closed() {
-        pressure::accumulate(&state.gas, x, forces, sink_x.as_mut())?
-    } else {
-        0.0
-    };
-    gravity::accumulate(rod.masses(), env.gravity, &state.external_forces, forces);
-    for f in forces.iter_mut() {
-        *f = -*f;
-    }
-    let mut sink_v = match (sink_x, jac_v) {
-        (Some(s), Some(sv)) => Some(MatrixSink {
-            band: s.band,
-            low_rank: s.low_rank,
-            scale: sv,
-        }),
-        _ => None,
-    };
-    damping::accumulate(rod, x, v, forces, sink_v.as_mut());
-    if forces.iter().any(|f| !(f.x.is_finite() && f.y.is_finite())) {
-        return Err(StepError::NonFinite);
-    }
-    Ok(p)
+    /// Nodes in contact at the end of the step.
+    pub contact_nodes: usize,
 }
 
 /// Advances `state` by one step of size `dt`. On error the state is
@@ -98,6 +44,93 @@ pub fn step(
     settings: &SolverSettings,
     dt: f64,
 ) -> Result<StepReport, StepError> {
+    check_inputs(rod, state, ws, settings, dt)?;
+    let n = rod.nodes();
+    let surfaces = env.surfaces.as_slice();
+    // The contacts carried over from the last step start the active set
+    // (contacts on a surface that no longer exists are dropped).
+    for i in 0..n {
+        let carried = state.contacts[i];
+        let valid = carried.surface().is_none_or(|k| k < surfaces.len());
+        ws.trial[i] = if valid { carried } else { Contact::Free };
+        ws.lambda[i] = if valid { state.normal_forces[i] } else { 0.0 };
+        ws.released[i] = false;
+    }
+    let mut iterations = 0;
+    let mut rounds = 0;
+    let solved = loop {
+        for i in 0..n {
+            let (s, z) = contact::filter(
+                state.constraints[i],
+                ws.trial[i],
+                surfaces,
+                state.positions[i],
+                state.velocities[i],
+                dt,
+            );
+            ws.filter[i] = s;
+            ws.z[i] = z;
+        }
+        let solved = solve(rod, state, ws, env, settings, dt)?;
+        iterations += solved.iterations;
+        rounds += 1;
+        let change = contact::refine(rod, state, ws, surfaces, dt);
+        if change == contact::Change::None || (change == contact::Change::Lag && rounds > settings.max_contact_rounds)
+        {
+            break solved;
+        }
+        if rounds > settings.max_contact_rounds {
+            return Err(StepError::ContactsUnsettled { rounds });
+        }
+    };
+    let mass = rod.masses();
+    let (mut contact_impulse, mut clamp_impulse, mut contact_nodes): (f64, f64, usize) = (0.0, 0.0, 0);
+    for i in 0..n {
+        let impulse = (mass[i] * ws.dv[i] - dt * ws.forces[i]).norm();
+        if state.constraints[i] != NodeConstraint::Free {
+            clamp_impulse = clamp_impulse.max(impulse);
+        } else if ws.trial[i] != Contact::Free {
+            contact_impulse = contact_impulse.max(impulse);
+            contact_nodes += 1;
+        }
+    }
+    if let Some(limit) = settings.impulse_limit
+        && contact_impulse > limit
+        && dt > settings.dt_min
+    {
+        return Err(StepError::ImpulseTooLarge { impulse: contact_impulse, limit });
+    }
+    for i in 0..n {
+        let dv = ws.dv[i];
+        state.positions[i] += dt * ws.v_theta[i];
+        state.velocities[i] += dv;
+        state.accelerations[i] = dv / dt;
+        state.reactions[i] = mass[i] * dv / dt - ws.forces[i];
+        state.contacts[i] = ws.trial[i];
+        state.normal_forces[i] = ws.lambda[i];
+    }
+    state.time += dt;
+    let pressure = if rod.is_closed() { state.gas.pressure_at(state.area()) } else { solved.pressure };
+    Ok(StepReport {
+        dt,
+        iterations,
+        rounds,
+        residual: solved.residual,
+        pressure,
+        max_contact_impulse: contact_impulse,
+        max_constraint_impulse: clamp_impulse,
+        contact_nodes,
+    })
+}
+
+/// Sizes, the step and the state must be sane before anything is touched.
+fn check_inputs(
+    rod: &Rod,
+    state: &RodState,
+    ws: &Workspace,
+    settings: &SolverSettings,
+    dt: f64,
+) -> Result<(), StepError> {
     let n = rod.nodes();
     let lengths = [
         state.positions.len(),
@@ -106,15 +139,14 @@ pub fn step(
         state.external_forces.len(),
         state.accelerations.len(),
         state.reactions.len(),
+        state.contacts.len(),
+        state.normal_forces.len(),
     ];
     if let Some(&got) = lengths.iter().find(|&&len| len != n) {
         return Err(StepError::SizeMismatch { got, expected: n });
     }
     if !ws.fits(rod, settings.linear_solver) {
-        return Err(StepError::SizeMismatch {
-            got: ws.nodes(),
-            expected: n,
-        });
+        return Err(StepError::SizeMismatch { got: ws.nodes(), expected: n });
     }
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(StepError::InvalidTimeStep { dt });
@@ -123,269 +155,10 @@ pub fn step(
     if !(state.positions.iter().all(finite)
         && state.velocities.iter().all(finite)
         && state.accelerations.iter().all(finite)
-        && state.external_forces.iter().all(finite))
+        && state.external_forces.iter().all(finite)
+        && state.normal_forces.iter().all(|f| f.is_finite()))
     {
         return Err(StepError::NonFinite);
     }
-    let theta = settings.theta;
-    let mass = rod.masses();
-    for i in 0..n {
-        let (s, z) = match state.constraints[i] {
-            NodeConstraint::Free => (Mat2::identity(), Vec2::zeros()),
-            NodeConstraint::Fixed(target) => (Mat2::zeros(), target - state.velocities[i]),
-        };
-        ws.filter[i] = s;
-        ws.z[i] = z;
-        ws.dv[i] = z;
-        ws.dv_base[i] = s * (state.accelerations[i] * dt) + z;
-    }
-    let force_scale = rod.total_mass() * env.gravity.norm().max(STANDARD_GRAVITY);
-    let tol = settings.newton_tol * force_scale;
-    let (sx, sv) = (theta * theta * dt * dt, theta * dt);
-    ws.residuals.clear();
-    if ws.residuals.capacity() < settings.newton_max_iter + 1 {
-        ws.residuals.reserve(settings.newton_max_iter + 1);
-    }
-    let mut iterations = 0;
-    // Two starts: Δv = z (the free parts zero) and the last step's
-    // acceleration continued (in `dv_base`); the smaller residual wins.
-    let cold = residual(rod, state, ws, env, dt, theta)?;
-    swap_iterates(ws);
-    let mut current = match residual(rod, state, ws, env, dt, theta) {
-        Ok(warm) if warm.merit <= cold.merit => warm,
-        _ => {
-            swap_iterates(ws);
-            cold
-        }
-    };
-    // The tolerance, raised to the rounding floor of the residual where that
-    // is higher: for very fine or stiff rods the forces that one rounding of
-    // the coordinates makes (~EI·ε·|x|/l̄⁴ per node) exceed the tolerance.
-    let mut reachable = tol;
-    loop {
-        ws.residuals.push(current.max);
-        if current.max <= reachable {
-            break;
-        }
-        if iterations == settings.newton_max_iter {
-            return Err(StepError::NotConverged {
-                iterations,
-                residual: current.max,
-                tolerance: reachable,
-            });
-        }
-        let update = newton_update(rod, state, ws, env, sx, sv, dt)?;
-        reachable = tol.max(update.floor);
-        iterations += 1;
-        // Backtracking on the mass-weighted residual norm ‖m r‖₂, for which
-        // the Newton direction is a descent direction; an iterate whose
-        // forces cannot be evaluated (a fold, an inverted area) counts as
-        // worse.
-        let mut alpha = 1.0;
-        current = loop {
-            match residual(rod, state, ws, env, dt, theta) {
-                Ok(next)
-                    if next.merit <= (1.0 - 1e-4 * alpha) * current.merit || alpha <= MIN_STEP_LENGTH =>
-                {
-                    break next;
-                }
-                Err(e) if alpha <= MIN_STEP_LENGTH => return Err(e),
-                _ => {
-                    alpha *= 0.5;
-                    for i in 0..n {
-                        ws.dv[i] = ws.dv_base[i] + alpha * ws.delta[i];
-                    }
-                }
-            }
-        };
-    }
-    let (pressure, residual) = (current.pressure, current.max);
-    let mut max_impulse: f64 = 0.0;
-    for i in 0..n {
-        let dv = ws.dv[i];
-        state.positions[i] += dt * ws.v_theta[i];
-        state.velocities[i] += dv;
-        state.accelerations[i] = dv / dt;
-        state.reactions[i] = mass[i] * dv / dt - ws.forces[i];
-        if state.constraints[i] != NodeConstraint::Free {
-            max_impulse = max_impulse.max(state.reactions[i].norm() * dt);
-        }
-    }
-    state.time += dt;
-    let pressure = if rod.is_closed() {
-        state.gas.pressure_at(state.area())
-    } else {
-        pressure
-    };
-    Ok(StepReport {
-        dt,
-        iterations,
-        residual,
-        pressure,
-        max_constraint_impulse: max_impulse,
-    })
-}
-
-/// One Newton iteration (assemble, factor, solve, update) at the iterate the
-/// workspace holds from the last [`step`] of this rod and state, with that
-/// step's residual as right-hand side. `step` runs the same code; this entry
-/// point exists to time an iteration on its own.
-pub fn newton_iteration(
-    rod: &Rod,
-    state: &RodState,
-    ws: &mut Workspace,
-    env: &Environment,
-    settings: &SolverSettings,
-    dt: f64,
-) -> Result<Update, StepError> {
-    let theta = settings.theta;
-    newton_update(rod, state, ws, env, theta * theta * dt * dt, theta * dt, dt)
-}
-
-/// What one Newton update did.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Update {
-    /// Force-scaled size of the update, `max_i m_i |δ_i| / dt`, N.
-    pub size: f64,
-    /// Estimated rounding floor of the force residual at this iterate,
-    /// `8 ε max_i |A_ii|/(θ²dt²) · max_i |x_θ,i|`, N: the residual cannot be
-    /// resolved below the forces that one rounding of the coordinates makes.
-    pub floor: f64,
-}
-
-/// Rounding of a coordinate perturbs a node's force through its own and
-/// its neighbours' stiffness: this many times the diagonal one covers it.
-const ROUNDING_FLOOR_FACTOR: f64 = 8.0;
-
-/// The residual at the iterate `ws.dv`.
-#[derive(Clone, Copy)]
-struct Residual {
-    /// Force-scaled max norm `max_i m_i |r_i| / dt`, N.
-    max: f64,
-    /// Squared mass-weighted norm `Σ (m_i |r_i| / dt)²`: the line search merit.
-    merit: f64,
-    /// Gas pressure at x_θ.
-    pressure: f64,
-}
-
-/// Evaluates the forces at the iterate `ws.dv` (into `ws.forces`) and the
-/// negated residual (into `ws.rhs`); `ws.x_theta` holds x_θ relative to node
-/// 0's start position.
-fn residual(
-    rod: &Rod,
-    state: &RodState,
-    ws: &mut Workspace,
-    env: &Environment,
-    dt: f64,
-    theta: f64,
-) -> Result<Residual, StepError> {
-    let mass = rod.masses();
-    // Every force is translation invariant, so they are evaluated in
-    // coordinates relative to node 0's start position: positions far from
-    // the world origin then keep their precision (the rounding of x_θ sets
-    // the floor of the residual).
-    let origin = state.positions[0];
-    for i in 0..rod.nodes() {
-        ws.v_theta[i] = state.velocities[i] + theta * ws.dv[i];
-        ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * ws.v_theta[i];
-    }
-    let pressure = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, None)?;
-    let (mut max, mut merit): (f64, f64) = (0.0, 0.0);
-    for i in 0..rod.nodes() {
-        let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
-        ws.rhs[2 * i] = -r.x;
-        ws.rhs[2 * i + 1] = -r.y;
-        let f = mass[i] * r.norm() / dt;
-        max = max.max(f);
-        merit += f * f;
-    }
-    if !max.is_finite() {
-        return Err(StepError::NonFinite);
-    }
-    Ok(Residual { max, merit, pressure })
-}
-
-/// Swaps the current iterate (Δv, x_θ, v_θ, forces, residual) with the spare.
-fn swap_iterates(ws: &mut Workspace) {
-    std::mem::swap(&mut ws.dv, &mut ws.dv_base);
-    std::mem::swap(&mut ws.forces, &mut ws.forces_spare);
-    std::mem::swap(&mut ws.rhs, &mut ws.rhs_spare);
-    std::mem::swap(&mut ws.x_theta, &mut ws.x_theta_spare);
-    std::mem::swap(&mut ws.v_theta, &mut ws.v_theta_spare);
-}
-
-/// One Newton update of `ws.dv` (saving the iterate in `dv_base` and the
-/// direction in `delta` for the line search): assembles `J = I − W(sx ∂F/∂x + sv ∂F/∂v)`
-/// at the current iterate, factors its banded part and solves `J δ = rhs`
-/// with the low-rank part by Woodbury.
-fn newton_update(
-    rod: &Rod,
-    state: &RodState,
-    ws: &mut Workspace,
-    env: &Environment,
-    sx: f64,
-    sv: f64,
-    dt: f64,
-) -> Result<Update, StepError> {
-    let n = rod.nodes();
-    let mass = rod.masses();
-    evaluate_forces(
-        rod,
-        state,
-        env,
-        &ws.x_theta,
-        &ws.v_theta,
-        &mut ws.forces,
-        Some((&mut ws.band, &mut ws.low_rank, sx, sv)),
-    )?;
-    // J = I − W A, row by row (W_i = S_i/m_i); on the way, the largest
-    // diagonal stiffness |A_ii|/(θ²dt²) and coordinate, for the rounding floor.
-    let (mut stiffness, mut extent): (f64, f64) = (0.0, 0.0);
-    for i in 0..n {
-        let w = ws.filter[i] / mass[i];
-        extent = extent.max(ws.x_theta[i].amax());
-        for (s, block) in ws.band.row_mut(i).iter_mut().enumerate() {
-            if s == crate::linalg::HALF_BAND {
-                stiffness = stiffness.max(block.amax() / sx);
-            }
-            *block = -(w * *block);
-            if s == crate::linalg::HALF_BAND {
-                *block += Mat2::identity();
-            }
-        }
-    }
-    let floor = ROUNDING_FLOOR_FACTOR * f64::EPSILON * stiffness * extent;
-    let rank = ws.low_rank.len();
-    for k in 0..rank {
-        let (c, u) = ws.low_rank.term(k);
-        let left = &mut ws.left[k];
-        for i in 0..n {
-            let wu = ws.filter[i] * Vec2::new(u[2 * i], u[2 * i + 1]) * (-c / mass[i]);
-            left[2 * i] = wu.x;
-            left[2 * i + 1] = wu.y;
-        }
-    }
-    ws.solver.factor(&ws.band).map_err(|_| StepError::Singular)?;
-    let left: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.left[k].as_slice());
-    let right: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.low_rank.term(k).1);
-    ws.woodbury
-        .solve(
-            &mut ws.solver as &mut dyn SparseSolver,
-            &left[..rank],
-            &right[..rank],
-            &mut ws.rhs,
-        )
-        .map_err(|_| StepError::Singular)?;
-    let mut largest: f64 = 0.0;
-    for i in 0..n {
-        let d = Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]);
-        if !(d.x.is_finite() && d.y.is_finite()) {
-            return Err(StepError::NonFinite);
-        }
-        ws.dv_base[i] = ws.dv[i];
-        ws.delta[i] = d;
-        ws.dv[i] += d;
-        largest = largest.max(mass[i] * d.norm() / dt);
-    }
-    Ok(Update { size: largest, floor })
+    Ok(())
 }

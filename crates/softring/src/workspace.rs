@@ -1,6 +1,7 @@
 //! Per-rod buffers of the step: everything a Newton solve touches lives
 //! here, so a steady-state step allocates nothing.
 
+use crate::contact::Contact;
 use crate::linalg::woodbury::Woodbury;
 use crate::linalg::{AnySolver, BlockBand, LinearSolverKind, LowRank, MAX_RANK, SparseSolver};
 use crate::math::{Mat2, Vec2};
@@ -28,6 +29,9 @@ pub struct Workspace {
     pub(crate) solver: AnySolver,
     pub(crate) woodbury: Woodbury,
     pub(crate) residuals: Vec<f64>,
+    pub(crate) trial: Vec<Contact>,
+    pub(crate) lambda: Vec<f64>,
+    pub(crate) released: Vec<bool>,
 }
 
 impl Workspace {
@@ -55,6 +59,9 @@ impl Workspace {
             woodbury: Woodbury::new(2 * n),
             band,
             residuals: Vec::with_capacity(64),
+            trial: vec![Contact::Free; n],
+            lambda: vec![0.0; n],
+            released: vec![false; n],
         }
     }
 
@@ -98,7 +105,9 @@ impl Workspace {
             .map(|v| v.capacity() * std::mem::size_of::<Vec2>())
             .sum::<usize>()
             + self.filter.capacity() * std::mem::size_of::<Mat2>()
-            + (self.rhs.capacity() + self.rhs_spare.capacity() + self.residuals.capacity()) * 8
+            + (self.rhs.capacity() + self.rhs_spare.capacity() + self.residuals.capacity() + self.lambda.capacity()) * 8
+            + self.trial.capacity() * std::mem::size_of::<Contact>()
+            + self.released.capacity()
             + self.left.iter().map(|l| l.capacity() * 8).sum::<usize>()
             + self.band.heap_bytes()
             + self.low_rank.heap_bytes()

@@ -39,7 +39,7 @@ fn free_flight_center_of_mass_follows_the_discrete_ballistic_recursion() {
     for theta in [1.0, 0.5] {
         let (rod, state) = thrown_ring(Pressure::IdealGas(10.0), Damping::CenterOfMass(5.0));
         let env = Environment::default();
-        let mut sim = Simulation::new(rod, state, env, settings(theta)).unwrap();
+        let mut sim = Simulation::new(rod, state, env.clone(), settings(theta)).unwrap();
         let (mut x, mut v) = (sim.center_of_mass(), sim.state.center_of_mass_velocity(&sim.rod));
         let dt = 5e-3;
         let mut worst: f64 = 0.0;

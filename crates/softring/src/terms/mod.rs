@@ -10,12 +10,14 @@
 //! | pressure | `−pA` (constant) or `−C ln A` (ideal gas) | [`pressure`] |
 //! | gravity and loads | `−Σ (m_i g + f_i)·x_i` | [`gravity`] |
 //! | damping | `−γ m_i (v_i − v_ref,i)` | [`damping`] |
+//! | kinetic friction | `−μk λ_i ŝ t` on sliding nodes | [`friction`] |
 //!
 //! [`Vec2`]: crate::Vec2
 //! [`MatrixSink`]: crate::linalg::MatrixSink
 
 pub mod bend;
 pub mod damping;
+pub mod friction;
 pub mod gravity;
 pub mod pressure;
 pub mod stretch;

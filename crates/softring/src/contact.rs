@@ -1,0 +1,236 @@
+//! Contact with rigid surfaces (DESIGN §3): half-planes with Coulomb
+//! friction, per-node contact states, the Baraff–Witkin filter they set and
+//! the active-set rules that refine them after each solve.
+
+use crate::error::BuildError;
+use crate::math::{Mat2, Vec2, perp};
+use crate::rod::{finite, non_negative};
+use crate::state::NodeConstraint;
+
+/// A rigid, static surface a rod can touch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surface {
+    /// The shape.
+    pub shape: Shape,
+    /// Static friction coefficient μs ≥ 0.
+    pub static_friction: f64,
+    /// Dynamic (kinetic) friction coefficient μk ≥ 0.
+    pub dynamic_friction: f64,
+}
+
+/// The geometry of a [`Surface`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// The half-plane `n·(x − point) ≤ 0` is solid; `normal` is unit length
+    /// and points out of it.
+    HalfPlane {
+        /// A point on the boundary, m.
+        point: Vec2,
+        /// Outward unit normal.
+        normal: Vec2,
+    },
+}
+
+impl Surface {
+    /// A half-plane through `point` whose solid side lies opposite `normal`
+    /// (normalised here).
+    pub fn half_plane(
+        point: Vec2,
+        normal: Vec2,
+        static_friction: f64,
+        dynamic_friction: f64,
+    ) -> Result<Surface, BuildError> {
+        finite("point.x", point.x)?;
+        finite("point.y", point.y)?;
+        finite("normal.x", normal.x)?;
+        finite("normal.y", normal.y)?;
+        let len = normal.norm();
+        if !(len > 0.0) {
+            return Err(BuildError::NotPositive { field: "normal", value: len });
+        }
+        non_negative("static_friction", static_friction)?;
+        non_negative("dynamic_friction", dynamic_friction)?;
+        Ok(Surface { shape: Shape::HalfPlane { point, normal: normal / len }, static_friction, dynamic_friction })
+    }
+
+    /// Flat ground through `point`, tilted by `angle` radians
+    /// (counter-clockwise positive: a negative angle descends towards +x).
+    pub fn ground(point: Vec2, angle: f64, static_friction: f64, dynamic_friction: f64) -> Result<Surface, BuildError> {
+        finite("angle", angle)?;
+        Surface::half_plane(point, Vec2::new(-angle.sin(), angle.cos()), static_friction, dynamic_friction)
+    }
+
+    /// Signed distance of `x` from the surface (negative inside), m.
+    #[inline]
+    pub fn signed_distance(&self, x: Vec2) -> f64 {
+        match self.shape {
+            Shape::HalfPlane { point, normal } => normal.dot(&(x - point)),
+        }
+    }
+
+    /// Outward unit normal at (the closest point to) `x`.
+    #[inline]
+    pub fn normal(&self, _x: Vec2) -> Vec2 {
+        match self.shape {
+            Shape::HalfPlane { normal, .. } => normal,
+        }
+    }
+}
+
+/// A node's contact state: which surface constrains it, and how.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Contact {
+    /// Not in contact.
+    #[default]
+    Free,
+    /// On surface k, sliding: the normal velocity is prescribed, kinetic
+    /// friction acts along the surface (filter `I − nnᵀ`).
+    Sliding(usize),
+    /// On surface k, stuck: both velocity components are prescribed
+    /// (filter 0).
+    Sticking(usize),
+}
+
+impl Contact {
+    /// The surface index, if in contact.
+    pub fn surface(&self) -> Option<usize> {
+        match *self {
+            Contact::Free => None,
+            Contact::Sliding(k) | Contact::Sticking(k) => Some(k),
+        }
+    }
+}
+
+/// The filter S and the prescribed velocity change z of one node
+/// (DESIGN §3): `z = (I − S)(v* − v)`, where the normal part of v* puts the
+/// node exactly on the surface at the end of the step, `v*·n = −d/dt`, and
+/// the tangential part of a sticking node is zero (static surfaces).
+pub fn filter(
+    constraint: NodeConstraint,
+    contact: Contact,
+    surfaces: &[Surface],
+    x: Vec2,
+    v: Vec2,
+    dt: f64,
+) -> (Mat2, Vec2) {
+    if let NodeConstraint::Fixed(target) = constraint {
+        return (Mat2::zeros(), target - v);
+    }
+    match contact {
+        Contact::Free => (Mat2::identity(), Vec2::zeros()),
+        Contact::Sliding(k) | Contact::Sticking(k) => {
+            let s = &surfaces[k];
+            let n = s.normal(x);
+            let target_normal = -s.signed_distance(x) / dt;
+            if let Contact::Sliding(_) = contact {
+                (Mat2::identity() - n * n.transpose(), n * (target_normal - n.dot(&v)))
+            } else {
+                (Mat2::zeros(), target_normal * n - v)
+            }
+        }
+    }
+}
+
+/// A unit tangent of surface normal `n` (n rotated by +90°).
+#[inline]
+pub fn tangent(n: Vec2) -> Vec2 {
+    perp(n)
+}
+
+/// How much an active-set round changed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Change {
+    /// Nothing: the step is settled.
+    None,
+    /// Only the lagged normal force of a sliding node moved noticeably:
+    /// worth another round while rounds remain.
+    Lag,
+    /// A node changed state: the step must be solved again.
+    States,
+}
+
+/// Relative change of a sliding node's normal force that asks for another
+/// round (its kinetic friction uses the lagged value).
+const LAG_TOLERANCE: f64 = 0.05;
+
+/// Applies DESIGN §3's active-set rules to the solved iterate in `ws`:
+/// a free node ending below a surface starts sticking (sliding when μs = 0);
+/// a node the surface would pull (λ < 0) comes free; a sticking node whose
+/// tangential reaction exceeds μs λ slides; a sliding node whose slip stops
+/// or reverses sticks again (unless it broke loose in this step). Updates
+/// `ws.trial` and the lagged normal forces `ws.lambda`.
+pub(crate) fn refine(
+    rod: &crate::rod::Rod,
+    state: &crate::state::RodState,
+    ws: &mut crate::workspace::Workspace,
+    surfaces: &[Surface],
+    dt: f64,
+) -> Change {
+    let mass = rod.masses();
+    let force_floor = 1e-9 * rod.total_mass() * crate::settings::STANDARD_GRAVITY;
+    let mut change = Change::None;
+    for i in 0..rod.nodes() {
+        if state.constraints[i] != NodeConstraint::Free {
+            ws.trial[i] = Contact::Free;
+            ws.lambda[i] = 0.0;
+            continue;
+        }
+        let x_new = state.positions[i] + dt * ws.v_theta[i];
+        let reaction = mass[i] * ws.dv[i] / dt - ws.forces[i];
+        match ws.trial[i] {
+            Contact::Free => {
+                let (mut deepest, mut depth) = (None, 0.0);
+                for (k, s) in surfaces.iter().enumerate() {
+                    let d = s.signed_distance(x_new);
+                    if d < depth {
+                        (deepest, depth) = (Some(k), d);
+                    }
+                }
+                if let Some(k) = deepest {
+                    let sticks = surfaces[k].static_friction > 0.0 && !ws.released[i];
+                    ws.trial[i] = if sticks { Contact::Sticking(k) } else { Contact::Sliding(k) };
+                    change = Change::States;
+                }
+            }
+            Contact::Sticking(k) => {
+                let n = surfaces[k].normal(x_new);
+                let lambda = reaction.dot(&n);
+                let tangential = (reaction - lambda * n).norm();
+                if lambda < 0.0 {
+                    (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
+                    change = Change::States;
+                } else if tangential > surfaces[k].static_friction * lambda {
+                    (ws.trial[i], ws.lambda[i]) = (Contact::Sliding(k), lambda);
+                    ws.released[i] = true;
+                    change = Change::States;
+                } else {
+                    ws.lambda[i] = lambda;
+                }
+            }
+            Contact::Sliding(k) => {
+                let s = &surfaces[k];
+                let n = s.normal(x_new);
+                let lambda = reaction.dot(&n);
+                let t = tangent(n);
+                let (slip_new, slip_old) = (t.dot(&(state.velocities[i] + ws.dv[i])), t.dot(&state.velocities[i]));
+                if lambda < 0.0 {
+                    (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
+                    change = Change::States;
+                } else if s.static_friction > 0.0
+                    && !ws.released[i]
+                    && (slip_new * slip_old < 0.0 || slip_new.abs() < crate::terms::friction::SLIP_SMOOTHING)
+                {
+                    (ws.trial[i], ws.lambda[i]) = (Contact::Sticking(k), lambda);
+                    change = Change::States;
+                } else {
+                    let moved = (lambda - ws.lambda[i]).abs();
+                    if s.dynamic_friction > 0.0 && moved > LAG_TOLERANCE * lambda.max(ws.lambda[i]) + force_floor {
+                        change = change.max(Change::Lag);
+                    }
+                    ws.lambda[i] = lambda;
+                }
+            }
+        }
+    }
+    change
+}
