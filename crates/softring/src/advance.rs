@@ -106,10 +106,10 @@ impl AdvanceStats {
 
 /// Advances `state` by exactly `duration` seconds with adaptive substeps:
 /// a failed step is retried with a smaller dt (see
-/// [`TimeStepController::reject`]); a step failing at `dt_min`
-/// stops the advance with an error, the state at its last accepted step.
-/// The last substep is clipped to land on `duration`; the controller's dt
-/// carries over to the next call.
+/// [`TimeStepController::reject`]); a step failing at `dt_min` stops the
+/// advance with an error, the state at its last accepted step. The last
+/// substep is clipped to land on `duration`; the controller's dt carries
+/// over to the next call.
 pub fn advance(
     rod: &Rod,
     state: &mut RodState,
@@ -118,6 +118,31 @@ pub fn advance(
     settings: &SolverSettings,
     controller: &mut TimeStepController,
     duration: f64,
+) -> Result<AdvanceStats, AdvanceError> {
+    advance_with(
+        rod,
+        state,
+        ws,
+        env,
+        settings,
+        controller,
+        duration,
+        &mut |_, _| {},
+    )
+}
+
+/// [`advance`], calling `observer` after every accepted step with the new
+/// state and the step's report.
+#[allow(clippy::too_many_arguments)]
+pub fn advance_with(
+    rod: &Rod,
+    state: &mut RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    settings: &SolverSettings,
+    controller: &mut TimeStepController,
+    duration: f64,
+    observer: &mut dyn FnMut(&RodState, &StepReport),
 ) -> Result<AdvanceStats, AdvanceError> {
     let mut stats = AdvanceStats::new();
     let start = state.time;
@@ -129,19 +154,26 @@ pub fn advance(
         match step(rod, state, ws, env, settings, dt) {
             Ok(report) => {
                 stats.record(&report);
+                observer(state, &report);
                 if clipped {
                     elapsed = duration;
                     state.time = start + duration;
                 } else {
                     elapsed += dt;
-                    let margin = settings.impulse_limit.map(|limit| limit / report.max_contact_impulse);
+                    let margin = settings
+                        .impulse_limit
+                        .map(|limit| limit / report.max_contact_impulse);
                     controller.accept(margin, settings);
                 }
             }
             Err(source) => {
                 stats.rejected += 1;
                 if dt <= settings.dt_min {
-                    return Err(AdvanceError { time: state.time, dt, source });
+                    return Err(AdvanceError {
+                        time: state.time,
+                        dt,
+                        source,
+                    });
                 }
                 controller.reject(dt, &source, settings);
             }
@@ -237,6 +269,25 @@ impl Simulation {
             &self.settings,
             &mut self.controller,
             duration,
+        )
+    }
+
+    /// [`advance`](Self::advance), calling `observer` after every accepted
+    /// step (see [`advance_with`]).
+    pub fn advance_with(
+        &mut self,
+        duration: f64,
+        mut observer: impl FnMut(&RodState, &StepReport),
+    ) -> Result<AdvanceStats, AdvanceError> {
+        advance_with(
+            &self.rod,
+            &mut self.state,
+            &mut self.workspace,
+            &self.env,
+            &self.settings,
+            &mut self.controller,
+            duration,
+            &mut observer,
         )
     }
 

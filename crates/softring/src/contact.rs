@@ -46,18 +46,38 @@ impl Surface {
         finite("normal.y", normal.y)?;
         let len = normal.norm();
         if !(len > 0.0) {
-            return Err(BuildError::NotPositive { field: "normal", value: len });
+            return Err(BuildError::NotPositive {
+                field: "normal",
+                value: len,
+            });
         }
         non_negative("static_friction", static_friction)?;
         non_negative("dynamic_friction", dynamic_friction)?;
-        Ok(Surface { shape: Shape::HalfPlane { point, normal: normal / len }, static_friction, dynamic_friction })
+        Ok(Surface {
+            shape: Shape::HalfPlane {
+                point,
+                normal: normal / len,
+            },
+            static_friction,
+            dynamic_friction,
+        })
     }
 
     /// Flat ground through `point`, tilted by `angle` radians
     /// (counter-clockwise positive: a negative angle descends towards +x).
-    pub fn ground(point: Vec2, angle: f64, static_friction: f64, dynamic_friction: f64) -> Result<Surface, BuildError> {
+    pub fn ground(
+        point: Vec2,
+        angle: f64,
+        static_friction: f64,
+        dynamic_friction: f64,
+    ) -> Result<Surface, BuildError> {
         finite("angle", angle)?;
-        Surface::half_plane(point, Vec2::new(-angle.sin(), angle.cos()), static_friction, dynamic_friction)
+        Surface::half_plane(
+            point,
+            Vec2::new(-angle.sin(), angle.cos()),
+            static_friction,
+            dynamic_friction,
+        )
     }
 
     /// Signed distance of `x` from the surface (negative inside), m.
@@ -123,7 +143,10 @@ pub fn filter(
             let n = s.normal(x);
             let target_normal = -s.signed_distance(x) / dt;
             if let Contact::Sliding(_) = contact {
-                (Mat2::identity() - n * n.transpose(), n * (target_normal - n.dot(&v)))
+                (
+                    Mat2::identity() - n * n.transpose(),
+                    n * (target_normal - n.dot(&v)),
+                )
             } else {
                 (Mat2::zeros(), target_normal * n - v)
             }
@@ -188,7 +211,11 @@ pub(crate) fn refine(
                 }
                 if let Some(k) = deepest {
                     let sticks = surfaces[k].static_friction > 0.0 && !ws.released[i];
-                    ws.trial[i] = if sticks { Contact::Sticking(k) } else { Contact::Sliding(k) };
+                    ws.trial[i] = if sticks {
+                        Contact::Sticking(k)
+                    } else {
+                        Contact::Sliding(k)
+                    };
                     change = Change::States;
                 }
             }
@@ -212,7 +239,10 @@ pub(crate) fn refine(
                 let n = s.normal(x_new);
                 let lambda = reaction.dot(&n);
                 let t = tangent(n);
-                let (slip_new, slip_old) = (t.dot(&(state.velocities[i] + ws.dv[i])), t.dot(&state.velocities[i]));
+                let (slip_new, slip_old) = (
+                    t.dot(&(state.velocities[i] + ws.dv[i])),
+                    t.dot(&state.velocities[i]),
+                );
                 if lambda < 0.0 {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
                     change = Change::States;
@@ -224,7 +254,9 @@ pub(crate) fn refine(
                     change = Change::States;
                 } else {
                     let moved = (lambda - ws.lambda[i]).abs();
-                    if s.dynamic_friction > 0.0 && moved > LAG_TOLERANCE * lambda.max(ws.lambda[i]) + force_floor {
+                    if s.dynamic_friction > 0.0
+                        && moved > LAG_TOLERANCE * lambda.max(ws.lambda[i]) + force_floor
+                    {
                         change = change.max(Change::Lag);
                     }
                     ws.lambda[i] = lambda;

@@ -41,7 +41,7 @@ pub mod step;
 pub mod terms;
 pub mod workspace;
 
-pub use advance::{AdvanceStats, Simulation, TimeStepController, advance};
+pub use advance::{AdvanceStats, Simulation, TimeStepController, advance, advance_with};
 pub use contact::{Contact, Surface};
 pub use error::{AdvanceError, BuildError, StepError};
 pub use linalg::LinearSolverKind;

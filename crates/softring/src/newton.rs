@@ -42,12 +42,22 @@ pub(crate) fn solve(
     env: &Environment,
     settings: &SolverSettings,
     dt: f64,
+    first_round: bool,
 ) -> Result<Solved, StepError> {
     let n = rod.nodes();
     let theta = settings.theta;
+    // Starts: in a step's first round, Δv = z (the free parts zero) and the
+    // last step's acceleration continued; in later rounds (the active set
+    // changed), the last round's solution under the new filter as well.
     for i in 0..n {
-        ws.dv[i] = ws.z[i];
-        ws.dv_base[i] = ws.filter[i] * (state.accelerations[i] * dt) + ws.z[i];
+        let (s, z) = (ws.filter[i], ws.z[i]);
+        let previous = if first_round {
+            state.accelerations[i] * dt
+        } else {
+            ws.dv[i]
+        };
+        ws.dv[i] = z;
+        ws.dv_base[i] = s * previous + z;
     }
     let force_scale = rod.total_mass() * env.gravity.norm().max(STANDARD_GRAVITY);
     let tol = settings.newton_tol * force_scale;
@@ -57,8 +67,7 @@ pub(crate) fn solve(
         ws.residuals.reserve(settings.newton_max_iter + 1);
     }
     let mut iterations = 0;
-    // Two starts: Δv = z (the free parts zero) and the last step's
-    // acceleration continued (in `dv_base`); the smaller residual wins.
+    // Of the two starts (the second in `dv_base`) the smaller residual wins.
     let cold = residual(rod, state, ws, env, dt, theta)?;
     swap_iterates(ws);
     let mut current = match residual(rod, state, ws, env, dt, theta) {
@@ -109,7 +118,11 @@ pub(crate) fn solve(
             }
         };
     }
-    Ok(Solved { iterations, residual: current.max, pressure: current.pressure })
+    Ok(Solved {
+        iterations,
+        residual: current.max,
+        pressure: current.pressure,
+    })
 }
 
 /// The total force `F(x, v)` on every node, into `forces` (with kinetic
@@ -238,7 +251,16 @@ fn residual(
         ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * ws.v_theta[i];
     }
     let friction = kinetic_friction(state, &ws.trial, &ws.lambda, env);
-    let pressure = evaluate_forces(rod, state, env, &ws.x_theta, &ws.v_theta, &mut ws.forces, friction.as_ref(), None)?;
+    let pressure = evaluate_forces(
+        rod,
+        state,
+        env,
+        &ws.x_theta,
+        &ws.v_theta,
+        &mut ws.forces,
+        friction.as_ref(),
+        None,
+    )?;
     let (mut max, mut merit): (f64, f64) = (0.0, 0.0);
     for i in 0..rod.nodes() {
         let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
@@ -261,12 +283,15 @@ fn kinetic_friction<'a>(
     normal_forces: &'a [f64],
     env: &'a Environment,
 ) -> Option<KineticFriction<'a>> {
-    contacts.iter().any(|c| matches!(c, crate::contact::Contact::Sliding(_))).then(|| KineticFriction {
-        contacts,
-        surfaces: &env.surfaces,
-        normal_forces,
-        origin: state.positions[0],
-    })
+    contacts
+        .iter()
+        .any(|c| matches!(c, crate::contact::Contact::Sliding(_)))
+        .then(|| KineticFriction {
+            contacts,
+            surfaces: &env.surfaces,
+            normal_forces,
+            origin: state.positions[0],
+        })
 }
 
 /// Swaps the current iterate (Δv, x_θ, v_θ, forces, residual) with the spare.

@@ -71,7 +71,10 @@ impl SolverSettings {
             positive("impulse_limit", limit)?;
         }
         if self.max_contact_rounds == 0 {
-            return Err(BuildError::NotPositive { field: "max_contact_rounds", value: 0.0 });
+            return Err(BuildError::NotPositive {
+                field: "max_contact_rounds",
+                value: 0.0,
+            });
         }
         if !(0.5..=1.0).contains(&self.theta) {
             return Err(BuildError::OutOfRange {
@@ -95,18 +98,27 @@ pub struct Environment {
 
 impl Default for Environment {
     fn default() -> Self {
-        Environment { gravity: Vec2::new(0.0, -9.81), surfaces: Vec::new() }
+        Environment {
+            gravity: Vec2::new(0.0, -9.81),
+            surfaces: Vec::new(),
+        }
     }
 }
 
 impl Environment {
     /// Standard gravity (−9.81 ŷ) over the given surfaces.
     pub fn with_surfaces(surfaces: Vec<Surface>) -> Environment {
-        Environment { surfaces, ..Environment::default() }
+        Environment {
+            surfaces,
+            ..Environment::default()
+        }
     }
 
     /// No gravity.
     pub fn zero_gravity() -> Environment {
-        Environment { gravity: Vec2::zeros(), surfaces: Vec::new() }
+        Environment {
+            gravity: Vec2::zeros(),
+            surfaces: Vec::new(),
+        }
     }
 }

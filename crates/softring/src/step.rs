@@ -71,11 +71,12 @@ pub fn step(
             ws.filter[i] = s;
             ws.z[i] = z;
         }
-        let solved = solve(rod, state, ws, env, settings, dt)?;
+        let solved = solve(rod, state, ws, env, settings, dt, rounds == 0)?;
         iterations += solved.iterations;
         rounds += 1;
         let change = contact::refine(rod, state, ws, surfaces, dt);
-        if change == contact::Change::None || (change == contact::Change::Lag && rounds > settings.max_contact_rounds)
+        if change == contact::Change::None
+            || (change == contact::Change::Lag && rounds > settings.max_contact_rounds)
         {
             break solved;
         }
@@ -98,7 +99,10 @@ pub fn step(
         && contact_impulse > limit
         && dt > settings.dt_min
     {
-        return Err(StepError::ImpulseTooLarge { impulse: contact_impulse, limit });
+        return Err(StepError::ImpulseTooLarge {
+            impulse: contact_impulse,
+            limit,
+        });
     }
     for i in 0..n {
         let dv = ws.dv[i];
@@ -110,7 +114,11 @@ pub fn step(
         state.normal_forces[i] = ws.lambda[i];
     }
     state.time += dt;
-    let pressure = if rod.is_closed() { state.gas.pressure_at(state.area()) } else { solved.pressure };
+    let pressure = if rod.is_closed() {
+        state.gas.pressure_at(state.area())
+    } else {
+        solved.pressure
+    };
     Ok(StepReport {
         dt,
         iterations,
@@ -146,7 +154,10 @@ fn check_inputs(
         return Err(StepError::SizeMismatch { got, expected: n });
     }
     if !ws.fits(rod, settings.linear_solver) {
-        return Err(StepError::SizeMismatch { got: ws.nodes(), expected: n });
+        return Err(StepError::SizeMismatch {
+            got: ws.nodes(),
+            expected: n,
+        });
     }
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(StepError::InvalidTimeStep { dt });

@@ -105,7 +105,11 @@ impl Workspace {
             .map(|v| v.capacity() * std::mem::size_of::<Vec2>())
             .sum::<usize>()
             + self.filter.capacity() * std::mem::size_of::<Mat2>()
-            + (self.rhs.capacity() + self.rhs_spare.capacity() + self.residuals.capacity() + self.lambda.capacity()) * 8
+            + (self.rhs.capacity()
+                + self.rhs_spare.capacity()
+                + self.residuals.capacity()
+                + self.lambda.capacity())
+                * 8
             + self.trial.capacity() * std::mem::size_of::<Contact>()
             + self.released.capacity()
             + self.left.iter().map(|l| l.capacity() * 8).sum::<usize>()

@@ -16,7 +16,10 @@ fn allocations_during(f: impl FnOnce()) -> usize {
 #[test]
 fn steady_steps_allocate_nothing() {
     // The counter itself works: one Vec, one allocation.
-    assert_eq!(allocations_during(|| drop(std::hint::black_box(Vec::<u8>::with_capacity(16)))), 1);
+    assert_eq!(
+        allocations_during(|| drop(std::hint::black_box(Vec::<u8>::with_capacity(16)))),
+        1
+    );
     let cases = [
         (Pressure::IdealGas(10.0), Damping::CenterOfMass(2.0)),
         (Pressure::IdealGas(10.0), Damping::Deformation(2.0)),

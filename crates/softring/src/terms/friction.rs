@@ -31,7 +31,10 @@ pub fn node_force(mu: f64, normal_force: f64, t: Vec2, v: Vec2) -> (Vec2, f64) {
     let s = t.dot(&v);
     let root = (s * s + SLIP_SMOOTHING * SLIP_SMOOTHING).sqrt();
     let f = -mu * normal_force.max(0.0);
-    (f * s / root * t, f * SLIP_SMOOTHING * SLIP_SMOOTHING / (root * root * root))
+    (
+        f * s / root * t,
+        f * SLIP_SMOOTHING * SLIP_SMOOTHING / (root * root * root),
+    )
 }
 
 /// Adds the friction forces at (x, v) to `forces` and, if given, `scale ×`

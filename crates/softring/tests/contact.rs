@@ -1,0 +1,357 @@
+//! Issue 3, must show 1–6: contact with flat and sloped ground, Coulomb
+//! friction with real sticking, and the impulse-limited time step, against
+//! the closed forms of DESIGN §7.5–7.7.
+
+use softring::{
+    AdvanceStats, Contact, Damping, Environment, Material, Pressure, Rod, RodState, Simulation,
+    SolverSettings, Surface, Vec2,
+};
+use std::f64::consts::PI;
+
+const G: f64 = 9.81;
+const R: f64 = 0.15;
+/// Deepest allowed penetration after any accepted step, m.
+const DEPTH_TOLERANCE: f64 = 1e-6;
+
+/// An inflated ring at rest on ground through the origin that descends
+/// towards +x at `beta` radians, node 0 touching it straight below the
+/// centre (so the contact is symmetric about the centre of mass).
+fn ring_on_slope(beta: f64, mu: f64, nodes: usize, pressure: f64, theta: f64) -> Simulation {
+    let ground = Surface::ground(Vec2::zeros(), -beta, mu, mu).unwrap();
+    let normal = Vec2::new(beta.sin(), beta.cos());
+    let center = normal * R;
+    let down = (-normal.y).atan2(-normal.x);
+    let points: Vec<Vec2> = (0..nodes)
+        .map(|i| {
+            let a = down + 2.0 * PI * i as f64 / nodes as f64;
+            center + R * Vec2::new(a.cos(), a.sin())
+        })
+        .collect();
+    let rod = Rod::ring(&points, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(pressure))
+        .unwrap();
+    let settings = SolverSettings {
+        theta,
+        dt_min: 1e-5,
+        ..Default::default()
+    };
+    let state = RodState::at_rest(&rod);
+    Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap()
+}
+
+/// Rotation of the ring about its centre of mass, unwrapped, rad: the
+/// mass-weighted mean of every node's turn, so that shape changes average
+/// out.
+struct Turn {
+    last: Vec<f64>,
+    total: f64,
+}
+
+impl Turn {
+    fn new(state: &RodState, rod: &Rod) -> Turn {
+        Turn {
+            last: Self::angles(state, rod),
+            total: 0.0,
+        }
+    }
+    fn angles(state: &RodState, rod: &Rod) -> Vec<f64> {
+        let c = state.center_of_mass(rod);
+        state
+            .positions
+            .iter()
+            .map(|x| (x.y - c.y).atan2(x.x - c.x))
+            .collect()
+    }
+    fn update(&mut self, state: &RodState, rod: &Rod) {
+        let now = Self::angles(state, rod);
+        let mut turn = 0.0;
+        for ((a, b), m) in now.iter().zip(&self.last).zip(rod.masses()) {
+            turn += m * ((a - b + PI).rem_euclid(2.0 * PI) - PI);
+        }
+        self.total += turn / rod.total_mass();
+        self.last = now;
+    }
+}
+
+/// Runs `duration` in chunks of 10 ms; returns the least-squares slope of
+/// the centre-of-mass velocity along `dir` over t ≥ `skip` (the
+/// acceleration), the turn, and the stats. Checks the penetration after
+/// every accepted step.
+fn slope_motion(sim: &mut Simulation, dir: Vec2, duration: f64, skip: f64) -> (f64, f64, AdvanceStats) {
+    let rod = sim.rod.clone();
+    let surfaces = sim.env.clone();
+    let mut turn = Turn::new(&sim.state, &rod);
+    let (mut samples, mut stats) = (Vec::new(), AdvanceStats::default());
+    let mut deepest: f64 = 0.0;
+    for _ in 0..(duration / 0.01).round() as usize {
+        let chunk = sim
+            .advance_with(0.01, |state, _| {
+                let d = surfaces
+                    .surfaces
+                    .iter()
+                    .flat_map(|s| state.positions.iter().map(move |x| -s.signed_distance(*x)));
+                deepest = deepest.max(d.fold(0.0, f64::max));
+            })
+            .unwrap();
+        stats.merge(&chunk);
+        turn.update(&sim.state, &rod);
+        if sim.state.time >= skip {
+            samples.push((sim.state.time, sim.state.center_of_mass_velocity(&rod).dot(&dir)));
+        }
+    }
+    assert!(deepest <= DEPTH_TOLERANCE, "a node went {deepest:e} m deep");
+    let n = samples.len() as f64;
+    let (st, sv) = samples.iter().fold((0.0, 0.0), |(a, b), (t, v)| (a + t, b + v));
+    let (mt, mv) = (st / n, sv / n);
+    let (num, den) = samples.iter().fold((0.0, 0.0), |(a, b), (t, v)| {
+        (a + (t - mt) * (v - mv), b + (t - mt).powi(2))
+    });
+    (num / den, turn.total, stats)
+}
+
+#[test]
+fn resting_ring_carries_its_weight_and_never_sinks() {
+    // An edge at the bottom (nodes at half-segment angles), so the ring can
+    // rest on two nodes instead of balancing on a vertex; Absolute damping
+    // so that it comes to rest in a few seconds (CM damping leaves the
+    // centre of mass's bounce alone, by design).
+    let nodes = 32;
+    let points: Vec<Vec2> = (0..nodes)
+        .map(|i| {
+            let a = 2.0 * PI * (i as f64 + 0.5) / nodes as f64;
+            Vec2::new(0.0, 0.2) + R * Vec2::new(a.cos(), a.sin())
+        })
+        .collect();
+    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap();
+    let rod = Rod::ring(&points, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(10.0))
+        .unwrap()
+        .with_damping(Damping::Absolute(5.0))
+        .unwrap();
+    let state = RodState::at_rest(&rod);
+    let mut sim = Simulation::new(
+        rod,
+        state,
+        Environment::with_surfaces(vec![ground]),
+        SolverSettings::default(),
+    )
+    .unwrap();
+    let mut deepest: f64 = 0.0;
+    let probe = sim.env.surfaces[0];
+    sim.advance_with(3.0, |state, _| {
+        deepest = deepest.max(
+            state
+                .positions
+                .iter()
+                .map(|x| -probe.signed_distance(*x))
+                .fold(0.0, f64::max),
+        );
+    })
+    .unwrap();
+    let weight = sim.rod.total_mass() * G;
+    let normal: f64 = sim.state.normal_forces.iter().sum();
+    let speed = sim.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let touching = sim.state.contacts.iter().filter(|c| **c != Contact::Free).count();
+    assert!(deepest <= DEPTH_TOLERANCE, "a node went {deepest:e} m deep");
+    println!(
+        "resting: Σλ/W = {:.6}, {touching} nodes, speed {speed:.1e} m/s, deepest {deepest:.1e} m",
+        normal / weight
+    );
+    assert!(
+        ((normal - weight) / weight).abs() < 1e-3,
+        "normal forces {normal} N, weight {weight} N"
+    );
+    assert!(speed < 1e-4, "not at rest: {speed} m/s");
+    assert!(touching >= 2, "resting on {touching} nodes");
+}
+
+#[test]
+fn frictionless_slope_accelerates_at_g_sin_beta_without_turning() {
+    let beta = 20f64.to_radians();
+    let mut sim = ring_on_slope(beta, 0.0, 64, 10.0, 1.0);
+    let dir = Vec2::new(beta.cos(), -beta.sin());
+    let (a, turn, _) = slope_motion(&mut sim, dir, 0.6, 0.1);
+    let expected = G * beta.sin();
+    println!("frictionless: a = {a:.4} (g sin β = {expected:.4}), turned {turn:.2e} rad");
+    assert!(
+        ((a - expected) / expected).abs() < 0.01,
+        "a = {a}, g sin β = {expected}"
+    );
+    assert!(turn.abs() < 1e-3, "turned {turn} rad");
+    assert!(
+        sim.state
+            .contacts
+            .iter()
+            .all(|c| !matches!(c, Contact::Sticking(_)))
+    );
+}
+
+#[test]
+fn ring_rolls_without_slipping_when_friction_allows() {
+    // tan 10° = 0.18 < 2 μs = 1: rolling, a = g sin β / 2 (I = MR²).
+    // 128 nodes at p = 5 N/m: a contact patch of about Mg/p ≈ 6 cm spans
+    // several edges, so the ring rolls like a hoop, not a polygon.
+    let beta = 10f64.to_radians();
+    let mut sim = ring_on_slope(beta, 0.5, 128, 5.0, 1.0);
+    let dir = Vec2::new(beta.cos(), -beta.sin());
+    let start = sim.center_of_mass();
+    let (a, turn, stats) = slope_motion(&mut sim, dir, 1.0, 0.1);
+    let expected = G * beta.sin() / 2.0;
+    let rolled = (sim.center_of_mass() - start).dot(&dir);
+    let ratio = rolled / (R * -turn);
+    println!(
+        "rolling: a = {a:.4} (g sin β/2 = {expected:.4}), no-slip ratio {ratio:.4}, {:.2} its/step",
+        stats.mean_iterations()
+    );
+    assert!(
+        ((a - expected) / expected).abs() < 0.03,
+        "a = {a}, g sin β / 2 = {expected}"
+    );
+    assert!(
+        ratio > 0.97 && ratio < 1.03,
+        "distance rolled / (R × angle) = {ratio}"
+    );
+}
+
+#[test]
+fn ring_slides_when_the_slope_is_too_steep_for_friction() {
+    // tan 30° = 0.58 > 2 μs = 0.2: sliding, a = g (sin β − μk cos β).
+    let (beta, mu) = (30f64.to_radians(), 0.1);
+    let mut sim = ring_on_slope(beta, mu, 64, 10.0, 1.0);
+    let dir = Vec2::new(beta.cos(), -beta.sin());
+    let (a, turn, _) = slope_motion(&mut sim, dir, 0.6, 0.1);
+    let expected = G * (beta.sin() - mu * beta.cos());
+    println!("sliding: a = {a:.4} (g (sin β − μ cos β) = {expected:.4}), turned {turn:.3} rad");
+    assert!(
+        ((a - expected) / expected).abs() < 0.03,
+        "a = {a}, g (sin β − μ cos β) = {expected}"
+    );
+    // Kinetic friction also spins it up: angular acceleration μk g cos β / R.
+    assert!(
+        turn < -0.1,
+        "friction should spin the ring forwards, turned {turn} rad"
+    );
+}
+
+#[test]
+fn ring_thrown_along_the_ground_starts_rolling_at_half_speed() {
+    let (v0, mu) = (2.0, 0.3);
+    let ground = Surface::ground(Vec2::zeros(), 0.0, mu, mu).unwrap();
+    let nodes = 128;
+    let center = Vec2::new(0.0, R * (PI / nodes as f64).cos());
+    let rod = Rod::circle(center, R, nodes, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(5.0))
+        .unwrap();
+    let state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(v0, 0.0), 0.0)
+        .unwrap();
+    let settings = SolverSettings {
+        dt_min: 1e-5,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+    let expected_time = v0 / (2.0 * mu * G);
+    // Slip of the contact point, v_cm + ω R, with ω the best-fit rigid spin.
+    let slip = |sim: &Simulation| {
+        let (c, v) = (sim.center_of_mass(), sim.state.center_of_mass_velocity(&sim.rod));
+        let (mut l, mut i) = (0.0, 0.0);
+        for ((m, x), u) in sim
+            .rod
+            .masses()
+            .iter()
+            .zip(&sim.state.positions)
+            .zip(&sim.state.velocities)
+        {
+            l += m * softring::math::cross(x - c, u - v);
+            i += m * (x - c).norm_squared();
+        }
+        (v.x + l / i * R, v.x)
+    };
+    let mut rolling_from = None;
+    let mut speed_then = 0.0;
+    while sim.state.time < 2.0 * expected_time {
+        sim.advance(1e-3).unwrap();
+        let (s, v) = slip(&sim);
+        if rolling_from.is_none() && s.abs() < 0.01 * v0 {
+            rolling_from = Some(sim.state.time);
+            speed_then = v;
+        }
+    }
+    let t = rolling_from.expect("the ring never started rolling");
+    println!(
+        "thrown: rolls from t = {t:.4} s (v0/(2μg) = {expected_time:.4}) at {speed_then:.4} m/s (v0/2 = {})",
+        v0 / 2.0
+    );
+    assert!(
+        ((t - expected_time) / expected_time).abs() < 0.05,
+        "rolls from t = {t}, expected {expected_time}"
+    );
+    assert!(
+        ((speed_then - v0 / 2.0) / (v0 / 2.0)).abs() < 0.03,
+        "rolling speed {speed_then}, expected {}",
+        v0 / 2.0
+    );
+}
+
+#[test]
+fn impulse_limit_holds_and_dt_shrinks_at_impact_and_grows_in_flight() {
+    // The seed's bouncing scene with friction 0.2.
+    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.2, 0.2).unwrap();
+    let rod = Rod::circle(Vec2::new(0.0, 1.0), R, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::Constant(10.0))
+        .unwrap();
+    let state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(-2.5, -7.5), 0.0)
+        .unwrap();
+    let settings = SolverSettings {
+        dt_max: 5e-3,
+        dt_min: 1e-5,
+        impulse_limit: Some(1e-3),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+    let mut log = Vec::new();
+    let stats = sim
+        .advance_with(1.5, |state, report| {
+            log.push((
+                state.time,
+                report.dt,
+                report.max_contact_impulse,
+                report.contact_nodes,
+            ));
+        })
+        .unwrap();
+    for &(t, dt, impulse, _) in &log {
+        assert!(
+            impulse <= 1e-3 || dt <= 1e-5 * (1.0 + 1e-9),
+            "t = {t}: impulse {impulse:e} N·s at dt = {dt:e} s"
+        );
+    }
+    let first_contact = log
+        .iter()
+        .position(|e| e.3 > 0)
+        .expect("the ring never touched the ground");
+    let smallest_in_contact = log[first_contact..]
+        .iter()
+        .filter(|e| e.3 > 0)
+        .map(|e| e.1)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        smallest_in_contact < 5e-4,
+        "dt only shrank to {smallest_in_contact:e} at impact"
+    );
+    let back_in_flight = log[first_contact..]
+        .iter()
+        .skip_while(|e| e.3 > 0)
+        .any(|e| e.3 == 0 && e.1 >= 5e-3 * (1.0 - 1e-9));
+    assert!(back_in_flight, "dt never grew back to dt_max in flight");
+    assert!(stats.rejected > 0, "impacts should have forced retries");
+    println!(
+        "impulse: {} steps, {} rejected, dt in contact down to {smallest_in_contact:.1e} s, largest impulse {:.2e} N·s",
+        stats.accepted, stats.rejected, stats.max_impulse
+    );
+}
