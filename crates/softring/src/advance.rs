@@ -9,6 +9,9 @@ use crate::state::RodState;
 use crate::step::{StepReport, step};
 use crate::workspace::Workspace;
 
+/// A remainder this small relative to dt is merged into the step before it.
+const SLIVER: f64 = 1e-6;
+
 /// Largest growth of dt after one accepted step.
 pub const MAX_GROWTH: f64 = 2.0;
 
@@ -149,7 +152,9 @@ pub fn advance_with(
     let mut elapsed = 0.0;
     while elapsed < duration {
         let remaining = duration - elapsed;
-        let clipped = controller.dt >= remaining;
+        // Clip to land on `duration`; a step that would leave a sliver
+        // (rounding of the elapsed sum) takes the sliver along.
+        let clipped = controller.dt * (1.0 + SLIVER) >= remaining;
         let dt = if clipped { remaining } else { controller.dt };
         match step(rod, state, ws, env, settings, dt) {
             Ok(report) => {

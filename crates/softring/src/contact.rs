@@ -180,8 +180,10 @@ const LAG_TOLERANCE: f64 = 0.05;
 /// a free node ending below a surface starts sticking (sliding when μs = 0);
 /// a node the surface would pull (λ < 0) comes free; a sticking node whose
 /// tangential reaction exceeds μs λ slides; a sliding node whose slip stops
-/// or reverses sticks again (unless it broke loose in this step). Updates
-/// `ws.trial` and the lagged normal forces `ws.lambda`.
+/// or reverses sticks again (unless it broke loose in this step). A node
+/// that came free and then sank again in the same step stays on the surface
+/// for the rest of the step (its λ is then ≈ 0), so the rounds terminate.
+/// Updates `ws.trial` and the lagged normal forces `ws.lambda`.
 pub(crate) fn refine(
     rod: &crate::rod::Rod,
     state: &crate::state::RodState,
@@ -216,6 +218,10 @@ pub(crate) fn refine(
                     } else {
                         Contact::Sliding(k)
                     };
+                    // Came free earlier in this step and sank again: it
+                    // belongs on the surface with λ ≈ 0; keep it there for
+                    // the rest of the step, so the rounds cannot cycle.
+                    ws.pinned[i] = ws.detached[i];
                     change = Change::States;
                 }
             }
@@ -223,10 +229,11 @@ pub(crate) fn refine(
                 let n = surfaces[k].normal(x_new);
                 let lambda = reaction.dot(&n);
                 let tangential = (reaction - lambda * n).norm();
-                if lambda < 0.0 {
+                if lambda < 0.0 && !ws.pinned[i] {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
+                    ws.detached[i] = true;
                     change = Change::States;
-                } else if tangential > surfaces[k].static_friction * lambda {
+                } else if tangential > surfaces[k].static_friction * lambda.max(0.0) {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Sliding(k), lambda);
                     ws.released[i] = true;
                     change = Change::States;
@@ -243,8 +250,9 @@ pub(crate) fn refine(
                     t.dot(&(state.velocities[i] + ws.dv[i])),
                     t.dot(&state.velocities[i]),
                 );
-                if lambda < 0.0 {
+                if lambda < 0.0 && !ws.pinned[i] {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
+                    ws.detached[i] = true;
                     change = Change::States;
                 } else if s.static_friction > 0.0
                     && !ws.released[i]
@@ -253,6 +261,7 @@ pub(crate) fn refine(
                     (ws.trial[i], ws.lambda[i]) = (Contact::Sticking(k), lambda);
                     change = Change::States;
                 } else {
+                    let lambda = lambda.max(0.0);
                     let moved = (lambda - ws.lambda[i]).abs();
                     if s.dynamic_friction > 0.0
                         && moved > LAG_TOLERANCE * lambda.max(ws.lambda[i]) + force_floor

@@ -35,9 +35,12 @@ pub mod linalg;
 pub mod math;
 pub mod newton;
 pub mod rod;
+#[cfg(feature = "serde")]
+pub mod scene;
 pub mod settings;
 pub mod state;
 pub mod step;
+pub mod summary;
 pub mod terms;
 pub mod workspace;
 

@@ -250,7 +250,7 @@ fn residual(
         ws.v_theta[i] = state.velocities[i] + dv - (1.0 - theta) * (ws.filter[i] * dv);
         ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * ws.v_theta[i];
     }
-    let friction = kinetic_friction(state, &ws.trial, &ws.lambda, env);
+    let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
     let pressure = evaluate_forces(
         rod,
         state,
@@ -278,10 +278,12 @@ fn residual(
 
 /// The friction term's view of the trial contacts, if any node slides.
 fn kinetic_friction<'a>(
+    rod: &'a Rod,
     state: &RodState,
     contacts: &'a [crate::contact::Contact],
     normal_forces: &'a [f64],
     env: &'a Environment,
+    dt: f64,
 ) -> Option<KineticFriction<'a>> {
     contacts
         .iter()
@@ -291,6 +293,8 @@ fn kinetic_friction<'a>(
             surfaces: &env.surfaces,
             normal_forces,
             origin: state.positions[0],
+            masses: rod.masses(),
+            dt,
         })
 }
 
@@ -318,7 +322,7 @@ fn newton_update(
 ) -> Result<Update, StepError> {
     let n = rod.nodes();
     let mass = rod.masses();
-    let friction = kinetic_friction(state, &ws.trial, &ws.lambda, env);
+    let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
     evaluate_forces(
         rod,
         state,

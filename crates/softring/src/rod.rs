@@ -60,6 +60,7 @@ pub enum Pressure {
 
 /// Velocity damping, rate γ in 1/s (DESIGN §2).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Damping {
     /// No damping.
     #[default]

@@ -55,6 +55,8 @@ pub fn step(
         ws.trial[i] = if valid { carried } else { Contact::Free };
         ws.lambda[i] = if valid { state.normal_forces[i] } else { 0.0 };
         ws.released[i] = false;
+        ws.detached[i] = false;
+        ws.pinned[i] = false;
     }
     let mut iterations = 0;
     let mut rounds = 0;

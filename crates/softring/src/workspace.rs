@@ -32,6 +32,8 @@ pub struct Workspace {
     pub(crate) trial: Vec<Contact>,
     pub(crate) lambda: Vec<f64>,
     pub(crate) released: Vec<bool>,
+    pub(crate) detached: Vec<bool>,
+    pub(crate) pinned: Vec<bool>,
 }
 
 impl Workspace {
@@ -62,6 +64,8 @@ impl Workspace {
             trial: vec![Contact::Free; n],
             lambda: vec![0.0; n],
             released: vec![false; n],
+            detached: vec![false; n],
+            pinned: vec![false; n],
         }
     }
 
@@ -112,6 +116,8 @@ impl Workspace {
                 * 8
             + self.trial.capacity() * std::mem::size_of::<Contact>()
             + self.released.capacity()
+            + self.detached.capacity()
+            + self.pinned.capacity()
             + self.left.iter().map(|l| l.capacity() * 8).sum::<usize>()
             + self.band.heap_bytes()
             + self.low_rank.heap_bytes()

@@ -211,6 +211,7 @@ pub enum FactorError {
 
 /// Which solver factors the sparse part of the Newton matrix.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum LinearSolverKind {
     /// Band LU with partial pivoting after the zig-zag reordering of the ring
     /// (0, N−1, 1, N−2, …), which turns the cyclic band into a plain one.

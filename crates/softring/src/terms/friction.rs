@@ -2,7 +2,12 @@
 //! t the surface tangent, s = t·v the slip speed and λ_i the node's normal
 //! force lagged from the previous active-set round. The sign is smoothed
 //! below the slip speed ε: `ŝ = s/√(s² + ε²)`, so the velocity Jacobian
-//! `−μk λ ε²/(s² + ε²)^{3/2} t tᵀ` is symmetric and dissipative.
+//! `−μk λ ε²/(s² + ε²)^{3/2} t tᵀ` is symmetric and dissipative. ε is
+//! 1 mm/s, or 5 % of the slip speed the friction can take out in one step
+//! (`μk λ dt / m`) where that is more, as after an impact: the smoothed
+//! force then adds at most 20 m/dt per unit slip speed to the Newton
+//! matrix, which keeps Newton converging through the kink of the Coulomb
+//! law.
 
 use crate::contact::{Contact, Surface, tangent};
 use crate::linalg::MatrixSink;
@@ -10,6 +15,10 @@ use crate::math::Vec2;
 
 /// Slip speed below which kinetic friction is smoothed, m/s.
 pub const SLIP_SMOOTHING: f64 = 1e-3;
+
+/// The smoothing speed is at least this fraction of the slip speed that
+/// friction can take out in one step, `μk λ dt / m`.
+pub const STEP_SMOOTHING: f64 = 0.05;
 
 /// What the friction term needs to know of the contacts.
 #[derive(Debug, Clone, Copy)]
@@ -22,19 +31,20 @@ pub struct KineticFriction<'a> {
     pub normal_forces: &'a [f64],
     /// World position of the coordinates' origin (x is relative to it).
     pub origin: Vec2,
+    /// Node masses, kg.
+    pub masses: &'a [f64],
+    /// The time step, s.
+    pub dt: f64,
 }
 
-/// The friction force of one sliding node at velocity `v`, and its
-/// velocity Jacobian coefficient c (∂F/∂v = c t tᵀ).
+/// The friction force of one sliding node at velocity `v` with smoothing
+/// speed `eps`, and its velocity Jacobian coefficient c (∂F/∂v = c t tᵀ).
 #[inline]
-pub fn node_force(mu: f64, normal_force: f64, t: Vec2, v: Vec2) -> (Vec2, f64) {
+pub fn node_force(mu: f64, normal_force: f64, t: Vec2, v: Vec2, eps: f64) -> (Vec2, f64) {
     let s = t.dot(&v);
-    let root = (s * s + SLIP_SMOOTHING * SLIP_SMOOTHING).sqrt();
+    let root = (s * s + eps * eps).sqrt();
     let f = -mu * normal_force.max(0.0);
-    (
-        f * s / root * t,
-        f * SLIP_SMOOTHING * SLIP_SMOOTHING / (root * root * root),
-    )
+    (f * s / root * t, f * eps * eps / (root * root * root))
 }
 
 /// Adds the friction forces at (x, v) to `forces` and, if given, `scale ×`
@@ -53,7 +63,10 @@ pub fn accumulate(
             continue;
         }
         let t = tangent(surface.normal(x[i] + kf.origin));
-        let (f, c) = node_force(surface.dynamic_friction, kf.normal_forces[i], t, v[i]);
+        let mu = surface.dynamic_friction;
+        let lambda = kf.normal_forces[i].max(0.0);
+        let eps = SLIP_SMOOTHING.max(STEP_SMOOTHING * mu * lambda * kf.dt / kf.masses[i]);
+        let (f, c) = node_force(mu, lambda, t, v[i], eps);
         forces[i] += f;
         if let Some(h) = jac.as_deref_mut() {
             h.band.add(i, 0, h.scale * c * t * t.transpose());

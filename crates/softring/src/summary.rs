@@ -1,0 +1,81 @@
+//! Run summaries: what the `softring` command (and the examples' headless
+//! mode) report per ring and overall. Serialisable with the `serde` feature;
+//! the JSON keys are part of the command's interface.
+
+use crate::advance::AdvanceStats;
+use crate::rod::Rod;
+use crate::state::RodState;
+use crate::step::StepReport;
+
+/// Per-ring figures, updated after every accepted step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct RingSummary {
+    /// Time of the first accepted step that ended with a node in contact, s.
+    pub first_contact_time: Option<f64>,
+    /// Highest centre-of-mass y after the first contact, m.
+    pub max_com_height_after_contact: Option<f64>,
+    /// Smallest enclosed area over rest area, A/A0 (closed rings).
+    pub min_area_ratio: Option<f64>,
+    /// Largest contact impulse of a step, `max_i |R_i| dt`, N·s.
+    pub max_impulse: f64,
+}
+
+impl RingSummary {
+    /// Takes in one accepted step's result.
+    pub fn observe(&mut self, rod: &Rod, state: &RodState, report: &StepReport) {
+        if self.first_contact_time.is_none() && report.contact_nodes > 0 {
+            self.first_contact_time = Some(state.time);
+        }
+        if self.first_contact_time.is_some() {
+            let y = state.center_of_mass(rod).y;
+            self.max_com_height_after_contact =
+                Some(self.max_com_height_after_contact.map_or(y, |h| h.max(y)));
+        }
+        if rod.is_closed() {
+            let ratio = state.area() / rod.rest_area();
+            self.min_area_ratio = Some(self.min_area_ratio.map_or(ratio, |r| r.min(ratio)));
+        }
+        self.max_impulse = self.max_impulse.max(report.max_contact_impulse);
+    }
+}
+
+/// The whole run.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Summary {
+    /// Simulated time, s.
+    pub simulated_seconds: f64,
+    /// Wall-clock time, s.
+    pub wall_seconds: f64,
+    /// Simulated seconds per wall second.
+    pub realtime_factor: f64,
+    /// Steps accepted, all rings.
+    pub steps_accepted: usize,
+    /// Steps rejected and retried, all rings.
+    pub steps_rejected: usize,
+    /// Mean Newton iterations per Newton solve (per active-set round).
+    pub newton_iterations_mean: f64,
+    /// Per ring (and rod), in scene order.
+    pub rings: Vec<RingSummary>,
+}
+
+impl Summary {
+    /// Assembles the summary from the per-ring figures and step statistics.
+    pub fn new(
+        simulated_seconds: f64,
+        wall_seconds: f64,
+        stats: &AdvanceStats,
+        rings: Vec<RingSummary>,
+    ) -> Summary {
+        Summary {
+            simulated_seconds,
+            wall_seconds,
+            realtime_factor: simulated_seconds / wall_seconds.max(1e-9),
+            steps_accepted: stats.accepted,
+            steps_rejected: stats.rejected,
+            newton_iterations_mean: stats.newton_iterations as f64 / stats.rounds.max(1) as f64,
+            rings,
+        }
+    }
+}
