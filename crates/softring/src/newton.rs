@@ -67,14 +67,23 @@ pub(crate) fn solve(
         ws.residuals.reserve(settings.newton_max_iter + 1);
     }
     let mut iterations = 0;
-    // Of the two starts (the second in `dv_base`) the smaller residual wins.
-    let cold = residual(rod, state, ws, env, dt, theta)?;
+    // Of the two starts the smaller residual wins; the warm one (in
+    // `dv_base`) is tried first, and if it already meets the tolerance the
+    // cold one is not evaluated at all.
     swap_iterates(ws);
-    let mut current = match residual(rod, state, ws, env, dt, theta) {
-        Ok(warm) if warm.merit <= cold.merit => warm,
+    let warm = residual(rod, state, ws, env, dt, theta);
+    let mut current = match warm {
+        Ok(w) if w.max <= tol => w,
         _ => {
             swap_iterates(ws);
-            cold
+            let cold = residual(rod, state, ws, env, dt, theta)?;
+            match warm {
+                Ok(w) if w.merit < cold.merit => {
+                    swap_iterates(ws);
+                    w
+                }
+                _ => cold,
+            }
         }
     };
     // The tolerance, raised to the rounding floor of the residual where that

@@ -9,13 +9,12 @@
 //! one-line reason; a failed run still writes every frame computed before
 //! the failure.
 
-mod output;
-
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use softring::scene::Scene;
-use softring::summary::{RingSummary, Summary};
-use softring::{AdvanceStats, Simulation};
+use softring::summary::Summary;
+use softring_cli::output::Output;
+use softring_cli::simulate;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -64,89 +63,40 @@ fn main() -> ExitCode {
     }
 }
 
-/// A ring whose step failed at `time`.
-struct Failure {
-    ring: usize,
-    time: f64,
-    reason: String,
-}
-
 fn run(args: &RunArgs) -> Result<(), String> {
     let mut scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
     if let Some(d) = args.duration {
         if !(d > 0.0 && d.is_finite()) {
-            return Err(format!(
-                "--duration must be a positive number of seconds, got {d}"
-            ));
+            return Err(format!("--duration must be a positive number of seconds, got {d}"));
         }
         scene.duration = d;
     }
-    let mut sims = scene.build().map_err(|e| e.to_string())?;
-    let out = args.out.as_ref().map(|p| output::Output::create(p)).transpose()?;
-    let wall = Instant::now();
-    let mut trackers = vec![RingSummary::default(); sims.len()];
-    let mut stats = AdvanceStats::default();
-    let mut frames = vec![output::frame(0.0, &sims)];
-    let frame_count = (scene.duration / scene.output_interval - 1e-9).ceil().max(1.0) as u64;
-    let bar = progress_bar(frame_count);
-    let mut failure = None;
-    'frames: for k in 1..=frame_count {
-        let target = (k as f64 * scene.output_interval).min(scene.duration);
-        for (i, (sim, tracker)) in sims.iter_mut().zip(&mut trackers).enumerate() {
-            if let Err(e) = advance_to(sim, tracker, &mut stats, target) {
-                failure = Some(Failure {
-                    ring: i,
-                    time: e.time,
-                    reason: e.source.to_string(),
-                });
-                break 'frames;
-            }
-        }
-        frames.push(output::frame(target, &sims));
-        if bar.is_hidden() && wall.elapsed() > Duration::from_secs(1) && std::io::stderr().is_terminal() {
+    scene.build().map_err(|e| e.to_string())?;
+    let out = args.out.as_ref().map(|p| Output::create(p)).transpose()?;
+    let bar = progress_bar(1);
+    let started = Instant::now();
+    let run = simulate(&scene, |done, total| {
+        if bar.is_hidden() && started.elapsed() > Duration::from_secs(1) && std::io::stderr().is_terminal() {
+            bar.set_length(total);
             bar.set_draw_target(ProgressDrawTarget::stderr());
         }
-        bar.set_position(k);
-    }
+        bar.set_position(done);
+    })
+    .map_err(|e| e.to_string())?;
     bar.finish_and_clear();
-    let simulated = frames.last().map_or(0.0, |f| f.time);
-    let summary = Summary::new(simulated, wall.elapsed().as_secs_f64(), &stats, trackers);
+    let failure = run.failure.as_ref().map(|f| (f.ring, f.time, f.reason.as_str()));
     if let Some(out) = out {
-        out.write(
-            &scene,
-            &frames,
-            &summary,
-            failure.as_ref().map(|f| (f.ring, f.time, f.reason.as_str())),
-        )?;
+        out.write(&scene, &run.frames, &run.summary, failure)?;
     }
     if args.summary_json {
-        println!("{}", serde_json::to_string(&summary).map_err(|e| e.to_string())?);
+        println!("{}", serde_json::to_string(&run.summary).map_err(|e| e.to_string())?);
     } else {
-        print_table(&summary);
+        print_table(&run.summary);
     }
-    match failure {
-        Some(f) => Err(format!(
-            "ring {} failed at t = {} s: {}",
-            f.ring, f.time, f.reason
-        )),
+    match run.failure {
+        Some(f) => Err(format!("ring {} failed at t = {} s: {}", f.ring, f.time, f.reason)),
         None => Ok(()),
     }
-}
-
-fn advance_to(
-    sim: &mut Simulation,
-    tracker: &mut RingSummary,
-    stats: &mut AdvanceStats,
-    target: f64,
-) -> Result<(), softring::AdvanceError> {
-    let rod = sim.rod.clone();
-    let step = target - sim.state.time;
-    if step <= 0.0 {
-        return Ok(());
-    }
-    let result = sim.advance_with(step, |state, report| tracker.observe(&rod, state, report));
-    stats.merge(&result?);
-    Ok(())
 }
 
 fn progress_bar(frames: u64) -> ProgressBar {

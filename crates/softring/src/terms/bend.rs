@@ -72,8 +72,9 @@ pub fn hinge(
             [Mat2::zeros(), -hb, hb],
         ];
         for r in 0..3 {
-            for s in 0..3 {
+            for s in r..3 {
                 hessian[r][s] = e2 * dphi[r] * dphi[s].transpose() + e1 * ddphi[r][s];
+                hessian[s][r] = hessian[r][s].transpose();
             }
         }
     }
