@@ -11,10 +11,15 @@ fn main() {
     let quick = !std::env::args().any(|a| a == "--bench");
     let runs = if quick { 1 } else { 7 };
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
-    let mut paths: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     paths.retain(|p| p.extension().is_some_and(|e| e == "ron"));
     paths.sort();
-    println!("| scene | simulated (s) | wall (ms, median of {runs}) | real-time factor | steps accepted / rejected | Newton its/solve |");
+    println!(
+        "| scene | simulated (s) | wall (ms, median of {runs}) | real-time factor | steps accepted / rejected | Newton its/solve |"
+    );
     println!("|---|---:|---:|---:|---:|---:|");
     for path in paths {
         let scene = Scene::load(&path).unwrap();

@@ -45,7 +45,11 @@ pub fn simulate(scene: &Scene, mut progress: impl FnMut(u64, u64)) -> Result<Run
         let target = (k as f64 * scene.output_interval).min(scene.duration);
         for (i, (sim, tracker)) in sims.iter_mut().zip(&mut trackers).enumerate() {
             if let Err(e) = advance_to(sim, tracker, &mut stats, target) {
-                failure = Some(Failure { ring: i, time: e.time, reason: e.source.to_string() });
+                failure = Some(Failure {
+                    ring: i,
+                    time: e.time,
+                    reason: e.source.to_string(),
+                });
                 break 'frames;
             }
         }
@@ -54,7 +58,11 @@ pub fn simulate(scene: &Scene, mut progress: impl FnMut(u64, u64)) -> Result<Run
     }
     let simulated = frames.last().map_or(0.0, |f| f.time);
     let summary = Summary::new(simulated, wall.elapsed().as_secs_f64(), &stats, trackers);
-    Ok(Run { frames, summary, failure })
+    Ok(Run {
+        frames,
+        summary,
+        failure,
+    })
 }
 
 fn advance_to(

@@ -67,7 +67,9 @@ fn run(args: &RunArgs) -> Result<(), String> {
     let mut scene = Scene::load(&args.scene).map_err(|e| e.to_string())?;
     if let Some(d) = args.duration {
         if !(d > 0.0 && d.is_finite()) {
-            return Err(format!("--duration must be a positive number of seconds, got {d}"));
+            return Err(format!(
+                "--duration must be a positive number of seconds, got {d}"
+            ));
         }
         scene.duration = d;
     }
@@ -89,12 +91,18 @@ fn run(args: &RunArgs) -> Result<(), String> {
         out.write(&scene, &run.frames, &run.summary, failure)?;
     }
     if args.summary_json {
-        println!("{}", serde_json::to_string(&run.summary).map_err(|e| e.to_string())?);
+        println!(
+            "{}",
+            serde_json::to_string(&run.summary).map_err(|e| e.to_string())?
+        );
     } else {
         print_table(&run.summary);
     }
     match run.failure {
-        Some(f) => Err(format!("ring {} failed at t = {} s: {}", f.ring, f.time, f.reason)),
+        Some(f) => Err(format!(
+            "ring {} failed at t = {} s: {}",
+            f.ring, f.time, f.reason
+        )),
         None => Ok(()),
     }
 }
