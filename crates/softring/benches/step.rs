@@ -77,7 +77,7 @@ fn measure(nodes: usize, kind: LinearSolverKind, samples: usize) -> Row {
     for i in 0..nodes {
         for d in -2isize..=2 {
             let s = if d == 0 { 4.0 } else { -0.5 };
-            band.add(i, d, softring::Mat2::new(s, 0.1, -0.1, s));
+            band.add(i, d, softring::Mat2::new(s, 0.1, 0.1, s));
         }
     }
     let mut solver = AnySolver::new(kind, &band);
@@ -85,7 +85,7 @@ fn measure(nodes: usize, kind: LinearSolverKind, samples: usize) -> Row {
     let mut fs = Vec::with_capacity(samples);
     for _ in 0..samples {
         let t = Instant::now();
-        solver.factor(&band).unwrap();
+        solver.factor_symmetric(&band).unwrap();
         solver.solve_in_place(&mut rhs);
         fs.push(t.elapsed().as_secs_f64() * 1e6);
     }

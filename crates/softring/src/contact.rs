@@ -174,7 +174,7 @@ pub(crate) enum Change {
 
 /// Relative change of a sliding node's normal force that asks for another
 /// round (its kinetic friction uses the lagged value).
-const LAG_TOLERANCE: f64 = 0.05;
+const LAG_TOLERANCE: f64 = 0.25;
 
 /// Applies DESIGN §3's active-set rules to the solved iterate in `ws`:
 /// a free node ending below a surface starts sticking (sliding when μs = 0);

@@ -5,8 +5,9 @@
 //! their prescribed new velocity, so a contact node lands exactly on its
 //! surface); `x⁺ = x + dt v_θ`; forces at `x_θ = x + θ dt v_θ`, `v_θ`.
 //! Residual `r = Δv − dt W F(x_θ, v_θ) − z`, `W_i = S_i/m_i`; Newton matrix
-//! `I − W (θ²dt² ∂F/∂x + θ dt ∂F/∂v)` (the constrained components of Δv
-//! equal z from the start, so their columns never act).
+//! `J = I − W A`, `A = θ²dt² ∂F/∂x + θ dt ∂F/∂v` (the constrained components
+//! of Δv equal z from the start, so their columns never act), solved in the
+//! symmetric form `(M − S A S) δ = −M S r` (DESIGN §3).
 
 use crate::error::StepError;
 use crate::linalg::{LowRank, MatrixSink, SparseSolver};
@@ -317,7 +318,8 @@ fn swap_iterates(ws: &mut Workspace) {
 }
 
 /// One Newton update of `ws.dv` (saving the iterate in `dv_base` and the
-/// direction in `delta` for the line search): assembles `J = I − W(sx ∂F/∂x + sv ∂F/∂v)`
+/// direction in `delta` for the line search): assembles `M − S A S`,
+/// `A = sx ∂F/∂x + sv ∂F/∂v`,
 /// at the current iterate, factors its banded part and solves `J δ = rhs`
 /// with the low-rank part by Woodbury.
 fn newton_update(
@@ -342,34 +344,45 @@ fn newton_update(
         friction.as_ref(),
         Some((&mut ws.band, &mut ws.low_rank, sx, sv)),
     )?;
-    // J = I − W A, row by row (W_i = S_i/m_i); on the way, the largest
-    // diagonal stiffness |A_ii|/(θ²dt²) and coordinate, for the rounding floor.
+    // The Newton system J δ = −r with J = I − S M⁻¹ A, multiplied by M and
+    // restricted to the free components (δ's constrained components are
+    // zero): K δ = −M S r with K = M − S A S, symmetric because A is. On the
+    // way, the largest diagonal stiffness |A_ii|/(θ²dt²) and coordinate, for
+    // the rounding floor.
     let (mut stiffness, mut extent): (f64, f64) = (0.0, 0.0);
+    let nodes = n as isize;
     for i in 0..n {
-        let w = ws.filter[i] / mass[i];
+        let si = ws.filter[i];
         extent = extent.max(ws.x_theta[i].amax());
-        for (s, block) in ws.band.row_mut(i).iter_mut().enumerate() {
-            if s == crate::linalg::HALF_BAND {
+        for (slot, block) in ws.band.row_mut(i).iter_mut().enumerate() {
+            let d = slot as isize - crate::linalg::HALF_BAND as isize;
+            let sj = ws.filter[(i as isize + d).rem_euclid(nodes) as usize];
+            if d == 0 {
                 stiffness = stiffness.max(block.amax() / sx);
-            }
-            *block = -(w * *block);
-            if s == crate::linalg::HALF_BAND {
-                *block += Mat2::identity();
+                *block = mass[i] * Mat2::identity() - si * *block * si;
+            } else {
+                *block = -(si * *block * sj);
             }
         }
+        let r = si * Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]) * mass[i];
+        ws.rhs[2 * i] = r.x;
+        ws.rhs[2 * i + 1] = r.y;
     }
     let floor = ROUNDING_FLOOR_FACTOR * f64::EPSILON * stiffness * extent;
     let rank = ws.low_rank.len();
     for k in 0..rank {
-        let (c, u) = ws.low_rank.term(k);
+        let (c, u) = ws.low_rank.term_mut(k);
+        let c = *c;
         let left = &mut ws.left[k];
         for i in 0..n {
-            let wu = ws.filter[i] * Vec2::new(u[2 * i], u[2 * i + 1]) * (-c / mass[i]);
-            left[2 * i] = wu.x;
-            left[2 * i + 1] = wu.y;
+            let su = ws.filter[i] * Vec2::new(u[2 * i], u[2 * i + 1]);
+            (u[2 * i], u[2 * i + 1]) = (su.x, su.y);
+            (left[2 * i], left[2 * i + 1]) = (-c * su.x, -c * su.y);
         }
     }
-    ws.solver.factor(&ws.band).map_err(|_| StepError::Singular)?;
+    ws.solver
+        .factor_symmetric(&ws.band)
+        .map_err(|_| StepError::Singular)?;
     let left: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.left[k].as_slice());
     let right: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.low_rank.term(k).1);
     ws.woodbury

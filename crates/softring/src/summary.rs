@@ -56,6 +56,8 @@ pub struct Summary {
     pub steps_rejected: usize,
     /// Mean Newton iterations per Newton solve (per active-set round).
     pub newton_iterations_mean: f64,
+    /// Mean active-set rounds (Newton solves) per accepted step.
+    pub rounds_per_step: f64,
     /// Per ring (and rod), in scene order.
     pub rings: Vec<RingSummary>,
 }
@@ -75,6 +77,7 @@ impl Summary {
             steps_accepted: stats.accepted,
             steps_rejected: stats.rejected,
             newton_iterations_mean: stats.newton_iterations as f64 / stats.rounds.max(1) as f64,
+            rounds_per_step: stats.rounds as f64 / stats.accepted.max(1) as f64,
             rings,
         }
     }

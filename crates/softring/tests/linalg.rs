@@ -79,6 +79,69 @@ fn banded_lu_keeps_heavy_diagonals_and_pivots_light_ones() {
     }
 }
 
+/// A symmetric block band: B + Bᵀ of a random band, plus `shift` on the
+/// diagonal.
+fn symmetric_band(rng: &mut SmallRng, nodes: usize, closed: bool, shift: f64) -> BlockBand {
+    let raw = random_band_with_diagonal(rng, nodes, closed, 1.0);
+    let mut band = BlockBand::new(nodes, closed);
+    for i in 0..nodes {
+        for d in -2isize..=2 {
+            if let Some(j) = band.column(i, d) {
+                // Slot (j, −d) holds the block of row j, column i.
+                let mirrored = raw.get(j, -d).transpose();
+                band.add(i, d, raw.get(i, d) + mirrored);
+            }
+        }
+        band.add(i, 0, shift * Mat2::identity());
+    }
+    band
+}
+
+#[test]
+fn banded_ldlt_factors_positive_definite_matrices_and_falls_back_otherwise() {
+    let mut rng = SmallRng::seed_from_u64(10);
+    for (nodes, closed) in [(5, true), (6, true), (40, true), (41, true), (30, false)] {
+        let n = 2 * nodes;
+        for (shift, positive_definite) in [(30.0, true), (0.0, false)] {
+            let band = symmetric_band(&mut rng, nodes, closed, shift);
+            let dense = band.to_dense();
+            assert!((&dense - dense.transpose()).amax() < 1e-12);
+            let mut lu = BandedLu::new(nodes, closed);
+            lu.factor_symmetric(&band).unwrap();
+            assert_eq!(lu.was_ldlt(), positive_definite, "N = {nodes}, shift {shift}");
+            let b: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let mut x = b.clone();
+            lu.solve_in_place(&mut x);
+            let r = &dense * DVector::from_column_slice(&x) - DVector::from_column_slice(&b);
+            assert!(
+                r.amax() < 1e-10 * dense.amax() * DVector::from_column_slice(&x).amax(),
+                "N = {nodes}: residual {r}"
+            );
+            // The fused multi-right-hand-side solve agrees.
+            let mut y = b.clone();
+            let mut more = vec![b.clone(), b.iter().map(|v| 2.0 * v).collect::<Vec<f64>>()];
+            lu.solve_many_in_place(&mut y, &mut more);
+            for (k, v) in std::iter::once(&y).chain(&more).enumerate() {
+                let scale = if k == 2 { 2.0 } else { 1.0 };
+                let diff = v
+                    .iter()
+                    .zip(&x)
+                    .map(|(a, b)| (a - scale * b).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    diff < 1e-10 * x.iter().map(|v| v.abs()).fold(0.0, f64::max),
+                    "fused solve {k}: {diff:e}"
+                );
+            }
+        }
+    }
+    // The general variant never takes the symmetric path.
+    let band = symmetric_band(&mut rng, 20, true, 30.0);
+    let mut general = BandedLu::general(20, true);
+    general.factor_symmetric(&band).unwrap();
+    assert!(!general.was_ldlt());
+}
+
 #[test]
 fn banded_reordering_keeps_the_ring_band_narrow() {
     assert_eq!(BandedLu::new(1000, true).bandwidth(), (9, 9));

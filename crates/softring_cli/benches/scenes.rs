@@ -18,9 +18,9 @@ fn main() {
     paths.retain(|p| p.extension().is_some_and(|e| e == "ron"));
     paths.sort();
     println!(
-        "| scene | simulated (s) | wall (ms, median of {runs}) | real-time factor | steps accepted / rejected | Newton its/solve |"
+        "| scene | simulated (s) | wall (ms, median of {runs}) | real-time factor | steps accepted / rejected | rounds/step | Newton its/solve |"
     );
-    println!("|---|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
     for path in paths {
         let scene = Scene::load(&path).unwrap();
         let mut walls = Vec::new();
@@ -35,13 +35,14 @@ fn main() {
         let wall = walls[walls.len() / 2];
         let s = last.unwrap();
         println!(
-            "| {} | {:.1} | {:.1} | {:.0}× | {} / {} | {:.2} |",
+            "| {} | {:.1} | {:.1} | {:.0}× | {} / {} | {:.2} | {:.2} |",
             path.file_name().unwrap().to_string_lossy(),
             s.simulated_seconds,
             1e3 * wall,
             s.simulated_seconds / wall,
             s.steps_accepted,
             s.steps_rejected,
+            s.rounds_per_step,
             s.newton_iterations_mean
         );
     }

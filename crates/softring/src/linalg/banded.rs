@@ -48,6 +48,10 @@ pub struct BandedLu {
     /// Upper bandwidth of the factor U and of the layout: ku without row
     /// interchanges (a compact layout), kl + ku with them (room for fill-in).
     upper: usize,
+    /// Whether `factor_symmetric` may use LDLᵀ (else it is plain `factor`).
+    exploit_symmetry: bool,
+    /// Whether the current factors are LDLᵀ (D on the diagonal, L below).
+    ldlt: bool,
 }
 
 impl BandedLu {
@@ -93,7 +97,28 @@ impl BandedLu {
             diag: vec![0.0; n],
             multi: vec![0.0; n * MAX_RHS],
             upper: kl + ku,
+            exploit_symmetry: true,
+            ldlt: false,
         }
+    }
+
+    /// The same solver, but `factor_symmetric` does a plain LU (the
+    /// benchmark's "BandedLu" candidate).
+    pub fn general(nodes: usize, closed: bool) -> BandedLu {
+        BandedLu {
+            exploit_symmetry: false,
+            ..BandedLu::new(nodes, closed)
+        }
+    }
+
+    /// Whether `factor_symmetric` uses LDLᵀ.
+    pub fn exploits_symmetry(&self) -> bool {
+        self.exploit_symmetry
+    }
+
+    /// Whether the last factorisation was LDLᵀ.
+    pub fn was_ldlt(&self) -> bool {
+        self.ldlt
     }
 
     /// Sub- and super-diagonal counts (kl, ku) of the reordered matrix.
@@ -227,6 +252,20 @@ impl BandedLu {
             for c in 0..M {
                 x[j][c] *= inv;
             }
+            if self.ldlt {
+                // Lᵀ: x_j −= Σ_s l_{j+s, j} x_{j+s}.
+                let mut acc = [0.0; M];
+                for s in 1..=kl.min(n - 1 - j) {
+                    let l = self.ab[col + s];
+                    for c in 0..M {
+                        acc[c] += l * x[j + s][c];
+                    }
+                }
+                for c in 0..M {
+                    x[j][c] -= acc[c];
+                }
+                continue;
+            }
             let xj = x[j];
             for i in j.saturating_sub(kv)..j {
                 let u = self.ab[col + i - j];
@@ -247,6 +286,43 @@ impl BandedLu {
         }
     }
 
+    /// LDLᵀ of a symmetric matrix in the compact layout, reading and
+    /// writing only the diagonal and the band below it: half the work of
+    /// the LU. Returns `Ok(false)` at the first pivot that is not positive
+    /// and above [`PIVOT_FLOOR`] times its original diagonal (the matrix is
+    /// not positive definite; the caller falls back to LU).
+    fn eliminate_ldlt(&mut self) -> Result<bool, FactorError> {
+        let (n, kl, kv, ldab) = (self.n, self.kl, self.upper, self.ldab);
+        let ab = &mut self.ab;
+        let mut l = [0.0; 2 * (2 * HALF_BAND + 1) + 1];
+        for j in 0..n {
+            let col = kv + j * ldab;
+            let d = ab[col];
+            if !(d > PIVOT_FLOOR * self.diag[j]) || !d.is_finite() {
+                return Ok(false);
+            }
+            self.ipiv[j] = j;
+            let km = kl.min(n - 1 - j);
+            let inv = 1.0 / d;
+            for s in 1..=km {
+                ab[col + s] *= inv;
+                l[s] = ab[col + s];
+            }
+            let (_, right) = ab.split_at_mut((j + 1) * ldab);
+            for c in 1..=km {
+                let f = d * l[c];
+                if f != 0.0 {
+                    // Column j + c, rows j + c ..= j + km (diagonal down).
+                    let at = (c - 1) * ldab + kv;
+                    for (t, lr) in right[at..=at + km - c].iter_mut().zip(&l[c..=km]) {
+                        *t -= lr * f;
+                    }
+                }
+            }
+        }
+        Ok(true)
+    }
+
     /// Whether the last factorisation needed row interchanges.
     pub fn pivoted(&self) -> bool {
         self.upper > self.ku
@@ -255,12 +331,25 @@ impl BandedLu {
 
 impl SparseSolver for BandedLu {
     fn factor(&mut self, a: &BlockBand) -> Result<(), FactorError> {
+        self.ldlt = false;
         self.fill(a, false);
         if !self.eliminate(false)? {
             self.fill(a, true);
             self.eliminate(true)?;
         }
         Ok(())
+    }
+
+    fn factor_symmetric(&mut self, a: &BlockBand) -> Result<(), FactorError> {
+        if !self.exploit_symmetry {
+            return self.factor(a);
+        }
+        self.fill(a, false);
+        if self.eliminate_ldlt()? {
+            self.ldlt = true;
+            return Ok(());
+        }
+        self.factor(a)
     }
 
     fn solve_in_place(&mut self, b: &mut [f64]) {
@@ -286,6 +375,16 @@ impl SparseSolver for BandedLu {
         for j in (0..n).rev() {
             let col = kv + j * ldab;
             x[j] /= self.ab[col];
+            if self.ldlt {
+                let km = kl.min(n - 1 - j);
+                let dot: f64 = self.ab[col + 1..=col + km]
+                    .iter()
+                    .zip(&x[j + 1..=j + km])
+                    .map(|(l, v)| l * v)
+                    .sum();
+                x[j] -= dot;
+                continue;
+            }
             let xj = x[j];
             for i in j.saturating_sub(kv)..j {
                 x[i] -= self.ab[col + i - j] * xj;

@@ -213,12 +213,16 @@ pub enum FactorError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum LinearSolverKind {
-    /// Band LU with partial pivoting after the zig-zag reordering of the ring
-    /// (0, N−1, 1, N−2, …), which turns the cyclic band into a plain one.
-    /// O(N) per factorisation; allocation-free. The default (see
-    /// docs/PERFORMANCE.md).
+    /// Band LDLᵀ of the symmetric Newton matrix after the zig-zag
+    /// reordering of the ring (0, N−1, 1, N−2, …), which turns the cyclic
+    /// band into a plain one, falling back to band LU with partial pivoting
+    /// when the matrix is not positive definite. O(N) per factorisation;
+    /// allocation-free. The default (see docs/PERFORMANCE.md).
     #[default]
     Banded,
+    /// The same band storage and ordering, always factored by LU (the
+    /// comparison for the symmetric path).
+    BandedLu,
     /// faer's sparse LU, symbolic analysis done once per ring.
     FaerSparse,
     /// Dense LU (nalgebra), O(N³): a test oracle, for small rings only.
@@ -229,6 +233,11 @@ pub enum LinearSolverKind {
 pub trait SparseSolver {
     /// Factors `a` (replacing any previous factorisation).
     fn factor(&mut self, a: &BlockBand) -> Result<(), FactorError>;
+    /// Factors a symmetric `a`; solvers that can exploit the symmetry (the
+    /// band LDLᵀ) do, the others factor it as any matrix.
+    fn factor_symmetric(&mut self, a: &BlockBand) -> Result<(), FactorError> {
+        self.factor(a)
+    }
     /// Overwrites `b` (node-major, length 2N) with `A⁻¹ b`.
     fn solve_in_place(&mut self, b: &mut [f64]);
     /// Overwrites `b` and every vector in `more` with A⁻¹ times itself
@@ -261,6 +270,9 @@ impl AnySolver {
             LinearSolverKind::Banded => {
                 AnySolver::Banded(banded::BandedLu::new(band.nodes(), band.is_closed()))
             }
+            LinearSolverKind::BandedLu => {
+                AnySolver::Banded(banded::BandedLu::general(band.nodes(), band.is_closed()))
+            }
             LinearSolverKind::FaerSparse => AnySolver::FaerSparse(Box::new(sparse::FaerSparseLu::new(band))),
             LinearSolverKind::Dense => AnySolver::Dense(dense::DenseLu::new(band.nodes())),
         }
@@ -269,7 +281,8 @@ impl AnySolver {
     /// The kind of this solver.
     pub fn kind(&self) -> LinearSolverKind {
         match self {
-            AnySolver::Banded(_) => LinearSolverKind::Banded,
+            AnySolver::Banded(s) if s.exploits_symmetry() => LinearSolverKind::Banded,
+            AnySolver::Banded(_) => LinearSolverKind::BandedLu,
             AnySolver::FaerSparse(_) => LinearSolverKind::FaerSparse,
             AnySolver::Dense(_) => LinearSolverKind::Dense,
         }
@@ -287,6 +300,9 @@ impl AnySolver {
 impl SparseSolver for AnySolver {
     fn factor(&mut self, a: &BlockBand) -> Result<(), FactorError> {
         self.inner().factor(a)
+    }
+    fn factor_symmetric(&mut self, a: &BlockBand) -> Result<(), FactorError> {
+        self.inner().factor_symmetric(a)
     }
     fn solve_in_place(&mut self, b: &mut [f64]) {
         self.inner().solve_in_place(b)
