@@ -304,10 +304,10 @@ impl BandedLu {
             self.ipiv[j] = j;
             let km = kl.min(n - 1 - j);
             let inv = 1.0 / d;
-            for s in 1..=km {
-                ab[col + s] *= inv;
-                l[s] = ab[col + s];
+            for v in &mut ab[col + 1..=col + km] {
+                *v *= inv;
             }
+            l[1..=km].copy_from_slice(&ab[col + 1..=col + km]);
             let (_, right) = ab.split_at_mut((j + 1) * ldab);
             for c in 1..=km {
                 let f = d * l[c];
