@@ -109,6 +109,7 @@ fn main() {
     let mut banded = Vec::new();
     for kind in [
         LinearSolverKind::Banded,
+        LinearSolverKind::BandedLu,
         LinearSolverKind::FaerSparse,
         LinearSolverKind::Dense,
     ] {
