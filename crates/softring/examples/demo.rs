@@ -1,6 +1,7 @@
 //! A tour of the solver that prints what it computes: an ideal-gas ring
-//! thrown and spinning in free flight, the same ring inflated to its hoop
-//! equilibrium, and a cantilever bent into the elastica.
+//! thrown and spinning in free flight, a soft ring inflated to its hoop
+//! equilibrium, a cantilever bent into the elastica, and the seed's
+//! bouncing scene loaded from its scene file.
 //!
 //! `cargo run --release -p softring --example demo`
 
@@ -11,6 +12,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     flight()?;
     inflation()?;
     cantilever()?;
+    bouncing()?;
     Ok(())
 }
 
@@ -135,6 +137,41 @@ fn cantilever() -> Result<(), Box<dyn std::error::Error>> {
                 sim.state.time, -sim.state.positions[segments].y
             );
         }
+    }
+    Ok(())
+}
+
+/// The seed's bouncing scene (`assets/scenes/bouncing.ron`): thrown down at
+/// 7.9 m/s onto frictionless ground, squashing, bouncing and skidding away.
+fn bouncing() -> Result<(), Box<dyn std::error::Error>> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenes/bouncing.ron");
+    println!("\n== Bouncing: {}", "assets/scenes/bouncing.ron");
+    let scene = softring::scene::Scene::load(path)?;
+    let mut sim = scene.build()?.remove(0);
+    let a0 = sim.rod.rest_area();
+    println!(
+        "{:>6} {:>9} {:>9} {:>8} {:>8} {:>12}",
+        "t (s)", "x_cm (m)", "y_cm (m)", "A/A0", "contacts", "dt range (s)"
+    );
+    while sim.state.time < scene.duration - 1e-9 {
+        let stats = sim.advance(0.125)?;
+        let c = sim.center_of_mass();
+        let touching = sim
+            .state
+            .contacts
+            .iter()
+            .filter(|c| **c != softring::Contact::Free)
+            .count();
+        println!(
+            "{:>6.3} {:>9.4} {:>9.4} {:>8.4} {:>8} {:>5.0e}–{:.0e}",
+            sim.state.time,
+            c.x,
+            c.y,
+            sim.state.area() / a0,
+            touching,
+            stats.dt_smallest,
+            stats.dt_largest
+        );
     }
     Ok(())
 }
