@@ -145,7 +145,7 @@ fn cantilever() -> Result<(), Box<dyn std::error::Error>> {
 /// 7.9 m/s onto frictionless ground, squashing, bouncing and skidding away.
 fn bouncing() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenes/bouncing.ron");
-    println!("\n== Bouncing: {}", "assets/scenes/bouncing.ron");
+    println!("\n== Bouncing: assets/scenes/bouncing.ron");
     let scene = softring::scene::Scene::load(path)?;
     let mut sim = scene.build()?.remove(0);
     let a0 = sim.rod.rest_area();
