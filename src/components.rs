@@ -1,0 +1,263 @@
+//! The plugin's components: a ring is one entity spawned from [`SoftRing`];
+//! its solver data, node positions and statistics are required components.
+//! Surfaces are entities with [`SoftSurface`].
+
+use bevy::ecs::entity::Entity;
+use bevy::math::DVec2;
+use bevy::prelude::{Component, Reflect, ReflectComponent, ReflectDefault, Transform};
+use softring::scene::{PressureLaw, Ring};
+use softring::{BuildError, Damping, Simulation};
+
+/// The pressure law of a ring's gas.
+#[derive(Reflect, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GasLaw {
+    /// Constant pressure.
+    Constant,
+    /// Isothermal ideal gas (`pressure` is p0 at the rest area).
+    #[default]
+    IdealGas,
+}
+
+/// Velocity damping, rate γ in 1/s (see [`softring::Damping`]).
+#[derive(Reflect, Debug, Clone, Copy, PartialEq, Default)]
+pub enum DampingModel {
+    /// No damping.
+    #[default]
+    None,
+    /// `−γ m v` (brakes flight too).
+    Absolute(f64),
+    /// `−γ m (v − v_cm)`.
+    CenterOfMass(f64),
+    /// Damps shape change only.
+    Deformation(f64),
+}
+
+impl From<DampingModel> for Damping {
+    fn from(d: DampingModel) -> Damping {
+        match d {
+            DampingModel::None => Damping::None,
+            DampingModel::Absolute(g) => Damping::Absolute(g),
+            DampingModel::CenterOfMass(g) => Damping::CenterOfMass(g),
+            DampingModel::Deformation(g) => Damping::Deformation(g),
+        }
+    }
+}
+
+/// A soft ring: spawn this. SI units; defaults are the seed's ring
+/// (32 nodes of a 0.15 m circle, rod radius 3.25 mm, E = 10 MPa,
+/// ρ = 1000 kg/m³, no gas, no damping, at rest).
+#[derive(Component, Reflect, Debug, Clone, PartialEq)]
+#[reflect(Component, Default)]
+#[require(RingBody, RingNodes, RingStats, Transform)]
+pub struct SoftRing {
+    /// Centre at spawn, m.
+    pub center: DVec2,
+    /// Radius, m.
+    pub radius: f64,
+    /// Node count.
+    pub nodes: usize,
+    /// Cross-section radius, m.
+    pub rod_radius: f64,
+    /// Young's modulus, Pa.
+    pub youngs_modulus: f64,
+    /// Density, kg/m³.
+    pub density: f64,
+    /// Pressure, N/m (0: no gas). Changing it at runtime re-pressurises the
+    /// ring without resetting it.
+    pub pressure: f64,
+    /// The gas law.
+    pub gas_law: GasLaw,
+    /// Damping.
+    pub damping: DampingModel,
+    /// Initial velocity, m/s.
+    pub velocity: DVec2,
+    /// Initial spin, rad/s (counter-clockwise).
+    pub angular_velocity: f64,
+}
+
+impl Default for SoftRing {
+    fn default() -> Self {
+        SoftRing {
+            center: DVec2::ZERO,
+            radius: 0.15,
+            nodes: 32,
+            rod_radius: 3.25e-3,
+            youngs_modulus: 1e7,
+            density: 1000.0,
+            pressure: 0.0,
+            gas_law: GasLaw::IdealGas,
+            damping: DampingModel::None,
+            velocity: DVec2::ZERO,
+            angular_velocity: 0.0,
+        }
+    }
+}
+
+impl SoftRing {
+    /// A ring of `nodes` nodes on a circle, otherwise the defaults.
+    pub fn circle(center: DVec2, radius: f64, nodes: usize) -> SoftRing {
+        SoftRing {
+            center,
+            radius,
+            nodes,
+            ..Default::default()
+        }
+    }
+
+    /// With an ideal gas at `pressure` (N/m at the rest area).
+    pub fn with_pressure(self, pressure: f64) -> SoftRing {
+        SoftRing { pressure, ..self }
+    }
+
+    /// With this damping.
+    pub fn with_damping(self, damping: DampingModel) -> SoftRing {
+        SoftRing { damping, ..self }
+    }
+
+    /// With this initial velocity.
+    pub fn with_velocity(self, velocity: DVec2) -> SoftRing {
+        SoftRing { velocity, ..self }
+    }
+
+    /// The scene-file description of this ring.
+    pub fn to_scene(&self) -> Ring {
+        Ring {
+            center: (self.center.x, self.center.y),
+            radius: self.radius,
+            nodes: self.nodes,
+            rod_radius: self.rod_radius,
+            youngs_modulus: self.youngs_modulus,
+            density: self.density,
+            pressure: self.pressure,
+            pressure_law: match self.gas_law {
+                GasLaw::Constant => PressureLaw::Constant,
+                GasLaw::IdealGas => PressureLaw::IdealGas,
+            },
+            damping: self.damping.into(),
+            velocity: (self.velocity.x, self.velocity.y),
+            angular_velocity: self.angular_velocity,
+        }
+    }
+
+    /// Whether `other` differs in anything but the gas (which can change
+    /// at runtime without rebuilding).
+    pub(crate) fn same_body(&self, other: &SoftRing) -> bool {
+        SoftRing {
+            pressure: 0.0,
+            gas_law: GasLaw::IdealGas,
+            ..self.clone()
+        } == SoftRing {
+            pressure: 0.0,
+            gas_law: GasLaw::IdealGas,
+            ..other.clone()
+        }
+    }
+}
+
+/// A rigid surface: a half-plane, solid opposite `normal`.
+#[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
+#[reflect(Component)]
+pub struct SoftSurface {
+    /// A point on the boundary, m.
+    pub point: DVec2,
+    /// Outward normal (normalised when used).
+    pub normal: DVec2,
+    /// Static friction μs.
+    pub static_friction: f64,
+    /// Dynamic friction μk.
+    pub dynamic_friction: f64,
+}
+
+impl SoftSurface {
+    /// Ground through the origin tilted by `angle` radians
+    /// (counter-clockwise positive), with friction μ (static = dynamic).
+    pub fn ground(angle: f64, mu: f64) -> SoftSurface {
+        SoftSurface {
+            point: DVec2::ZERO,
+            normal: DVec2::new(-angle.sin(), angle.cos()),
+            static_friction: mu,
+            dynamic_friction: mu,
+        }
+    }
+
+    pub(crate) fn to_solver(self) -> Result<softring::Surface, BuildError> {
+        softring::Surface::half_plane(
+            softring::Vec2::new(self.point.x, self.point.y),
+            softring::Vec2::new(self.normal.x, self.normal.y),
+            self.static_friction,
+            self.dynamic_friction,
+        )
+    }
+}
+
+/// The solver data of a ring (required by [`SoftRing`]; built in
+/// [`SoftRingSystems::Prepare`](crate::SoftRingSystems::Prepare)).
+#[derive(Component, Reflect, Debug, Default)]
+#[reflect(Component, Default)]
+pub struct RingBody {
+    /// Whether the last build or step failed (the ring is then not stepped
+    /// until its `SoftRing` changes).
+    pub failed: bool,
+    #[reflect(ignore)]
+    pub(crate) sim: Option<Box<Simulation>>,
+    #[reflect(ignore)]
+    pub(crate) built_from: Option<SoftRing>,
+    /// Surface entity of each index of the simulation's surfaces.
+    #[reflect(ignore)]
+    pub(crate) surfaces: Vec<Entity>,
+    /// Surfaces touched at the end of the last tick, with the impulse
+    /// gathered since the contact started.
+    #[reflect(ignore)]
+    pub(crate) touching: Vec<(Entity, f64)>,
+    /// Normal impulse per surface index in this tick.
+    #[reflect(ignore)]
+    pub(crate) tick_impulse: Vec<f64>,
+    #[reflect(ignore)]
+    pub(crate) failure: Option<(f64, String)>,
+}
+
+impl RingBody {
+    /// The ring's simulation (rod, state, settings), once built.
+    pub fn simulation(&self) -> Option<&Simulation> {
+        self.sim.as_deref()
+    }
+
+    /// Mutable access, for runtime changes: external forces
+    /// (`state.external_forces`), impulses (add to `state.velocities`),
+    /// teleporting (shift `state.positions`), constraints.
+    pub fn simulation_mut(&mut self) -> Option<&mut Simulation> {
+        self.sim.as_deref_mut()
+    }
+}
+
+/// Node positions of the last two ticks, for interpolated rendering, m.
+#[derive(Component, Reflect, Debug, Default, Clone)]
+#[reflect(Component, Default)]
+pub struct RingNodes {
+    /// At the previous tick.
+    pub previous: Vec<DVec2>,
+    /// At this tick.
+    pub current: Vec<DVec2>,
+}
+
+/// Step statistics of a ring, cumulative since it was built.
+#[derive(Component, Reflect, Debug, Default, Clone, Copy, PartialEq)]
+#[reflect(Component, Default)]
+pub struct RingStats {
+    /// Simulated time, s.
+    pub time: f64,
+    /// Steps accepted.
+    pub steps_accepted: usize,
+    /// Steps rejected and retried.
+    pub steps_rejected: usize,
+    /// Newton iterations.
+    pub newton_iterations: usize,
+    /// Smallest dt of the last tick, s.
+    pub last_dt_min: f64,
+    /// Largest contact impulse of the last tick, N·s.
+    pub last_max_impulse: f64,
+    /// Gas pressure, N/m.
+    pub pressure: f64,
+    /// Enclosed area over rest area.
+    pub area_ratio: f64,
+}

@@ -1,0 +1,257 @@
+//! The plugin's systems, one per set of [`SoftRingSystems`](crate::SoftRingSystems).
+
+use crate::components::{GasLaw, RingBody, RingNodes, RingStats, SoftRing, SoftSurface};
+use crate::messages::{ContactEnded, ContactStarted, RingInvalid, StepFailed};
+use crate::{SoftRingGravity, SoftRingSolver};
+use bevy::ecs::entity::Entity;
+use bevy::log::error;
+use bevy::math::{DVec2, Quat, Vec3};
+use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, Time, Transform};
+use softring::{Contact, Environment, Gas, Simulation, Vec2};
+
+/// `Prepare`: builds the solver data of new rings and of rings whose body
+/// (not just gas) changed; reports invalid ones; passes changed gravity and
+/// solver settings on.
+pub(crate) fn prepare(
+    mut rings: Query<(Entity, Ref<SoftRing>, &mut RingBody, &mut RingStats)>,
+    gravity: Res<SoftRingGravity>,
+    solver: Res<SoftRingSolver>,
+    mut invalid: MessageWriter<RingInvalid>,
+) {
+    let settings_changed = gravity.is_changed() || solver.is_changed();
+    let settings = solver.settings();
+    let g = Vec2::new(gravity.0.x, gravity.0.y);
+    for (entity, ring, mut body, mut stats) in &mut rings {
+        let rebuild = body.built_from.as_ref().is_none_or(|b| !b.same_body(&ring));
+        if ring.is_changed() && rebuild {
+            let built = ring.to_scene().build().and_then(|(rod, state)| {
+                Simulation::new(
+                    rod,
+                    state,
+                    Environment {
+                        gravity: g,
+                        surfaces: Vec::new(),
+                    },
+                    settings,
+                )
+            });
+            match built {
+                Ok(sim) => {
+                    body.sim = Some(Box::new(sim));
+                    body.failed = false;
+                    *stats = RingStats::default();
+                }
+                Err(e) => {
+                    let reason = format!("SoftRing.{e}");
+                    error!("ring {entity}: {reason}");
+                    invalid.write(RingInvalid { ring: entity, reason });
+                    body.sim = None;
+                    body.failed = true;
+                }
+            }
+            body.built_from = Some(SoftRing::clone(&ring));
+        } else if settings_changed && let Some(sim) = body.sim.as_deref_mut() {
+            sim.env.gravity = g;
+            if let Err(e) = sim.set_settings(settings) {
+                error!("SoftRingSolver: {e}");
+            }
+        }
+    }
+}
+
+/// `Pressure`: a changed `SoftRing::pressure` or gas law re-pressurises the
+/// ring in place (ideal gas: the pressure at the rest area, `C = p·A0`).
+pub(crate) fn pressure(mut rings: Query<(Ref<SoftRing>, &mut RingBody)>) {
+    for (ring, mut body) in &mut rings {
+        if !ring.is_changed() {
+            continue;
+        }
+        let Some(sim) = body.sim.as_deref_mut() else {
+            continue;
+        };
+        let gas = match (ring.pressure, ring.gas_law) {
+            (p, _) if !(p > 0.0 && p.is_finite()) => Gas::None,
+            (p, GasLaw::Constant) => Gas::Constant { pressure: p },
+            (p, GasLaw::IdealGas) => Gas::IdealGas {
+                pv: p * sim.rod.rest_area(),
+            },
+        };
+        if sim.rod.is_closed() {
+            sim.state.gas = gas;
+        }
+        body.built_from = Some(SoftRing::clone(&ring));
+    }
+}
+
+/// `Contacts`: every ring may touch every surface (half-planes are
+/// unbounded); the list is ordered by entity, and each node's contact state
+/// is carried over to the new list (contacts with a removed surface end).
+pub(crate) fn contacts(
+    surfaces: Query<(Entity, &SoftSurface)>,
+    mut rings: Query<&mut RingBody>,
+    mut list: Local<Vec<(Entity, softring::Surface)>>,
+) {
+    list.clear();
+    for (entity, surface) in &surfaces {
+        match surface.to_solver() {
+            Ok(s) => list.push((entity, s)),
+            Err(e) => error!("surface {entity}: SoftSurface.{e}"),
+        }
+    }
+    list.sort_by_key(|(e, _)| *e);
+    for mut body in &mut rings {
+        let body = &mut *body;
+        let Some(sim) = body.sim.as_deref_mut() else {
+            continue;
+        };
+        for contact in &mut sim.state.contacts {
+            let Some(k) = contact.surface() else { continue };
+            let moved = body
+                .surfaces
+                .get(k)
+                .and_then(|e| list.binary_search_by_key(e, |(e, _)| *e).ok());
+            *contact = match (moved, *contact) {
+                (Some(j), Contact::Sliding(_)) => Contact::Sliding(j),
+                (Some(j), Contact::Sticking(_)) => Contact::Sticking(j),
+                _ => Contact::Free,
+            };
+        }
+        body.surfaces.clear();
+        body.surfaces.extend(list.iter().map(|(e, _)| *e));
+        sim.env.surfaces.clear();
+        sim.env.surfaces.extend(list.iter().map(|(_, s)| *s));
+        body.tick_impulse.clear();
+        body.tick_impulse.resize(list.len(), 0.0);
+    }
+}
+
+/// `Step`: advances every ring by the schedule's delta (the fixed timestep
+/// in `FixedUpdate`) with adaptive substeps, rings in parallel on the task
+/// pool. Each ring's result depends on its own data only, so the thread
+/// count never changes it.
+pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingStats)>) {
+    let dt = time.delta_secs_f64();
+    if dt.is_nan() || dt <= 0.0 {
+        return;
+    }
+    rings.par_iter_mut().for_each(|(mut body, mut stats)| {
+        let body = &mut *body;
+        if body.failed {
+            return;
+        }
+        let Some(sim) = body.sim.as_deref_mut() else {
+            return;
+        };
+        let impulses = &mut body.tick_impulse;
+        let result = sim.advance_with(dt, |state, report| {
+            for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
+                if let Some(k) = c.surface() {
+                    impulses[k] += f * report.dt;
+                }
+            }
+        });
+        match result {
+            Ok(s) => {
+                stats.steps_accepted += s.accepted;
+                stats.steps_rejected += s.rejected;
+                stats.newton_iterations += s.newton_iterations;
+                stats.last_dt_min = s.dt_smallest;
+                stats.last_max_impulse = s.max_impulse;
+            }
+            Err(e) => {
+                body.failed = true;
+                body.failure = Some((e.time, e.source.to_string()));
+            }
+        }
+        stats.time = sim.state.time;
+        stats.pressure = sim.state.pressure();
+        stats.area_ratio = if sim.rod.is_closed() {
+            sim.state.area() / sim.rod.rest_area()
+        } else {
+            1.0
+        };
+    });
+}
+
+/// `Writeback`: Transform at the centre of mass with the best-fit rotation
+/// from the rest shape; node positions for interpolation; contact and
+/// failure messages.
+pub(crate) fn writeback(
+    mut rings: Query<(Entity, &mut RingBody, &mut RingNodes, &mut Transform)>,
+    mut started: MessageWriter<ContactStarted>,
+    mut ended: MessageWriter<ContactEnded>,
+    mut failed: MessageWriter<StepFailed>,
+) {
+    for (entity, mut body, mut nodes, mut transform) in &mut rings {
+        let body = &mut *body;
+        if let Some((time, reason)) = body.failure.take() {
+            error!("ring {entity}: step failed at t = {time} s: {reason}");
+            failed.write(StepFailed {
+                ring: entity,
+                time,
+                reason,
+            });
+        }
+        let Some(sim) = body.sim.as_deref() else { continue };
+        let c = sim.center_of_mass();
+        transform.translation = Vec3::new(c.x as f32, c.y as f32, transform.translation.z);
+        transform.rotation = Quat::from_rotation_z(rotation(sim) as f32);
+        let nodes = &mut *nodes;
+        std::mem::swap(&mut nodes.previous, &mut nodes.current);
+        nodes.current.clear();
+        nodes
+            .current
+            .extend(sim.state.positions.iter().map(|p| DVec2::new(p.x, p.y)));
+        if nodes.previous.len() != nodes.current.len() {
+            nodes.previous.clone_from(&nodes.current);
+        }
+        // Contacts: which surfaces are touched now, against the last tick.
+        let mut touching = std::mem::take(&mut body.touching);
+        touching.retain(|&(surface, total)| {
+            let k = body.surfaces.iter().position(|e| *e == surface);
+            let still = k.is_some_and(|k| sim.state.contacts.iter().any(|c| c.surface() == Some(k)));
+            if !still {
+                ended.write(ContactEnded {
+                    ring: entity,
+                    surface,
+                    impulse: total,
+                });
+            }
+            still
+        });
+        for (k, &surface) in body.surfaces.iter().enumerate() {
+            let impulse = body.tick_impulse.get(k).copied().unwrap_or(0.0);
+            if let Some(entry) = touching.iter_mut().find(|(e, _)| *e == surface) {
+                entry.1 += impulse;
+            } else if sim.state.contacts.iter().any(|c| c.surface() == Some(k)) {
+                started.write(ContactStarted {
+                    ring: entity,
+                    surface,
+                    impulse,
+                });
+                touching.push((surface, impulse));
+            }
+        }
+        body.touching = touching;
+    }
+}
+
+/// The best-fit rotation angle of the ring from its rest shape, about the
+/// centres of mass: `atan2(Σ m r̄ × r, Σ m r̄ · r)`.
+fn rotation(sim: &Simulation) -> f64 {
+    let rod = &sim.rod;
+    let rest_c = softring::math::weighted_mean(rod.masses(), rod.rest_positions());
+    let c = sim.center_of_mass();
+    let (mut s, mut k) = (0.0, 0.0);
+    for ((m, r0), x) in rod
+        .masses()
+        .iter()
+        .zip(rod.rest_positions())
+        .zip(&sim.state.positions)
+    {
+        let (a, b) = (r0 - rest_c, x - c);
+        s += m * softring::math::cross(a, b);
+        k += m * a.dot(&b);
+    }
+    s.atan2(k)
+}

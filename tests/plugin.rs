@@ -1,0 +1,309 @@
+//! Headless app tests: MinimalPlugins + SoftRingPlugin, time advanced by
+//! hand at 64 Hz, no window, no GPU.
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_softring::prelude::*;
+use softring::Vec2 as SVec2;
+use std::time::Duration;
+
+const HZ: f64 = 64.0;
+
+#[derive(Resource, Default)]
+struct Log(Vec<String>, Vec<(Entity, f64, bool)>);
+
+fn record(
+    mut log: ResMut<Log>,
+    mut started: MessageReader<ContactStarted>,
+    mut ended: MessageReader<ContactEnded>,
+    mut invalid: MessageReader<RingInvalid>,
+    mut failed: MessageReader<StepFailed>,
+) {
+    for m in started.read() {
+        log.1.push((m.ring, m.impulse, true));
+    }
+    for m in ended.read() {
+        log.1.push((m.ring, m.impulse, false));
+    }
+    for m in invalid.read() {
+        log.0.push(format!("invalid {}: {}", m.ring, m.reason));
+    }
+    for m in failed.read() {
+        log.0.push(format!("failed {}: {}", m.ring, m.reason));
+    }
+}
+
+fn app() -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, SoftRingPlugin::default()))
+        .insert_resource(Time::<Fixed>::from_hz(HZ))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            1.0 / HZ,
+        )))
+        .init_resource::<Log>()
+        .add_systems(FixedUpdate, record.after(SoftRingSystems::Writeback));
+    app
+}
+
+/// Runs until `ticks` fixed ticks have passed.
+fn run_ticks(app: &mut App, ticks: usize) {
+    let target = app.world().resource::<Time<Fixed>>().elapsed_secs_f64() + ticks as f64 / HZ;
+    while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < target - 1e-9 {
+        app.update();
+    }
+}
+
+fn seed_ring() -> SoftRing {
+    SoftRing::circle(DVec2::new(0.0, 0.5), 0.15, 32).with_pressure(10.0)
+}
+
+#[test]
+fn a_ring_falls_bounces_and_comes_to_rest_with_ordered_contact_messages() {
+    let mut app = app();
+    let ring = app
+        .world_mut()
+        .spawn(seed_ring().with_damping(DampingModel::Absolute(3.0)))
+        .id();
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
+    let mut peak_after_bounce: f32 = 0.0;
+    let mut touched = false;
+    for _ in 0..(6.0 * HZ) as usize {
+        run_ticks(&mut app, 1);
+        let y = app.world().get::<Transform>(ring).unwrap().translation.y;
+        let log = &app.world().resource::<Log>().1;
+        touched |= !log.is_empty();
+        if touched {
+            peak_after_bounce = peak_after_bounce.max(y);
+        }
+    }
+    let world = app.world();
+    let log = &world.resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+    let events = &log.1;
+    assert!(events.len() >= 3, "expected a bounce: {events:?}");
+    assert!(events[0].2 && !events[1].2, "started, then ended: {events:?}");
+    for pair in events.windows(2) {
+        assert_ne!(pair[0].2, pair[1].2, "alternating started/ended: {events:?}");
+    }
+    assert!(
+        events.iter().all(|e| e.0 == ring && e.1 > 0.0),
+        "positive impulses: {events:?}"
+    );
+    assert!(
+        peak_after_bounce > 0.16,
+        "it should bounce off the ground, peak {peak_after_bounce}"
+    );
+    let body = world.get::<RingBody>(ring).unwrap().simulation().unwrap();
+    let speed = body.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    assert!(speed < 1e-3, "not at rest: {speed} m/s");
+    let stats = world.get::<RingStats>(ring).unwrap();
+    assert!((stats.time - 6.0).abs() < 1e-9, "simulated {}", stats.time);
+}
+
+#[test]
+fn plugin_and_solver_give_the_same_trajectory() {
+    let mut app = app();
+    let spec = seed_ring().with_velocity(DVec2::new(-2.5, -7.5));
+    let ring = app.world_mut().spawn(spec.clone()).id();
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.2));
+    let (rod, state) = spec.to_scene().build().unwrap();
+    let ground = softring::Surface::ground(SVec2::zeros(), 0.0, 0.2, 0.2).unwrap();
+    let settings = SoftRingSolver::default().settings();
+    let mut sim = softring::Simulation::new(
+        rod,
+        state,
+        softring::Environment::with_surfaces(vec![ground]),
+        settings,
+    )
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    for _ in 0..(2.0 * HZ) as usize {
+        run_ticks(&mut app, 1);
+        sim.advance(1.0 / HZ).unwrap();
+        let plugin = app
+            .world()
+            .get::<RingBody>(ring)
+            .unwrap()
+            .simulation()
+            .unwrap()
+            .center_of_mass();
+        worst = worst.max((plugin - sim.center_of_mass()).norm());
+    }
+    assert!(worst < 1e-9, "plugin and solver differ by {worst:e} m");
+}
+
+#[test]
+fn an_invalid_ring_is_reported_and_the_others_keep_stepping() {
+    let mut app = app();
+    let bad = app
+        .world_mut()
+        .spawn(SoftRing {
+            youngs_modulus: -1.0,
+            ..seed_ring()
+        })
+        .id();
+    let good = app.world_mut().spawn(seed_ring()).id();
+    run_ticks(&mut app, 10);
+    let log = &app.world().resource::<Log>().0;
+    assert_eq!(log.len(), 1, "{log:?}");
+    assert!(
+        log[0].contains(&format!("{bad}")) && log[0].contains("youngs_modulus must be > 0"),
+        "{log:?}"
+    );
+    assert!(app.world().get::<RingBody>(bad).unwrap().simulation().is_none());
+    let y = app.world().get::<Transform>(good).unwrap().translation.y;
+    assert!(y < 0.5 - 0.01, "the good ring should be falling, y = {y}");
+}
+
+#[test]
+fn a_user_system_after_the_step_set_sees_this_ticks_state() {
+    #[derive(Resource, Default)]
+    struct Seen(Vec<(f64, f64)>);
+    let mut app = app();
+    app.init_resource::<Seen>().add_systems(
+        FixedUpdate,
+        (|rings: Query<&RingBody>, time: Res<Time<Fixed>>, mut seen: ResMut<Seen>| {
+            for body in &rings {
+                if let Some(sim) = body.simulation() {
+                    seen.0.push((sim.state.time, time.elapsed_secs_f64()));
+                }
+            }
+        })
+        .after(SoftRingSystems::Step),
+    );
+    app.world_mut().spawn(seed_ring());
+    run_ticks(&mut app, 5);
+    let seen = &app.world().resource::<Seen>().0;
+    assert!(seen.len() >= 4, "{seen:?}");
+    for &(sim_time, fixed_time) in seen {
+        assert!(
+            (sim_time - fixed_time).abs() < 1e-9,
+            "solver at {sim_time}, tick at {fixed_time}"
+        );
+    }
+}
+
+#[test]
+fn despawning_a_ring_or_its_surface_mid_run_is_safe() {
+    let mut app = app();
+    let a = app.world_mut().spawn(seed_ring()).id();
+    let b = app
+        .world_mut()
+        .spawn(SoftRing::circle(DVec2::new(1.0, 0.5), 0.15, 32).with_pressure(10.0))
+        .id();
+    let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.3)).id();
+    run_ticks(&mut app, 40); // both rings land
+    app.world_mut().despawn(a);
+    run_ticks(&mut app, 10);
+    let count = |app: &App, start: bool| {
+        app.world()
+            .resource::<Log>()
+            .1
+            .iter()
+            .filter(|e| e.0 == b && e.2 == start)
+            .count()
+    };
+    let touching = count(&app, true) - count(&app, false);
+    let ended_before = count(&app, false);
+    app.world_mut().despawn(ground);
+    run_ticks(&mut app, 20);
+    let body = app.world().get::<RingBody>(b).unwrap();
+    assert!(!body.failed);
+    let sim = body.simulation().unwrap();
+    assert!(
+        sim.state.contacts.iter().all(|c| *c == softring::Contact::Free),
+        "contacts with a despawned surface end"
+    );
+    assert!(sim.center_of_mass().y < 0.1, "falls on once the ground is gone");
+    assert_eq!(
+        count(&app, false) - ended_before,
+        touching,
+        "a contact with the despawned ground ends once"
+    );
+    assert_eq!(
+        count(&app, true),
+        count(&app, false),
+        "every contact that started has ended"
+    );
+}
+
+#[test]
+fn changing_the_pressure_at_runtime_moves_the_ring_to_the_new_hoop_radius() {
+    let mut app = app();
+    app.insert_resource(SoftRingGravity(DVec2::ZERO));
+    let soft = SoftRing {
+        youngs_modulus: 2e6,
+        gas_law: GasLaw::Constant,
+        damping: DampingModel::Deformation(40.0),
+        ..SoftRing::circle(DVec2::ZERO, 0.15, 48).with_pressure(5.0)
+    };
+    let ring = app.world_mut().spawn(soft).id();
+    run_ticks(&mut app, 64);
+    app.world_mut().get_mut::<SoftRing>(ring).unwrap().pressure = 20.0;
+    run_ticks(&mut app, 192);
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    assert!(
+        sim.state.time > 3.9,
+        "the ring must not have been rebuilt: t = {}",
+        sim.state.time
+    );
+    let ea = sim.rod.stretch_stiffness();
+    let n = sim.rod.nodes() as f64;
+    let expected = ea / (ea / 0.15 - 20.0 * (std::f64::consts::PI / n).cos());
+    let c = sim.center_of_mass();
+    let mean = sim.state.positions.iter().map(|x| (x - c).norm()).sum::<f64>() / n;
+    assert!(
+        ((mean - expected) / expected).abs() < 5e-3,
+        "radius {mean}, DESIGN §7.2 gives {expected}"
+    );
+}
+
+#[test]
+fn sixty_four_rings_are_bit_identical_on_one_thread_and_on_many() {
+    use bevy::app::TaskPoolOptions;
+    use bevy::app::TaskPoolPlugin;
+    let run = |threads: usize| {
+        let mut app = App::new();
+        app.add_plugins((
+            MinimalPlugins.set(TaskPoolPlugin {
+                task_pool_options: TaskPoolOptions::with_num_threads(threads),
+            }),
+            SoftRingPlugin::default(),
+        ))
+        .insert_resource(Time::<Fixed>::from_hz(HZ))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            1.0 / HZ,
+        )));
+        app.world_mut().spawn(SoftSurface::ground(0.0, 0.3));
+        let rings: Vec<Entity> = (0..64)
+            .map(|k| {
+                let x = 0.4 * (k % 8) as f64;
+                let y = 0.3 + 0.2 * (k / 8) as f64;
+                let spin = 0.5 * k as f64 - 10.0;
+                app.world_mut()
+                    .spawn(SoftRing {
+                        angular_velocity: spin,
+                        ..SoftRing::circle(DVec2::new(x, y), 0.15, 32).with_pressure(10.0)
+                    })
+                    .id()
+            })
+            .collect();
+        run_ticks(&mut app, (2.0 * HZ) as usize);
+        rings
+            .iter()
+            .map(|&e| {
+                app.world()
+                    .get::<RingBody>(e)
+                    .unwrap()
+                    .simulation()
+                    .unwrap()
+                    .state
+                    .positions
+                    .clone()
+            })
+            .collect::<Vec<_>>()
+    };
+    let one = run(1);
+    let many = run(4);
+    assert_eq!(one, many, "thread count changed the result");
+}
