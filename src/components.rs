@@ -152,6 +152,37 @@ impl SoftRing {
             ..other.clone()
         }
     }
+
+    /// Whether `other` has the same rest shape (centre, radius, nodes), so
+    /// that a material or damping change can keep the ring's motion.
+    pub(crate) fn same_shape(&self, other: &SoftRing) -> bool {
+        self.center == other.center && self.radius == other.radius && self.nodes == other.nodes
+    }
+
+    /// The ring a scene file describes.
+    pub fn from_scene(r: &Ring) -> SoftRing {
+        SoftRing {
+            center: DVec2::new(r.center.0, r.center.1),
+            radius: r.radius,
+            nodes: r.nodes,
+            rod_radius: r.rod_radius,
+            youngs_modulus: r.youngs_modulus,
+            density: r.density,
+            pressure: r.pressure,
+            gas_law: match r.pressure_law {
+                PressureLaw::Constant => GasLaw::Constant,
+                PressureLaw::IdealGas => GasLaw::IdealGas,
+            },
+            damping: match r.damping {
+                Damping::None => DampingModel::None,
+                Damping::Absolute(g) => DampingModel::Absolute(g),
+                Damping::CenterOfMass(g) => DampingModel::CenterOfMass(g),
+                Damping::Deformation(g) => DampingModel::Deformation(g),
+            },
+            velocity: DVec2::new(r.velocity.0, r.velocity.1),
+            angular_velocity: r.angular_velocity,
+        }
+    }
 }
 
 /// A rigid surface: a half-plane, solid opposite `normal`.
@@ -214,12 +245,83 @@ pub struct RingBody {
     pub(crate) tick_impulse: Vec<f64>,
     #[reflect(ignore)]
     pub(crate) failure: Option<(f64, String)>,
+    #[reflect(ignore)]
+    pub(crate) reset_requested: bool,
 }
 
 impl RingBody {
     /// The ring's simulation (rod, state, settings), once built.
     pub fn simulation(&self) -> Option<&Simulation> {
         self.sim.as_deref()
+    }
+
+    /// Adds `impulse` (N·s) to the whole ring: every node's velocity
+    /// changes by impulse / M. False if the ring is not built.
+    pub fn apply_impulse(&mut self, impulse: DVec2) -> bool {
+        let Some(sim) = self.sim.as_deref_mut() else {
+            return false;
+        };
+        let dv = softring::Vec2::new(impulse.x, impulse.y) / sim.rod.total_mass();
+        sim.state.velocities.iter_mut().for_each(|v| *v += dv);
+        true
+    }
+
+    /// Adds `impulse` (N·s) to node `node`. False if not built or out of range.
+    pub fn apply_node_impulse(&mut self, node: usize, impulse: DVec2) -> bool {
+        let Some(sim) = self.sim.as_deref_mut() else {
+            return false;
+        };
+        let Some(m) = sim.rod.masses().get(node).copied() else {
+            return false;
+        };
+        sim.state.velocities[node] += softring::Vec2::new(impulse.x, impulse.y) / m;
+        true
+    }
+
+    /// Sets a constant force (N) on node `node`, until changed. False if not
+    /// built or out of range.
+    pub fn set_node_force(&mut self, node: usize, force: DVec2) -> bool {
+        let Some(sim) = self.sim.as_deref_mut() else {
+            return false;
+        };
+        let Some(f) = sim.state.external_forces.get_mut(node) else {
+            return false;
+        };
+        *f = softring::Vec2::new(force.x, force.y);
+        true
+    }
+
+    /// Sets a constant total force (N) on the ring, spread over the nodes
+    /// by mass (like gravity), until changed. False if not built.
+    pub fn set_force(&mut self, force: DVec2) -> bool {
+        let Some(sim) = self.sim.as_deref_mut() else {
+            return false;
+        };
+        let total = sim.rod.total_mass();
+        let f = softring::Vec2::new(force.x, force.y);
+        for (ext, m) in sim.state.external_forces.iter_mut().zip(sim.rod.masses()) {
+            *ext = f * (m / total);
+        }
+        true
+    }
+
+    /// Moves the whole ring by `offset` (m), keeping its shape and motion;
+    /// its contacts end (they are found again in the next step).
+    pub fn translate(&mut self, offset: DVec2) -> bool {
+        let Some(sim) = self.sim.as_deref_mut() else {
+            return false;
+        };
+        let d = softring::Vec2::new(offset.x, offset.y);
+        sim.state.positions.iter_mut().for_each(|x| *x += d);
+        sim.state.contacts.fill(softring::Contact::Free);
+        sim.state.normal_forces.fill(0.0);
+        true
+    }
+
+    /// Puts the ring back into its spawn state in the next `Prepare`.
+    pub fn reset(&mut self) {
+        self.built_from = None;
+        self.reset_requested = true;
     }
 
     /// Mutable access, for runtime changes: external forces

@@ -119,6 +119,60 @@ impl SoftRingSolver {
     }
 }
 
+impl From<softring::scene::Solver> for SoftRingSolver {
+    fn from(s: softring::scene::Solver) -> SoftRingSolver {
+        SoftRingSolver {
+            dt_max: s.dt_max,
+            dt_min: s.dt_min,
+            impulse_limit: s.impulse_limit.unwrap_or(0.0),
+            newton_tol: s.newton_tol,
+            newton_max_iter: s.newton_max_iter,
+            theta: s.theta,
+        }
+    }
+}
+
+/// Spawns a scene file's surfaces and rings (and sets gravity and the
+/// solver settings from it); returns the ring entities in scene order.
+/// Open rods are not spawned by the plugin yet: a scene with rods is an
+/// error here.
+pub fn spawn_scene(
+    commands: &mut bevy::prelude::Commands,
+    scene: &softring::scene::Scene,
+) -> Result<Vec<bevy::ecs::entity::Entity>, softring::scene::SceneError> {
+    scene.build()?;
+    if !scene.rods.is_empty() {
+        return Err(softring::scene::SceneError::Invalid {
+            path: "rods".into(),
+            message: "are not supported by the Bevy plugin yet (rings only)".into(),
+        });
+    }
+    commands.insert_resource(SoftRingGravity(bevy::math::DVec2::new(
+        scene.gravity.0,
+        scene.gravity.1,
+    )));
+    commands.insert_resource(SoftRingSolver::from(scene.solver));
+    for s in &scene.surfaces {
+        let softring::scene::SurfaceSpec::HalfPlane {
+            point,
+            normal,
+            static_friction,
+            dynamic_friction,
+        } = *s;
+        commands.spawn(SoftSurface {
+            point: bevy::math::DVec2::new(point.0, point.1),
+            normal: bevy::math::DVec2::new(normal.0, normal.1),
+            static_friction,
+            dynamic_friction,
+        });
+    }
+    Ok(scene
+        .rings
+        .iter()
+        .map(|r| commands.spawn(SoftRing::from_scene(r)).id())
+        .collect())
+}
+
 /// The plugin. Its systems run in `schedule` (default [`FixedUpdate`]), in
 /// the order of [`SoftRingSystems`].
 pub struct SoftRingPlugin {

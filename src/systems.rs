@@ -23,23 +23,31 @@ pub(crate) fn prepare(
     let g = Vec2::new(gravity.0.x, gravity.0.y);
     for (entity, ring, mut body, mut stats) in &mut rings {
         let rebuild = body.built_from.as_ref().is_none_or(|b| !b.same_body(&ring));
-        if ring.is_changed() && rebuild {
+        if (ring.is_changed() || body.reset_requested) && rebuild {
+            // A material or damping change keeps the ring's motion.
+            let keep = match (&body.built_from, body.sim.as_deref()) {
+                (Some(before), Some(sim)) if before.same_shape(&ring) && !body.failed => {
+                    Some(sim.state.clone())
+                }
+                _ => None,
+            };
+            body.reset_requested = false;
+            let env = Environment {
+                gravity: g,
+                surfaces: Vec::new(),
+            };
             let built = ring.to_scene().build().and_then(|(rod, state)| {
-                Simulation::new(
-                    rod,
-                    state,
-                    Environment {
-                        gravity: g,
-                        surfaces: Vec::new(),
-                    },
-                    settings,
-                )
+                let gas = state.gas;
+                let state = keep.map_or(state, |kept| softring::RodState { gas, ..kept });
+                Simulation::new(rod, state, env, settings)
             });
             match built {
                 Ok(sim) => {
+                    if sim.state.time == 0.0 {
+                        *stats = RingStats::default();
+                    }
                     body.sim = Some(Box::new(sim));
                     body.failed = false;
-                    *stats = RingStats::default();
                 }
                 Err(e) => {
                     let reason = format!("SoftRing.{e}");

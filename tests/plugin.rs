@@ -307,3 +307,97 @@ fn sixty_four_rings_are_bit_identical_on_one_thread_and_on_many() {
     let many = run(4);
     assert_eq!(one, many, "thread count changed the result");
 }
+
+#[test]
+fn runtime_changes_keep_the_ring_moving_and_reset_brings_it_back() {
+    let mut app = app();
+    app.insert_resource(SoftRingGravity(DVec2::ZERO));
+    let ring = app.world_mut().spawn(seed_ring()).id();
+    run_ticks(&mut app, 4);
+    // An impulse of M·(1 m/s) along +x on the whole ring.
+    let mass = app
+        .world()
+        .get::<RingBody>(ring)
+        .unwrap()
+        .simulation()
+        .unwrap()
+        .rod
+        .total_mass();
+    assert!(
+        app.world_mut()
+            .get_mut::<RingBody>(ring)
+            .unwrap()
+            .apply_impulse(DVec2::new(mass, 0.0))
+    );
+    run_ticks(&mut app, 32);
+    let x = app.world().get::<Transform>(ring).unwrap().translation.x;
+    assert!((x - 0.5).abs() < 1e-3, "1 m/s for 0.5 s: x = {x}");
+    // A stiffer material keeps the motion (no rebuild from the spawn state).
+    app.world_mut().get_mut::<SoftRing>(ring).unwrap().youngs_modulus = 2e7;
+    run_ticks(&mut app, 32);
+    let body = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    assert!((body.rod.material().youngs_modulus - 2e7).abs() < 1.0);
+    let x = body.center_of_mass().x;
+    assert!((x - 1.0).abs() < 2e-3, "still moving at 1 m/s: x = {x}");
+    // Teleport, then a node out of range is refused without a panic.
+    let mut b = app.world_mut().get_mut::<RingBody>(ring).unwrap();
+    assert!(b.translate(DVec2::new(-10.0, 0.0)));
+    assert!(!b.apply_node_impulse(999, DVec2::X));
+    assert!(!b.set_node_force(999, DVec2::X));
+    run_ticks(&mut app, 1);
+    let x = app.world().get::<Transform>(ring).unwrap().translation.x;
+    assert!((x + 9.0).abs() < 0.05, "teleported: x = {x}");
+    // Reset: back at the spawn state.
+    app.world_mut().get_mut::<RingBody>(ring).unwrap().reset();
+    run_ticks(&mut app, 1);
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    assert!(
+        sim.state.time < 0.02 && sim.center_of_mass().x.abs() < 1e-6,
+        "reset to the spawn state"
+    );
+}
+
+#[test]
+fn pausing_virtual_time_stops_the_rings() {
+    let mut app = app();
+    let ring = app.world_mut().spawn(seed_ring()).id();
+    run_ticks(&mut app, 8);
+    let before = app.world().get::<RingStats>(ring).unwrap().time;
+    app.world_mut().resource_mut::<Time<Virtual>>().pause();
+    for _ in 0..20 {
+        app.update();
+    }
+    assert_eq!(app.world().get::<RingStats>(ring).unwrap().time, before);
+}
+
+#[test]
+fn a_scene_file_spawns_into_the_world_and_runs() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/bouncing_friction.ron");
+    let scene = softring::scene::Scene::load(path).unwrap();
+    let mut app = app();
+    let mut commands = app.world_mut().commands();
+    let rings = bevy_softring::spawn_scene(&mut commands, &scene).unwrap();
+    app.world_mut().flush();
+    assert_eq!(rings.len(), 1);
+    assert_eq!(
+        app.world_mut().query::<&SoftSurface>().iter(app.world()).count(),
+        1
+    );
+    assert_eq!(app.world().resource::<SoftRingSolver>().impulse_limit, 1e-3);
+    run_ticks(&mut app, 32);
+    let touched = app
+        .world()
+        .resource::<Log>()
+        .1
+        .iter()
+        .any(|e| e.0 == rings[0] && e.2);
+    assert!(touched, "the thrown ring reaches the ground within 0.5 s");
+    let bad = softring::scene::Scene::from_ron(
+        "Scene(duration: 1.0, rings: [Ring(center: (0.0, 1.0), radius: 0.15, nodes: 32, density: -1.0)])",
+        "bad.ron",
+    )
+    .unwrap();
+    let mut commands = app.world_mut().commands();
+    let err = bevy_softring::spawn_scene(&mut commands, &bad).unwrap_err();
+    assert!(err.to_string().contains("rings[0].density must be > 0"), "{err}");
+}
