@@ -1,0 +1,81 @@
+//! Rings of 32 nodes bouncing in a headless app at 64 Hz: milliseconds per
+//! fixed tick for 1 … 1024 rings, on the default task pool (all cores).
+//! Run with `cargo bench -p bevy_softring --bench ticks`; prints a Markdown
+//! table. Each ring is the seed's (ideal gas 10 N/m), dropped from 0.3–1 m
+//! with a sideways throw onto ground with friction 0.3; ticks 33–96 of the
+//! run are timed (impacts included), median and mean reported; with the
+//! default impulse limit (1 mN·s) and with the limit off.
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_softring::prelude::*;
+use std::time::{Duration, Instant};
+
+const HZ: f64 = 64.0;
+
+fn app(rings: usize, impulse_limit: f64) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, SoftRingPlugin::default()))
+        .insert_resource(SoftRingSolver {
+            impulse_limit,
+            ..Default::default()
+        })
+        .insert_resource(Time::<Fixed>::from_hz(HZ))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            1.0 / HZ,
+        )));
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.3));
+    for k in 0..rings {
+        let x = 0.4 * (k % 32) as f64;
+        let y = 0.3 + 0.7 * ((k * 7919) % 97) as f64 / 97.0;
+        let ring = SoftRing::circle(DVec2::new(x, y), 0.15, 32)
+            .with_pressure(10.0)
+            .with_velocity(DVec2::new(0.5 - ((k * 31) % 11) as f64 / 10.0, -1.0));
+        app.world_mut().spawn(ring);
+    }
+    app
+}
+
+fn main() {
+    let quick = !std::env::args().any(|a| a == "--bench");
+    let counts: &[usize] = if quick {
+        &[1, 16]
+    } else {
+        &[1, 16, 64, 256, 512, 1024]
+    };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!(
+        "| rings | impulse limit (N·s) | ms per tick (median) | ms per tick (mean) | real-time factor ({threads} threads) |"
+    );
+    println!("|---:|---:|---:|---:|---:|");
+    for (&rings, limit) in counts.iter().flat_map(|r| [(r, 1e-3), (r, 0.0)]) {
+        let mut app = app(rings, limit);
+        let mut fixed_ticks = |app: &mut App| {
+            let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
+            while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
+                app.update();
+            }
+        };
+        for _ in 0..32 {
+            fixed_ticks(&mut app);
+        }
+        let mut times = Vec::new();
+        for _ in 0..64 {
+            let t = Instant::now();
+            fixed_ticks(&mut app);
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let mean = times.iter().sum::<f64>() / times.len() as f64;
+        times.sort_by(f64::total_cmp);
+        let median = times[times.len() / 2];
+        let limit = if limit > 0.0 {
+            format!("{limit:e}")
+        } else {
+            "off".to_string()
+        };
+        println!(
+            "| {rings} | {limit} | {median:.2} | {mean:.2} | {:.2}× |",
+            1e3 / HZ / mean
+        );
+    }
+}
