@@ -50,7 +50,7 @@ fn main() {
     println!("|---:|---:|---:|---:|---:|");
     for (&rings, limit) in counts.iter().flat_map(|r| [(r, 1e-3), (r, 0.0)]) {
         let mut app = app(rings, limit);
-        let mut fixed_ticks = |app: &mut App| {
+        let fixed_ticks = |app: &mut App| {
             let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
             while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
                 app.update();
