@@ -216,6 +216,32 @@ fn ring_rolls_without_slipping_when_friction_allows() {
 }
 
 #[test]
+fn ring_rolls_without_slipping_near_the_midpoint_rule() {
+    // θ = 0.55: second-order-like accuracy, and the stiffest modes damped
+    // (DESIGN §3). At θ = ½ exactly their undamped ringing in the contact
+    // patch lets nodes break loose (no-slip ratio ≈ 1.05 measured).
+    let beta = 10f64.to_radians();
+    let mut sim = ring_on_slope(beta, 0.5, 128, 5.0, 0.55);
+    let dir = Vec2::new(beta.cos(), -beta.sin());
+    let start = sim.center_of_mass();
+    let (a, turn, stats) = slope_motion(&mut sim, dir, 0.6, 0.1);
+    let expected = G * beta.sin() / 2.0;
+    let ratio = (sim.center_of_mass() - start).dot(&dir) / (R * -turn);
+    println!(
+        "rolling θ=0.55: a = {a:.4} (g sin β/2 = {expected:.4}), no-slip ratio {ratio:.4}, {:.2} its/step",
+        stats.mean_iterations()
+    );
+    assert!(
+        ((a - expected) / expected).abs() < 0.03,
+        "a = {a}, g sin β / 2 = {expected}"
+    );
+    assert!(
+        ratio > 0.97 && ratio < 1.03,
+        "distance rolled / (R × angle) = {ratio}"
+    );
+}
+
+#[test]
 fn ring_slides_when_the_slope_is_too_steep_for_friction() {
     // tan 30° = 0.58 > 2 μs = 0.2: sliding, a = g (sin β − μk cos β).
     let (beta, mu) = (30f64.to_radians(), 0.1);
