@@ -25,13 +25,25 @@ pub fn rot90() -> Mat2 {
     Mat2::new(0.0, -1.0, 1.0, 0.0)
 }
 
+/// The node after `i` on a ring of `n` nodes.
+#[inline]
+pub fn next(i: usize, n: usize) -> usize {
+    if i + 1 == n { 0 } else { i + 1 }
+}
+
+/// The node before `i` on a ring of `n` nodes.
+#[inline]
+pub fn prev(i: usize, n: usize) -> usize {
+    if i == 0 { n - 1 } else { i - 1 }
+}
+
 /// Signed polygon area by the shoelace formula, `A = ½ Σ x_i × x_{i+1}`
 /// (DESIGN §2): positive for counter-clockwise nodes.
 pub fn polygon_area(x: &[Vec2]) -> f64 {
     let n = x.len();
     let mut twice = 0.0;
     for i in 0..n {
-        twice += cross(x[i], x[(i + 1) % n]);
+        twice += cross(x[i], x[next(i, n)]);
     }
     0.5 * twice
 }

@@ -304,10 +304,10 @@ impl BandedLu {
             self.ipiv[j] = j;
             let km = kl.min(n - 1 - j);
             let inv = 1.0 / d;
-            for v in &mut ab[col + 1..=col + km] {
+            for (v, ls) in ab[col + 1..=col + km].iter_mut().zip(&mut l[1..=km]) {
                 *v *= inv;
+                *ls = *v;
             }
-            l[1..=km].copy_from_slice(&ab[col + 1..=col + km]);
             let (_, right) = ab.split_at_mut((j + 1) * ldab);
             for c in 1..=km {
                 let f = d * l[c];

@@ -7,7 +7,7 @@
 
 use crate::error::StepError;
 use crate::linalg::MatrixSink;
-use crate::math::{Mat2, Vec2, cross, perp};
+use crate::math::{Mat2, Vec2, cross, next, perp, prev};
 use crate::rod::Rod;
 
 /// Hinges closer to a fold-back than this (in `cos(φ/2)²`-like measure
@@ -40,6 +40,7 @@ pub fn hinge_energy(a: Vec2, b: Vec2, rest_curvature: f64, ei: f64, voronoi: f64
 }
 
 /// One hinge's energy, gradient and (if `with_hessian`) Hessian.
+#[inline]
 pub fn hinge(
     a: Vec2,
     b: Vec2,
@@ -48,14 +49,19 @@ pub fn hinge(
     voronoi: f64,
     with_hessian: bool,
 ) -> Option<Hinge> {
-    let k = curvature(a, b)?;
+    let (la, lb) = (a.norm_squared(), b.norm_squared());
+    let ab = (la * lb).sqrt();
+    let denom = ab + a.dot(&b);
+    if !(denom > FOLD_LIMIT * ab) {
+        return None;
+    }
+    let k = 2.0 * cross(a, b) / denom;
     let dk = 1.0 + 0.25 * k * k;
     let ddk = 0.5 * k * dk;
     let c = ei / voronoi;
     let diff = k - rest_curvature;
     let e1 = c * diff * dk; // dE/dφ
     let e2 = c * (dk * dk + diff * ddk); // d²E/dφ²
-    let (la, lb) = (a.norm_squared(), b.norm_squared());
     let ga = -perp(a) / la;
     let gb = perp(b) / lb;
     let dphi = [-ga, ga - gb, gb];
@@ -90,7 +96,7 @@ pub fn energy(rod: &Rod, x: &[Vec2]) -> Result<f64, StepError> {
     let n = x.len();
     let mut total = 0.0;
     for i in rod.hinges() {
-        let (a, b) = (x[i] - x[(i + n - 1) % n], x[(i + 1) % n] - x[i]);
+        let (a, b) = (x[i] - x[prev(i, n)], x[next(i, n)] - x[i]);
         total += hinge_energy(
             a,
             b,
@@ -113,7 +119,7 @@ pub fn accumulate(
     let n = x.len();
     let ei = rod.bend_stiffness();
     for i in rod.hinges() {
-        let nodes = [(i + n - 1) % n, i, (i + 1) % n];
+        let nodes = [prev(i, n), i, next(i, n)];
         let (a, b) = (x[nodes[1]] - x[nodes[0]], x[nodes[2]] - x[nodes[1]]);
         let h = hinge(
             a,

@@ -11,14 +11,14 @@
 
 use crate::error::StepError;
 use crate::linalg::MatrixSink;
-use crate::math::{Vec2, perp, polygon_area, rot90};
+use crate::math::{Vec2, next, perp, polygon_area, prev, rot90};
 use crate::state::Gas;
 
 /// `∇_i A`.
 #[inline]
 pub fn area_gradient(x: &[Vec2], i: usize) -> Vec2 {
     let n = x.len();
-    -0.5 * perp(x[(i + 1) % n] - x[(i + n - 1) % n])
+    -0.5 * perp(x[next(i, n)] - x[prev(i, n)])
 }
 
 /// The pressure potential at `x`.

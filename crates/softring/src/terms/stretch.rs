@@ -2,7 +2,7 @@
 
 use crate::error::StepError;
 use crate::linalg::MatrixSink;
-use crate::math::{Mat2, Vec2};
+use crate::math::{Mat2, Vec2, next};
 use crate::rod::Rod;
 
 /// Energy of one edge.
@@ -32,7 +32,7 @@ pub fn energy(rod: &Rod, x: &[Vec2]) -> f64 {
     rod.rest_lengths()
         .iter()
         .enumerate()
-        .map(|(i, &l)| edge_energy(x[(i + 1) % n] - x[i], l, ea))
+        .map(|(i, &l)| edge_energy(x[next(i, n)] - x[i], l, ea))
         .sum()
 }
 
@@ -46,7 +46,7 @@ pub fn accumulate(
     let n = x.len();
     let ea = rod.stretch_stiffness();
     for (i, &l) in rod.rest_lengths().iter().enumerate() {
-        let j = (i + 1) % n;
+        let j = next(i, n);
         let e = x[j] - x[i];
         if !(e.norm() > 1e-12 * l) {
             return Err(StepError::CollapsedEdge { edge: i });
