@@ -401,3 +401,44 @@ fn a_scene_file_spawns_into_the_world_and_runs() {
     let err = bevy_softring::spawn_scene(&mut commands, &bad).unwrap_err();
     assert!(err.to_string().contains("rings[0].density must be > 0"), "{err}");
 }
+
+#[test]
+fn a_failed_step_is_reported_and_the_ring_keeps_its_last_good_state() {
+    let mut app = app();
+    let ring = app.world_mut().spawn(seed_ring()).id();
+    let other = app
+        .world_mut()
+        .spawn(SoftRing::circle(DVec2::new(5.0, 3.0), 0.15, 32).with_pressure(10.0))
+        .id();
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
+    run_ticks(&mut app, 4);
+    // A game writes garbage into the state: no dt can step it.
+    let mut body = app.world_mut().get_mut::<RingBody>(ring).unwrap();
+    body.simulation_mut().unwrap().state.velocities[3].x = f64::NAN;
+    run_ticks(&mut app, 4);
+    let log = &app.world().resource::<Log>().0;
+    assert!(
+        log.iter().any(|m| m.starts_with(&format!("failed {ring}"))),
+        "{log:?}"
+    );
+    let body = app.world().get::<RingBody>(ring).unwrap();
+    assert!(body.failed);
+    let sim = body.simulation().unwrap();
+    assert!(
+        sim.state
+            .positions
+            .iter()
+            .all(|x| x.x.is_finite() && x.y.is_finite()),
+        "positions stay good"
+    );
+    let stuck_at = sim.state.time;
+    assert!(
+        (stuck_at - 4.0 / HZ).abs() < 1e-9,
+        "kept the state of the last good tick: t = {stuck_at}"
+    );
+    run_ticks(&mut app, 5);
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    assert_eq!(sim.state.time, stuck_at, "a failed ring is not stepped again");
+    let other_time = app.world().get::<RingStats>(other).unwrap().time;
+    assert!(other_time > stuck_at, "the other ring keeps stepping");
+}
