@@ -188,21 +188,21 @@ fn frictionless_slope_accelerates_at_g_sin_beta_without_turning() {
     );
 }
 
-#[test]
-fn ring_rolls_without_slipping_when_friction_allows() {
-    // tan 10° = 0.18 < 2 μs = 1: rolling, a = g sin β / 2 (I = MR²).
-    // 128 nodes at p = 5 N/m: a contact patch of about Mg/p ≈ 6 cm spans
-    // several edges, so the ring rolls like a hoop, not a polygon.
+/// Rolls a ring down 10° with μ = 0.5 (tan 10° = 0.18 < 2 μs = 1: rolling,
+/// a = g sin β / 2 for I = MR²) at `theta` for `duration` seconds and checks
+/// the acceleration and that the contact does not slip. 128 nodes at
+/// p = 5 N/m: a contact patch of about Mg/p ≈ 6 cm spans several edges, so
+/// the ring rolls like a hoop, not a polygon.
+fn assert_rolls(theta: f64, duration: f64) {
     let beta = 10f64.to_radians();
-    let mut sim = ring_on_slope(beta, 0.5, 128, 5.0, 1.0);
+    let mut sim = ring_on_slope(beta, 0.5, 128, 5.0, theta);
     let dir = Vec2::new(beta.cos(), -beta.sin());
     let start = sim.center_of_mass();
-    let (a, turn, stats) = slope_motion(&mut sim, dir, 1.0, 0.1);
+    let (a, turn, stats) = slope_motion(&mut sim, dir, duration, 0.1);
     let expected = G * beta.sin() / 2.0;
-    let rolled = (sim.center_of_mass() - start).dot(&dir);
-    let ratio = rolled / (R * -turn);
+    let ratio = (sim.center_of_mass() - start).dot(&dir) / (R * -turn);
     println!(
-        "rolling: a = {a:.4} (g sin β/2 = {expected:.4}), no-slip ratio {ratio:.4}, {:.2} its/step",
+        "rolling θ={theta}: a = {a:.4} (g sin β/2 = {expected:.4}), no-slip ratio {ratio:.4}, {:.2} its/step",
         stats.mean_iterations()
     );
     assert!(
@@ -216,29 +216,16 @@ fn ring_rolls_without_slipping_when_friction_allows() {
 }
 
 #[test]
+fn ring_rolls_without_slipping_when_friction_allows() {
+    assert_rolls(1.0, 1.0);
+}
+
+#[test]
 fn ring_rolls_without_slipping_near_the_midpoint_rule() {
     // θ = 0.55: second-order-like accuracy, and the stiffest modes damped
     // (DESIGN §3). At θ = ½ exactly their undamped ringing in the contact
     // patch lets nodes break loose (no-slip ratio ≈ 1.05 measured).
-    let beta = 10f64.to_radians();
-    let mut sim = ring_on_slope(beta, 0.5, 128, 5.0, 0.55);
-    let dir = Vec2::new(beta.cos(), -beta.sin());
-    let start = sim.center_of_mass();
-    let (a, turn, stats) = slope_motion(&mut sim, dir, 0.6, 0.1);
-    let expected = G * beta.sin() / 2.0;
-    let ratio = (sim.center_of_mass() - start).dot(&dir) / (R * -turn);
-    println!(
-        "rolling θ=0.55: a = {a:.4} (g sin β/2 = {expected:.4}), no-slip ratio {ratio:.4}, {:.2} its/step",
-        stats.mean_iterations()
-    );
-    assert!(
-        ((a - expected) / expected).abs() < 0.03,
-        "a = {a}, g sin β / 2 = {expected}"
-    );
-    assert!(
-        ratio > 0.97 && ratio < 1.03,
-        "distance rolled / (R × angle) = {ratio}"
-    );
+    assert_rolls(0.55, 0.6);
 }
 
 #[test]
