@@ -177,3 +177,71 @@ fn woodbury_matches_the_dense_low_rank_solve() {
         assert!(err < 1e-10, "rank {rank}: relative error {err:e}");
     }
 }
+
+/// The block LDLᵀ on a real Newton matrix `M − dt² ∂F/∂x` of a fine ring:
+/// stiff (the stretch stiffness exceeds the node mass 10⁴-fold) and
+/// nearly singular along the rigid motions. Rounding makes the updated
+/// pivot blocks slightly unsymmetric; if the factorisation used both halves
+/// of them, that asymmetry would grow along the band until a pivot turned
+/// negative (it did at N = 512) and the solver fell back to LU.
+#[test]
+fn block_ldlt_stays_on_the_symmetric_path_for_stiff_ring_matrices() {
+    use softring::{Environment, Material, Pressure, Rod, RodState, Vec2};
+    for nodes in [64, 512] {
+        let rod = Rod::circle(Vec2::new(0.3, 1.0), 0.15, nodes, Material::SEED)
+            .unwrap()
+            .with_pressure(Pressure::IdealGas(10.0))
+            .unwrap();
+        let state = RodState::at_rest(&rod);
+        let x: Vec<Vec2> = state
+            .positions
+            .iter()
+            .map(|p| Vec2::new(0.3 + 1.01 * (p.x - 0.3), 1.0 + 1.03 * (p.y - 1.0)))
+            .collect();
+        let v = vec![Vec2::zeros(); nodes];
+        let mut forces = vec![Vec2::zeros(); nodes];
+        let mut band = BlockBand::new(nodes, true);
+        let mut low_rank = softring::linalg::LowRank::new(nodes);
+        let dt = 5e-3;
+        softring::newton::evaluate_forces(
+            &rod,
+            &state,
+            &Environment::default(),
+            &x,
+            &v,
+            &mut forces,
+            None,
+            Some((&mut band, &mut low_rank, dt * dt, dt)),
+        )
+        .unwrap();
+        for i in 0..nodes {
+            for (slot, block) in band.row_mut(i).iter_mut().enumerate() {
+                *block = -*block;
+                if slot == softring::linalg::HALF_BAND {
+                    *block += rod.masses()[i] * Mat2::identity();
+                }
+            }
+        }
+        let dense = band.to_dense();
+        // Stretched everywhere, so positive definite, but barely: the rigid
+        // motions only have the mass.
+        let eigen = dense.clone().symmetric_eigen().eigenvalues;
+        assert!(
+            eigen.min() > 0.0 && eigen.max() / eigen.min() > 1e3,
+            "N = {nodes}: {} .. {}",
+            eigen.min(),
+            eigen.max()
+        );
+        let mut solver = BandedLu::new(nodes, true);
+        solver.factor_symmetric(&band).unwrap();
+        assert!(solver.was_ldlt(), "N = {nodes}: fell back to LU");
+        let mut rng = SmallRng::seed_from_u64(11);
+        let b: Vec<f64> = (0..2 * nodes).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut sol = b.clone();
+        solver.solve_in_place(&mut sol);
+        let xs = DVector::from_column_slice(&sol);
+        let r = &dense * &xs - DVector::from_column_slice(&b);
+        let rel = r.amax() / (dense.amax() * xs.amax());
+        assert!(rel < 1e-12, "N = {nodes}: relative residual {rel:e}");
+    }
+}

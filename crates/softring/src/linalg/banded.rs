@@ -12,8 +12,10 @@
 //! is long and the ring strongly compressed, and elimination without
 //! interchanges is stable for it. If a pivot comes out non-positive or tiny,
 //! it starts over with partial pivoting, whose interchanges widen the upper
-//! band to kl + ku.
+//! band to kl + ku. Symmetric matrices (`factor_symmetric`) first try the
+//! block LDLᵀ of [`block_ldlt`](super::block_ldlt) in the same order.
 
+use super::block_ldlt::BlockLdlt;
 use super::{BlockBand, FactorError, HALF_BAND, MAX_RANK, SparseSolver};
 
 /// Views a slice of `M·k` values as `k` rows of `M`.
@@ -50,8 +52,10 @@ pub struct BandedLu {
     upper: usize,
     /// Whether `factor_symmetric` may use LDLᵀ (else it is plain `factor`).
     exploit_symmetry: bool,
-    /// Whether the current factors are LDLᵀ (D on the diagonal, L below).
+    /// Whether the current factors are the block LDLᵀ in `block`.
     ldlt: bool,
+    /// The symmetric fast path.
+    block: BlockLdlt,
 }
 
 impl BandedLu {
@@ -85,6 +89,7 @@ impl BandedLu {
         let kl = (2 * width + 1).min(n - 1);
         let ku = kl;
         let ldab = 2 * kl + ku + 1; // the widest layout
+        let block = BlockLdlt::new(width, pos.clone());
         BandedLu {
             n,
             kl,
@@ -99,6 +104,7 @@ impl BandedLu {
             upper: kl + ku,
             exploit_symmetry: true,
             ldlt: false,
+            block,
         }
     }
 
@@ -252,20 +258,6 @@ impl BandedLu {
             for c in 0..M {
                 x[j][c] *= inv;
             }
-            if self.ldlt {
-                // Lᵀ: x_j −= Σ_s l_{j+s, j} x_{j+s}.
-                let mut acc = [0.0; M];
-                for s in 1..=kl.min(n - 1 - j) {
-                    let l = self.ab[col + s];
-                    for c in 0..M {
-                        acc[c] += l * x[j + s][c];
-                    }
-                }
-                for c in 0..M {
-                    x[j][c] -= acc[c];
-                }
-                continue;
-            }
             let xj = x[j];
             for i in j.saturating_sub(kv)..j {
                 let u = self.ab[col + i - j];
@@ -284,43 +276,6 @@ impl BandedLu {
                 }
             }
         }
-    }
-
-    /// LDLᵀ of a symmetric matrix in the compact layout, reading and
-    /// writing only the diagonal and the band below it: half the work of
-    /// the LU. Returns `Ok(false)` at the first pivot that is not positive
-    /// and above [`PIVOT_FLOOR`] times its original diagonal (the matrix is
-    /// not positive definite; the caller falls back to LU).
-    fn eliminate_ldlt(&mut self) -> Result<bool, FactorError> {
-        let (n, kl, kv, ldab) = (self.n, self.kl, self.upper, self.ldab);
-        let ab = &mut self.ab;
-        let mut l = [0.0; 2 * (2 * HALF_BAND + 1) + 1];
-        for j in 0..n {
-            let col = kv + j * ldab;
-            let d = ab[col];
-            if !(d > PIVOT_FLOOR * self.diag[j]) || !d.is_finite() {
-                return Ok(false);
-            }
-            self.ipiv[j] = j;
-            let km = kl.min(n - 1 - j);
-            let inv = 1.0 / d;
-            for (v, ls) in ab[col + 1..=col + km].iter_mut().zip(&mut l[1..=km]) {
-                *v *= inv;
-                *ls = *v;
-            }
-            let (_, right) = ab.split_at_mut((j + 1) * ldab);
-            for c in 1..=km {
-                let f = d * l[c];
-                if f != 0.0 {
-                    // Column j + c, rows j + c ..= j + km (diagonal down).
-                    let at = (c - 1) * ldab + kv;
-                    for (t, lr) in right[at..=at + km - c].iter_mut().zip(&l[c..=km]) {
-                        *t -= lr * f;
-                    }
-                }
-            }
-        }
-        Ok(true)
     }
 
     /// Whether the last factorisation needed row interchanges.
@@ -344,8 +299,7 @@ impl SparseSolver for BandedLu {
         if !self.exploit_symmetry {
             return self.factor(a);
         }
-        self.fill(a, false);
-        if self.eliminate_ldlt()? {
+        if self.block.factor(a, PIVOT_FLOOR) {
             self.ldlt = true;
             return Ok(());
         }
@@ -353,6 +307,9 @@ impl SparseSolver for BandedLu {
     }
 
     fn solve_in_place(&mut self, b: &mut [f64]) {
+        if self.ldlt {
+            return self.block.solve_in_place(b);
+        }
         let (n, kl, kv, ldab) = (self.n, self.kl, self.upper, self.ldab);
         let x = &mut self.scratch;
         for (node, &p) in self.pos.iter().enumerate() {
@@ -375,16 +332,6 @@ impl SparseSolver for BandedLu {
         for j in (0..n).rev() {
             let col = kv + j * ldab;
             x[j] /= self.ab[col];
-            if self.ldlt {
-                let km = kl.min(n - 1 - j);
-                let dot: f64 = self.ab[col + 1..=col + km]
-                    .iter()
-                    .zip(&x[j + 1..=j + km])
-                    .map(|(l, v)| l * v)
-                    .sum();
-                x[j] -= dot;
-                continue;
-            }
             let xj = x[j];
             for i in j.saturating_sub(kv)..j {
                 x[i] -= self.ab[col + i - j] * xj;
@@ -399,6 +346,9 @@ impl SparseSolver for BandedLu {
     /// One pass over the factors for all right-hand sides (the Woodbury
     /// solves): the factors are streamed from memory once, not k + 1 times.
     fn solve_many_in_place(&mut self, b: &mut [f64], more: &mut [Vec<f64>]) {
+        if self.ldlt {
+            return self.block.solve_many_in_place(b, more);
+        }
         match more.len() {
             0 => self.solve_in_place(b),
             1 => self.solve_fused::<2>(b, more),
@@ -412,5 +362,6 @@ impl SparseSolver for BandedLu {
     fn heap_bytes(&self) -> usize {
         (self.ab.capacity() + self.scratch.capacity() + self.diag.capacity() + self.multi.capacity()) * 8
             + (self.ipiv.capacity() + self.pos.capacity()) * std::mem::size_of::<usize>()
+            + self.block.heap_bytes()
     }
 }

@@ -4,6 +4,7 @@
 //! solvers for the sparse part.
 
 pub mod banded;
+pub mod block_ldlt;
 pub mod dense;
 pub mod sparse;
 pub mod woodbury;

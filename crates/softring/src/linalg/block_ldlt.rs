@@ -1,0 +1,178 @@
+//! Block LDLᵀ of the symmetric Newton matrix on its 2×2 node blocks.
+//!
+//! The same zig-zag band as [`BandedLu`](super::banded::BandedLu) (block
+//! half-width 4 for a ring, 2 for an open rod), factored block column by
+//! block column: `D_k` is the 2×2 pivot block, `L_{k+s,k} = A_{k+s,k} D_k⁻¹`,
+//! and `A_{k+t,k+s} −= L_{k+t,k} A_{k+s,k}ᵀ` for s ≤ t. The flops equal the
+//! scalar band LDLᵀ's; what it saves is the scalar band's bookkeeping: the
+//! blocks are read straight from the [`BlockBand`] (lower half only, no
+//! zeroed full-band copy), every inner loop has a fixed length, and the 2×2
+//! products are unrolled. It succeeds exactly when the scalar LDLᵀ in the
+//! same order would (each scalar pivot positive and above a floor times its
+//! original diagonal); otherwise the caller falls back to band LU.
+
+use super::{BlockBand, HALF_BAND, MAX_RANK};
+use crate::math::{Mat2, Vec2};
+
+/// Largest block half-width after the zig-zag reordering.
+pub const MAX_WIDTH: usize = 2 * HALF_BAND;
+
+/// Column `k` of the lower block band: slot `s` holds block `(k + s, k)`.
+type Column = [Mat2; MAX_WIDTH + 1];
+
+/// Block LDLᵀ factors, sized for one rod.
+#[derive(Debug, Clone)]
+pub struct BlockLdlt {
+    /// Block half-width (≤ [`MAX_WIDTH`]).
+    width: usize,
+    /// Band position of each node.
+    pos: Vec<usize>,
+    /// Lower block band by column; after factoring, slot 0 holds `D_k⁻¹`
+    /// and slots s ≥ 1 hold `L_{k+s,k}`.
+    columns: Vec<Column>,
+    /// |original diagonal| of the last matrix, per node.
+    diag: Vec<Vec2>,
+    /// Right-hand sides in band order, interleaved (up to `MAX_RANK + 1`).
+    scratch: Vec<Vec2>,
+}
+
+impl BlockLdlt {
+    /// Allocates for a band of block half-width `width` with node positions
+    /// `pos`.
+    pub fn new(width: usize, pos: Vec<usize>) -> BlockLdlt {
+        assert!(width <= MAX_WIDTH, "block half-width {width} > {MAX_WIDTH}");
+        let n = pos.len();
+        BlockLdlt {
+            width,
+            pos,
+            columns: vec![[Mat2::zeros(); MAX_WIDTH + 1]; n],
+            diag: vec![Vec2::zeros(); n],
+            scratch: vec![Vec2::zeros(); n * (MAX_RANK + 1)],
+        }
+    }
+
+    /// Factors the symmetric `a`. Returns `false` (factors unusable) at the
+    /// first scalar pivot that is not finite, not positive, or not above
+    /// `floor` times its original diagonal entry.
+    pub fn factor(&mut self, a: &BlockBand, floor: f64) -> bool {
+        let n = self.pos.len();
+        let w = self.width;
+        for c in &mut self.columns {
+            *c = [Mat2::zeros(); MAX_WIDTH + 1];
+        }
+        // The lower half in band order: block (i, j) with pos i ≥ pos j.
+        a.for_each(|i, j, b| {
+            let (pi, pj) = (self.pos[i], self.pos[j]);
+            if pi >= pj {
+                self.columns[pj][pi - pj] += *b;
+            }
+        });
+        for (d, c) in self.diag.iter_mut().zip(&self.columns) {
+            *d = Vec2::new(c[0][(0, 0)].abs(), c[0][(1, 1)].abs());
+        }
+        for k in 0..n {
+            let m = w.min(n - 1 - k);
+            // Only the lower triangle counts (as in a scalar LDLᵀ): rounding
+            // makes the updated block slightly unsymmetric, and using both
+            // halves lets that asymmetry grow along the band.
+            let mut d = self.columns[k][0];
+            d[(0, 1)] = d[(1, 0)];
+            // The scalar pivots of the 2×2 block: d00 and its Schur complement.
+            let p0 = d[(0, 0)];
+            if !(p0 > floor * self.diag[k].x) || !p0.is_finite() {
+                return false;
+            }
+            let p1 = d[(1, 1)] - d[(1, 0)] * d[(1, 0)] / p0;
+            if !(p1 > floor * self.diag[k].y) || !p1.is_finite() {
+                return false;
+            }
+            let det = p0 * p1;
+            let inv = Mat2::new(d[(1, 1)], -d[(0, 1)], -d[(1, 0)], d[(0, 0)]) / det;
+            let col = self.columns[k];
+            let mut l = [Mat2::zeros(); MAX_WIDTH + 1];
+            for s in 1..=m {
+                l[s] = col[s] * inv;
+            }
+            for s in 1..=m {
+                let y = col[s].transpose();
+                let target = &mut self.columns[k + s];
+                for t in s..=m {
+                    target[t - s] -= l[t] * y;
+                }
+            }
+            let out = &mut self.columns[k];
+            out[0] = inv;
+            out[1..=m].copy_from_slice(&l[1..=m]);
+        }
+        true
+    }
+
+    /// Overwrites `b` (node-major, length 2N) with `A⁻¹ b`.
+    pub fn solve_in_place(&mut self, b: &mut [f64]) {
+        self.solve_many_in_place(b, &mut []);
+    }
+
+    /// Overwrites `b` and every vector in `more` (at most [`MAX_RANK`]) with
+    /// `A⁻¹` times itself, in one pass over the factors.
+    pub fn solve_many_in_place(&mut self, b: &mut [f64], more: &mut [Vec<f64>]) {
+        match more.len() {
+            0 => self.solve_fused::<1>(b, more),
+            1 => self.solve_fused::<2>(b, more),
+            2 => self.solve_fused::<3>(b, more),
+            3 => self.solve_fused::<4>(b, more),
+            4 => self.solve_fused::<5>(b, more),
+            k => panic!("at most {MAX_RANK} extra right-hand sides, got {k}"),
+        }
+    }
+
+    /// Substitution for `M = 1 + more.len()` right-hand sides at once.
+    fn solve_fused<const M: usize>(&mut self, b: &mut [f64], more: &mut [Vec<f64>]) {
+        let n = self.pos.len();
+        let w = self.width;
+        let (x, _) = self.scratch[..n * M].as_chunks_mut::<M>();
+        let load = |v: &[f64], node: usize| Vec2::new(v[2 * node], v[2 * node + 1]);
+        for (node, &p) in self.pos.iter().enumerate() {
+            x[p][0] = load(b, node);
+            for (c, v) in more.iter().enumerate() {
+                x[p][1 + c] = load(v, node);
+            }
+        }
+        for k in 0..n {
+            let xk = x[k];
+            let col = &self.columns[k];
+            for s in 1..=w.min(n - 1 - k) {
+                for c in 0..M {
+                    x[k + s][c] -= col[s] * xk[c];
+                }
+            }
+        }
+        for k in (0..n).rev() {
+            let col = &self.columns[k];
+            let mut v = [Vec2::zeros(); M];
+            for c in 0..M {
+                v[c] = col[0] * x[k][c];
+            }
+            for s in 1..=w.min(n - 1 - k) {
+                for c in 0..M {
+                    v[c] -= col[s].tr_mul(&x[k + s][c]);
+                }
+            }
+            x[k] = v;
+        }
+        let store =
+            |v: &mut [f64], node: usize, value: Vec2| (v[2 * node], v[2 * node + 1]) = (value.x, value.y);
+        for (node, &p) in self.pos.iter().enumerate() {
+            store(b, node, x[p][0]);
+            for (c, v) in more.iter_mut().enumerate() {
+                store(v, node, x[p][1 + c]);
+            }
+        }
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.columns.capacity() * std::mem::size_of::<Column>()
+            + (self.scratch.capacity() + self.diag.capacity()) * std::mem::size_of::<Vec2>()
+            + self.pos.capacity() * std::mem::size_of::<usize>()
+    }
+}
