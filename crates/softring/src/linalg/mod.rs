@@ -255,6 +255,8 @@ pub trait SparseSolver {
 
 /// One of the [`LinearSolverKind`] solvers, sized for one rod.
 #[derive(Debug)]
+// The band solver is the default and the hot path: kept inline, not boxed.
+#[allow(clippy::large_enum_variant)]
 pub enum AnySolver {
     /// See [`LinearSolverKind::Banded`].
     Banded(banded::BandedLu),
