@@ -351,18 +351,26 @@ fn newton_update(
     // the rounding floor.
     let (mut stiffness, mut extent): (f64, f64) = (0.0, 0.0);
     let nodes = n as isize;
+    // Free nodes (most of them) have S = I: their blocks skip the products.
+    let identity = Mat2::identity();
     for i in 0..n {
         let si = ws.filter[i];
         extent = extent.max(ws.x_theta[i].amax());
         for (slot, block) in ws.band.row_mut(i).iter_mut().enumerate() {
             let d = slot as isize - crate::linalg::HALF_BAND as isize;
-            let sj = ws.filter[(i as isize + d).rem_euclid(nodes) as usize];
             if d == 0 {
                 stiffness = stiffness.max(block.amax() / sx);
-                *block = mass[i] * Mat2::identity() - si * *block * si;
-            } else {
-                *block = -(si * *block * sj);
+                let projected = if si == identity { *block } else { si * *block * si };
+                *block = mass[i] * identity - projected;
+                continue;
             }
+            let sj = ws.filter[(i as isize + d).rem_euclid(nodes) as usize];
+            *block = match (si == identity, sj == identity) {
+                (true, true) => -*block,
+                (true, false) => -(*block * sj),
+                (false, true) => -(si * *block),
+                (false, false) => -(si * *block * sj),
+            };
         }
         let r = si * Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]) * mass[i];
         ws.rhs[2 * i] = r.x;

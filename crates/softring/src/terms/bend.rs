@@ -14,16 +14,39 @@ use crate::rod::Rod;
 /// `(|a||b| + a·b)/(|a||b|) = 2cos²(φ/2)`) are rejected: κ → ∞ there.
 const FOLD_LIMIT: f64 = 1e-8;
 
-/// Value, gradient (over x_{i−1}, x_i, x_{i+1}) and Hessian (3×3 blocks) of
-/// one hinge.
+/// Value, gradient (over x_{i−1}, x_i, x_{i+1}) and Hessian of one hinge.
+///
+/// The Hessian `e2 ∇φ∇φᵀ + e1 ∇²φ` (e1, e2 the first and second derivative
+/// of the energy in φ) has only three distinct pieces: with ∇φ = [−g_a,
+/// g_a − g_b, g_b] and `S(v) = (Jv vᵀ + v (Jv)ᵀ)/|v|⁴`, `P = e2 g_a g_aᵀ +
+/// e1 S(a)`, `Q = e2 g_b g_bᵀ − e1 S(b)` and `C = e2 g_a g_bᵀ`, its blocks are
+/// `[[P, C − P, −C], [Cᵀ − P, P + Q − C − Cᵀ, C − Q], [−Cᵀ, Cᵀ − Q, Q]]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hinge {
     /// Energy, J.
     pub energy: f64,
     /// Gradient blocks.
     pub gradient: [Vec2; 3],
-    /// Hessian blocks `[row][col]`.
-    pub hessian: [[Mat2; 3]; 3],
+    /// The pieces `[P, Q, C]` of the Hessian (zero unless requested).
+    pub pieces: [Mat2; 3],
+}
+
+impl Hinge {
+    /// Hessian block `(r, s)`, r and s in 0..3 (x_{i−1}, x_i, x_{i+1}).
+    #[inline]
+    pub fn hessian(&self, r: usize, s: usize) -> Mat2 {
+        let [p, q, c] = self.pieces;
+        match (r, s) {
+            (0, 0) => p,
+            (0, 1) => c - p,
+            (0, 2) => -c,
+            (1, 1) => p + q - c - c.transpose(),
+            (1, 2) => c - q,
+            (2, 2) => q,
+            (r, s) if r > s => self.hessian(s, r).transpose(),
+            _ => panic!("hinge Hessian block ({r}, {s}) out of range"),
+        }
+    }
 }
 
 /// The discrete curvature `κ = 2 tan(φ/2)` of edges a then b, or `None` at
@@ -39,7 +62,7 @@ pub fn hinge_energy(a: Vec2, b: Vec2, rest_curvature: f64, ei: f64, voronoi: f64
     curvature(a, b).map(|k| 0.5 * ei * (k - rest_curvature).powi(2) / voronoi)
 }
 
-/// One hinge's energy, gradient and (if `with_hessian`) Hessian.
+/// One hinge's energy, gradient and (if `with_hessian`) Hessian pieces.
 #[inline]
 pub fn hinge(
     a: Vec2,
@@ -64,30 +87,35 @@ pub fn hinge(
     let e2 = c * (dk * dk + diff * ddk); // d²E/dφ²
     let ga = -perp(a) / la;
     let gb = perp(b) / lb;
-    let dphi = [-ga, ga - gb, gb];
-    let gradient = dphi.map(|g| e1 * g);
-    let mut hessian = [[Mat2::zeros(); 3]; 3];
-    if with_hessian {
-        let ja = perp(a);
-        let jb = perp(b);
-        let ha = (ja * a.transpose() + a * ja.transpose()) / (la * la);
-        let hb = -(jb * b.transpose() + b * jb.transpose()) / (lb * lb);
-        let ddphi = [
-            [ha, -ha, Mat2::zeros()],
-            [-ha, ha + hb, -hb],
-            [Mat2::zeros(), -hb, hb],
-        ];
-        for r in 0..3 {
-            for s in r..3 {
-                hessian[r][s] = e2 * dphi[r] * dphi[s].transpose() + e1 * ddphi[r][s];
-                hessian[s][r] = hessian[r][s].transpose();
-            }
-        }
-    }
+    let gradient = [-e1 * ga, e1 * (ga - gb), e1 * gb];
+    let pieces = if with_hessian {
+        // S(v) = (Jv vᵀ + v (Jv)ᵀ)/|v|⁴ = [[−2xy, x² − y²], [x² − y², 2xy]]/|v|⁴.
+        let sym = |v: Vec2, l2: f64, g: Vec2, sign: f64| {
+            let w = sign * e1 / (l2 * l2);
+            let (xx, xy, yy) = (
+                -2.0 * v.x * v.y * w,
+                (v.x * v.x - v.y * v.y) * w,
+                2.0 * v.x * v.y * w,
+            );
+            Mat2::new(
+                e2 * g.x * g.x + xx,
+                e2 * g.x * g.y + xy,
+                e2 * g.x * g.y + xy,
+                e2 * g.y * g.y + yy,
+            )
+        };
+        [
+            sym(a, la, ga, 1.0),
+            sym(b, lb, gb, -1.0),
+            e2 * ga * gb.transpose(),
+        ]
+    } else {
+        [Mat2::zeros(); 3]
+    };
     Some(Hinge {
         energy: 0.5 * c * diff * diff,
         gradient,
-        hessian,
+        pieces,
     })
 }
 
@@ -134,12 +162,18 @@ pub fn accumulate(
             grad[*node] += g;
         }
         if let Some(sink) = hess.as_deref_mut() {
-            for r in 0..3 {
-                for s in 0..3 {
-                    sink.band
-                        .add(nodes[r], s as isize - r as isize, sink.scale * h.hessian[r][s]);
-                }
-            }
+            let [p, q, c] = h.pieces.map(|m| sink.scale * m);
+            let (ct, pc, qc) = (c.transpose(), c - p, c - q);
+            let band = &mut *sink.band;
+            band.add(nodes[0], 0, p);
+            band.add(nodes[0], 1, pc);
+            band.add(nodes[0], 2, -c);
+            band.add(nodes[1], -1, pc.transpose());
+            band.add(nodes[1], 0, p + q - c - ct);
+            band.add(nodes[1], 1, qc);
+            band.add(nodes[2], -2, -ct);
+            band.add(nodes[2], -1, qc.transpose());
+            band.add(nodes[2], 0, q);
         }
     }
     Ok(())
