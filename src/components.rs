@@ -136,6 +136,7 @@ impl SoftRing {
             damping: self.damping.into(),
             velocity: (self.velocity.x, self.velocity.y),
             angular_velocity: self.angular_velocity,
+            surfaces: None,
         }
     }
 
@@ -184,6 +185,13 @@ impl SoftRing {
         }
     }
 }
+
+/// Limits the surfaces a ring touches to these surface entities (without
+/// it, a ring touches every [`SoftSurface`]). Changing it takes effect at
+/// the next tick; contacts with surfaces no longer listed end.
+#[derive(Component, Reflect, Debug, Default, Clone, PartialEq)]
+#[reflect(Component, Default)]
+pub struct RingSurfaces(pub Vec<Entity>);
 
 /// A rigid surface: a half-plane, solid opposite `normal`.
 #[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
@@ -340,6 +348,23 @@ pub struct RingNodes {
     pub previous: Vec<DVec2>,
     /// At this tick.
     pub current: Vec<DVec2>,
+    /// Centre of mass at the previous tick.
+    pub previous_center: DVec2,
+    /// Centre of mass at this tick.
+    pub current_center: DVec2,
+}
+
+impl RingNodes {
+    /// Node `i` at the fraction `alpha` of the way from the previous tick
+    /// to this one (0 = previous, 1 = current), for rendering between ticks.
+    pub fn interpolated(&self, i: usize, alpha: f64) -> DVec2 {
+        self.previous[i].lerp(self.current[i], alpha)
+    }
+
+    /// The centre of mass at the fraction `alpha` between the two ticks.
+    pub fn center(&self, alpha: f64) -> DVec2 {
+        self.previous_center.lerp(self.current_center, alpha)
+    }
 }
 
 /// Step statistics of a ring, cumulative since it was built.
@@ -354,12 +379,25 @@ pub struct RingStats {
     pub steps_rejected: usize,
     /// Newton iterations.
     pub newton_iterations: usize,
-    /// Smallest dt of the last tick, s.
+    /// Smallest dt of the last tick, s (its last substep may be clipped to
+    /// land on the tick).
     pub last_dt_min: f64,
+    /// Largest dt of the last tick, s: what the controller allowed.
+    pub last_dt_max: f64,
     /// Largest contact impulse of the last tick, N·s.
     pub last_max_impulse: f64,
+    /// Largest contact force of the last tick (a node's reaction impulse
+    /// over its step), N.
+    pub last_max_force: f64,
     /// Gas pressure, N/m.
     pub pressure: f64,
     /// Enclosed area over rest area.
     pub area_ratio: f64,
+    /// Active-set rounds (Newton solves) over all accepted steps.
+    pub rounds: usize,
+    /// The run's figures as the `softring` command reports them (first
+    /// contact, highest centre of mass after it, smallest area ratio,
+    /// largest impulse), over every accepted step.
+    #[reflect(ignore)]
+    pub summary: softring::summary::RingSummary,
 }

@@ -25,9 +25,13 @@
 
 mod components;
 mod messages;
+#[cfg(feature = "render")]
+pub mod render;
 mod systems;
 
-pub use components::{DampingModel, GasLaw, RingBody, RingNodes, RingStats, SoftRing, SoftSurface};
+pub use components::{
+    DampingModel, GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface,
+};
 pub use messages::{ContactEnded, ContactStarted, RingInvalid, StepFailed};
 pub use softring;
 
@@ -38,9 +42,11 @@ use bevy::prelude::{Reflect, ReflectResource, Resource};
 
 /// The common imports.
 pub mod prelude {
+    #[cfg(feature = "render")]
+    pub use crate::render::{CameraFollow, RingMesh, SoftRingRenderPlugin};
     pub use crate::{
-        ContactEnded, ContactStarted, RingBody, RingInvalid, RingNodes, RingStats, SoftRing, SoftRingGravity,
-        SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftSurface, StepFailed,
+        ContactEnded, ContactStarted, RingBody, RingInvalid, RingNodes, RingStats, RingSurfaces, SoftRing,
+        SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftSurface, StepFailed,
     };
     pub use crate::{DampingModel, GasLaw};
     pub use bevy::math::DVec2;
@@ -152,6 +158,7 @@ pub fn spawn_scene(
         scene.gravity.1,
     )));
     commands.insert_resource(SoftRingSolver::from(scene.solver));
+    let mut surfaces = Vec::with_capacity(scene.surfaces.len());
     for s in &scene.surfaces {
         let softring::scene::SurfaceSpec::HalfPlane {
             point,
@@ -159,17 +166,27 @@ pub fn spawn_scene(
             static_friction,
             dynamic_friction,
         } = *s;
-        commands.spawn(SoftSurface {
-            point: bevy::math::DVec2::new(point.0, point.1),
-            normal: bevy::math::DVec2::new(normal.0, normal.1),
-            static_friction,
-            dynamic_friction,
-        });
+        surfaces.push(
+            commands
+                .spawn(SoftSurface {
+                    point: bevy::math::DVec2::new(point.0, point.1),
+                    normal: bevy::math::DVec2::new(normal.0, normal.1),
+                    static_friction,
+                    dynamic_friction,
+                })
+                .id(),
+        );
     }
     Ok(scene
         .rings
         .iter()
-        .map(|r| commands.spawn(SoftRing::from_scene(r)).id())
+        .map(|r| {
+            let mut ring = commands.spawn(SoftRing::from_scene(r));
+            if let Some(touched) = &r.surfaces {
+                ring.insert(RingSurfaces(touched.iter().map(|&k| surfaces[k]).collect()));
+            }
+            ring.id()
+        })
         .collect())
 }
 
@@ -204,6 +221,7 @@ impl Plugin for SoftRingPlugin {
             .register_type::<SoftRingGravity>()
             .register_type::<SoftRingSolver>()
             .register_type::<SoftRing>()
+            .register_type::<RingSurfaces>()
             .register_type::<SoftSurface>()
             .register_type::<RingBody>()
             .register_type::<RingNodes>()

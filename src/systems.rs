@@ -1,6 +1,6 @@
 //! The plugin's systems, one per set of [`SoftRingSystems`](crate::SoftRingSystems).
 
-use crate::components::{GasLaw, RingBody, RingNodes, RingStats, SoftRing, SoftSurface};
+use crate::components::{GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface};
 use crate::messages::{ContactEnded, ContactStarted, RingInvalid, StepFailed};
 use crate::{SoftRingGravity, SoftRingSolver};
 use bevy::ecs::entity::Entity;
@@ -92,13 +92,16 @@ pub(crate) fn pressure(mut rings: Query<(Ref<SoftRing>, &mut RingBody)>) {
 }
 
 /// `Contacts`: every ring may touch every surface (half-planes are
-/// unbounded); the list is ordered by entity, and each node's contact state
-/// is carried over to the new list (contacts with a removed surface end).
+/// unbounded) or those its [`RingSurfaces`] names; the list is ordered by
+/// entity, and each node's contact state is carried over to the new list
+/// (contacts with a removed surface end).
 pub(crate) fn contacts(
     surfaces: Query<(Entity, &SoftSurface)>,
-    mut rings: Query<&mut RingBody>,
-    mut list: Local<Vec<(Entity, softring::Surface)>>,
+    mut rings: Query<(&mut RingBody, Option<&RingSurfaces>)>,
+    mut all: Local<Vec<(Entity, softring::Surface)>>,
+    mut filtered: Local<Vec<(Entity, softring::Surface)>>,
 ) {
+    let list = &mut *all;
     list.clear();
     for (entity, surface) in &surfaces {
         match surface.to_solver() {
@@ -107,10 +110,18 @@ pub(crate) fn contacts(
         }
     }
     list.sort_by_key(|(e, _)| *e);
-    for mut body in &mut rings {
+    for (mut body, only) in &mut rings {
         let body = &mut *body;
         let Some(sim) = body.sim.as_deref_mut() else {
             continue;
+        };
+        let list: &[(Entity, softring::Surface)] = match only {
+            Some(RingSurfaces(keep)) => {
+                filtered.clear();
+                filtered.extend(all.iter().filter(|(e, _)| keep.contains(e)).copied());
+                &filtered
+            }
+            None => &all,
         };
         for contact in &mut sim.state.contacts {
             let Some(k) = contact.surface() else { continue };
@@ -151,20 +162,27 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
             return;
         };
         let impulses = &mut body.tick_impulse;
-        let result = sim.advance_with(dt, |state, report| {
+        let summary = &mut stats.summary;
+        let mut force: f64 = 0.0;
+        let result = sim.advance_observing(dt, |rod, state, report| {
+            force = force.max(report.max_contact_impulse / report.dt);
             for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
                 if let Some(k) = c.surface() {
                     impulses[k] += f * report.dt;
                 }
             }
+            summary.observe(rod, state, report);
         });
         match result {
             Ok(s) => {
                 stats.steps_accepted += s.accepted;
                 stats.steps_rejected += s.rejected;
                 stats.newton_iterations += s.newton_iterations;
+                stats.rounds += s.rounds;
                 stats.last_dt_min = s.dt_smallest;
+                stats.last_dt_max = s.dt_largest;
                 stats.last_max_impulse = s.max_impulse;
+                stats.last_max_force = force;
             }
             Err(e) => {
                 body.failed = true;
@@ -210,8 +228,11 @@ pub(crate) fn writeback(
         nodes
             .current
             .extend(sim.state.positions.iter().map(|p| DVec2::new(p.x, p.y)));
+        nodes.previous_center = nodes.current_center;
+        nodes.current_center = DVec2::new(c.x, c.y);
         if nodes.previous.len() != nodes.current.len() {
             nodes.previous.clone_from(&nodes.current);
+            nodes.previous_center = nodes.current_center;
         }
         // Contacts: which surfaces are touched now, against the last tick.
         let mut touching = std::mem::take(&mut body.touching);

@@ -296,6 +296,27 @@ impl Simulation {
         )
     }
 
+    /// [`advance_with`](Self::advance_with), with the rod passed to the
+    /// observer too (for figures that need the model, such as a
+    /// [`RingSummary`](crate::summary::RingSummary)).
+    pub fn advance_observing(
+        &mut self,
+        duration: f64,
+        mut observer: impl FnMut(&Rod, &RodState, &StepReport),
+    ) -> Result<AdvanceStats, AdvanceError> {
+        let rod = &self.rod;
+        advance_with(
+            rod,
+            &mut self.state,
+            &mut self.workspace,
+            &self.env,
+            &self.settings,
+            &mut self.controller,
+            duration,
+            &mut |state, report| observer(rod, state, report),
+        )
+    }
+
     /// The solver settings.
     pub fn settings(&self) -> &SolverSettings {
         &self.settings

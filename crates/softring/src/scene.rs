@@ -139,7 +139,7 @@ pub enum PressureLaw {
 }
 
 /// A closed ring: a circle of `nodes` nodes.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Ring {
     /// Centre, m.
@@ -172,6 +172,10 @@ pub struct Ring {
     /// Initial spin about the centre, rad/s, counter-clockwise (default 0).
     #[serde(default)]
     pub angular_velocity: f64,
+    /// Indices into `surfaces` of the surfaces this ring touches (default:
+    /// all). Rings side by side on grounds of different friction use it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub surfaces: Option<Vec<usize>>,
 }
 
 /// An open rod through `points`, with clamped nodes and tip loads.
@@ -365,9 +369,20 @@ impl Scene {
         for (i, ring) in self.rings.iter().enumerate() {
             let prefix = format!("rings[{i}]");
             let (rod, state) = ring.build().map_err(|e| SceneError::invalid(&prefix, e))?;
+            let mut env = env.clone();
+            if let Some(touched) = &ring.surfaces {
+                for (j, &k) in touched.iter().enumerate() {
+                    if k >= env.surfaces.len() {
+                        return Err(SceneError::Invalid {
+                            path: format!("{prefix}.surfaces[{j}]"),
+                            message: format!("no surface {k} (the scene has {})", env.surfaces.len()),
+                        });
+                    }
+                }
+                env.surfaces = touched.iter().map(|&k| env.surfaces[k]).collect();
+            }
             sims.push(
-                Simulation::new(rod, state, env.clone(), settings)
-                    .map_err(|e| SceneError::invalid(&prefix, e))?,
+                Simulation::new(rod, state, env, settings).map_err(|e| SceneError::invalid(&prefix, e))?,
             );
         }
         for (i, spec) in self.rods.iter().enumerate() {

@@ -82,3 +82,37 @@ impl Summary {
         }
     }
 }
+
+/// The summary table the `softring` command prints: a row per ring, then
+/// the overall line.
+impl std::fmt::Display for Summary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let opt = |v: Option<f64>| v.map_or("—".to_string(), |x| format!("{x:.4}"));
+        writeln!(
+            f,
+            "{:>4}  {:>17}  {:>26}  {:>9}  {:>18}",
+            "ring", "first contact (s)", "max CoM y after contact (m)", "min A/A0", "max impulse (mN·s)"
+        )?;
+        for (i, r) in self.rings.iter().enumerate() {
+            writeln!(
+                f,
+                "{:>4}  {:>17}  {:>26}  {:>9}  {:>18.3}",
+                i,
+                opt(r.first_contact_time),
+                opt(r.max_com_height_after_contact),
+                opt(r.min_area_ratio),
+                1e3 * r.max_impulse
+            )?;
+        }
+        writeln!(
+            f,
+            "simulated {:.3} s in {:.3} s of wall time ({:.0}× real time); steps: {} accepted, {} rejected; {:.2} Newton iterations per solve",
+            self.simulated_seconds,
+            self.wall_seconds,
+            self.realtime_factor,
+            self.steps_accepted,
+            self.steps_rejected,
+            self.newton_iterations_mean
+        )
+    }
+}

@@ -71,12 +71,11 @@ fn advance_to(
     stats: &mut AdvanceStats,
     target: f64,
 ) -> Result<(), softring::AdvanceError> {
-    let rod = sim.rod.clone();
     let step = target - sim.state.time;
     if step <= 0.0 {
         return Ok(());
     }
-    let result = sim.advance_with(step, |state, report| tracker.observe(&rod, state, report));
+    let result = sim.advance_observing(step, |rod, state, report| tracker.observe(rod, state, report));
     stats.merge(&result?);
     Ok(())
 }

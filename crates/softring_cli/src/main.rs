@@ -12,7 +12,6 @@
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use softring::scene::Scene;
-use softring::summary::Summary;
 use softring_cli::output::Output;
 use softring_cli::simulate;
 use std::io::IsTerminal;
@@ -96,7 +95,7 @@ fn run(args: &RunArgs) -> Result<(), String> {
             serde_json::to_string(&run.summary).map_err(|e| e.to_string())?
         );
     } else {
-        print_table(&run.summary);
+        print!("{}", run.summary);
     }
     match run.failure {
         Some(f) => Err(format!(
@@ -115,31 +114,4 @@ fn progress_bar(frames: u64) -> ProgressBar {
         bar.set_style(style);
     }
     bar
-}
-
-fn print_table(s: &Summary) {
-    let opt = |v: Option<f64>, digits: usize| v.map_or("—".to_string(), |x| format!("{x:.digits$}"));
-    println!(
-        "{:>4}  {:>17}  {:>26}  {:>9}  {:>18}",
-        "ring", "first contact (s)", "max CoM y after contact (m)", "min A/A0", "max impulse (mN·s)"
-    );
-    for (i, r) in s.rings.iter().enumerate() {
-        println!(
-            "{:>4}  {:>17}  {:>26}  {:>9}  {:>18.3}",
-            i,
-            opt(r.first_contact_time, 4),
-            opt(r.max_com_height_after_contact, 4),
-            opt(r.min_area_ratio, 4),
-            1e3 * r.max_impulse
-        );
-    }
-    println!(
-        "simulated {:.3} s in {:.3} s of wall time ({:.0}× real time); steps: {} accepted, {} rejected; {:.2} Newton iterations per solve",
-        s.simulated_seconds,
-        s.wall_seconds,
-        s.realtime_factor,
-        s.steps_accepted,
-        s.steps_rejected,
-        s.newton_iterations_mean
-    );
 }

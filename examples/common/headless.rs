@@ -1,0 +1,87 @@
+//! `--headless`: the scene through the plugin in a windowless app, for the
+//! scene's duration, then the `softring` command's summary.
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_softring::prelude::*;
+use softring::AdvanceStats;
+use softring::scene::Scene;
+use softring::summary::Summary;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+/// Fixed ticks per second (near 64 Hz, so that the ticks end exactly on
+/// the scene's duration).
+const HZ: f64 = 64.0;
+
+/// Runs `scene` and prints its summary (as JSON with `json`).
+pub fn run(scene: &Scene, json: bool) -> ExitCode {
+    let ticks = (scene.duration * HZ).ceil().max(1.0) as u32;
+    let tick = Duration::from_secs_f64(scene.duration / ticks as f64);
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, SoftRingPlugin::default()))
+        .insert_resource(Time::<Fixed>::from_duration(tick))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(tick));
+    let rings = {
+        let world = app.world_mut();
+        let mut commands = world.commands();
+        let rings = bevy_softring::spawn_scene(&mut commands, scene);
+        world.flush();
+        match rings {
+            Ok(rings) => rings,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    };
+    let wall = Instant::now();
+    let mut failure = None;
+    // The first update only starts the clock; every later one is one tick.
+    app.update();
+    for _ in 0..ticks {
+        app.update();
+        let failed = app
+            .world_mut()
+            .resource_mut::<Messages<StepFailed>>()
+            .drain()
+            .next();
+        if let Some(f) = failed {
+            failure = Some(f);
+            break;
+        }
+    }
+    let wall = wall.elapsed().as_secs_f64();
+    let world = app.world();
+    let mut stats = AdvanceStats::default();
+    let mut per_ring = Vec::with_capacity(rings.len());
+    let mut simulated: f64 = 0.0;
+    for &ring in &rings {
+        let Some(s) = world.get::<RingStats>(ring) else {
+            continue;
+        };
+        stats.accepted += s.steps_accepted;
+        stats.rejected += s.steps_rejected;
+        stats.newton_iterations += s.newton_iterations;
+        stats.rounds += s.rounds;
+        simulated = simulated.max(s.time);
+        per_ring.push(s.summary);
+    }
+    let summary = Summary::new(simulated, wall, &stats, per_ring);
+    if json {
+        match serde_json::to_string(&summary) {
+            Ok(text) => println!("{text}"),
+            Err(e) => eprintln!("error: {e}"),
+        }
+    } else {
+        print!("{summary}");
+    }
+    match failure {
+        Some(f) => {
+            let index = rings.iter().position(|&e| e == f.ring).unwrap_or(0);
+            eprintln!("error: ring {index} failed at t = {:.6} s: {}", f.time, f.reason);
+            ExitCode::FAILURE
+        }
+        None => ExitCode::SUCCESS,
+    }
+}

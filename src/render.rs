@@ -1,0 +1,292 @@
+//! Rendering helpers (cargo feature `render`): a ring drawn as a filled
+//! body with an outline, rebuilt every frame from its nodes interpolated
+//! between fixed ticks, and a camera that follows a ring.
+//!
+//! Add [`SoftRingRenderPlugin`] next to [`SoftRingPlugin`](crate::SoftRingPlugin)
+//! in an app with a renderer (`DefaultPlugins`), then put [`RingMesh`] on a
+//! ring and [`CameraFollow`] on a camera.
+
+use crate::components::RingNodes;
+use bevy::app::{App, Plugin, PostUpdate};
+use bevy::asset::{Assets, Handle, RenderAssetUsages};
+use bevy::color::{Color, ColorToComponents, LinearRgba};
+use bevy::ecs::entity::Entity;
+use bevy::ecs::schedule::IntoScheduleConfigs;
+use bevy::math::{DVec2, Quat, Vec2, Vec3};
+use bevy::mesh::{Indices, Mesh, Mesh2d, PrimitiveTopology, VertexAttributeValues};
+use bevy::prelude::{
+    Commands, Component, Fixed, Query, Reflect, ReflectComponent, ReflectDefault, Res, ResMut, Resource,
+    Time, Transform, With, Without,
+};
+use bevy::sprite_render::{ColorMaterial, MeshMaterial2d};
+use bevy::transform::TransformSystems;
+
+/// Registers the rendering components and the systems that update ring
+/// meshes and following cameras (in `PostUpdate`, before transforms
+/// propagate). Needs an app with assets and a 2D renderer.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct SoftRingRenderPlugin;
+
+/// The systems of [`SoftRingRenderPlugin`], in order.
+#[derive(bevy::ecs::schedule::SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SoftRingRenderSystems {
+    /// Give new [`RingMesh`] rings their mesh and material.
+    Attach,
+    /// Rebuild ring meshes from the interpolated nodes.
+    Meshes,
+    /// Move following cameras.
+    Camera,
+}
+
+impl Plugin for SoftRingRenderPlugin {
+    fn build(&self, app: &mut App) {
+        app.register_type::<RingMesh>()
+            .register_type::<CameraFollow>()
+            .configure_sets(
+                PostUpdate,
+                (
+                    SoftRingRenderSystems::Attach,
+                    SoftRingRenderSystems::Meshes,
+                    SoftRingRenderSystems::Camera,
+                )
+                    .chain()
+                    .before(TransformSystems::Propagate),
+            )
+            .add_systems(PostUpdate, attach_meshes.in_set(SoftRingRenderSystems::Attach))
+            .add_systems(PostUpdate, update_meshes.in_set(SoftRingRenderSystems::Meshes))
+            .add_systems(PostUpdate, follow.in_set(SoftRingRenderSystems::Camera));
+    }
+}
+
+/// Draws a ring: a filled body and an outline along its nodes, both from
+/// the nodes interpolated between the last two fixed ticks (so motion is
+/// smooth at any frame rate). Put it on a [`SoftRing`](crate::SoftRing)
+/// entity; the mesh and a vertex-colour material are added for it.
+#[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
+#[reflect(Component, Default)]
+pub struct RingMesh {
+    /// Colour of the body.
+    pub fill: Color,
+    /// Colour of the outline.
+    pub outline: Color,
+    /// Outline width, m (0: none).
+    pub outline_width: f32,
+    /// Interpolate between fixed ticks (needs the plugin in a fixed
+    /// schedule); if false, the nodes of the last tick are drawn.
+    pub interpolate: bool,
+}
+
+impl Default for RingMesh {
+    fn default() -> Self {
+        RingMesh {
+            fill: Color::srgb(0.95, 0.45, 0.2),
+            outline: Color::srgb(0.35, 0.12, 0.05),
+            outline_width: 0.008,
+            interpolate: true,
+        }
+    }
+}
+
+impl RingMesh {
+    /// A ring drawn in `fill` with a darker outline.
+    pub fn colored(fill: Color) -> RingMesh {
+        let l = fill.to_linear();
+        RingMesh {
+            fill,
+            outline: Color::LinearRgba(LinearRgba::rgb(0.3 * l.red, 0.3 * l.green, 0.3 * l.blue)),
+            ..Default::default()
+        }
+    }
+}
+
+/// Moves its camera toward a ring's interpolated centre of mass.
+#[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
+#[reflect(Component)]
+pub struct CameraFollow {
+    /// The ring to follow.
+    pub target: Entity,
+    /// Whether it follows now (a game can toggle it).
+    pub enabled: bool,
+    /// How fast the camera catches up, 1/s (infinite: locked to the ring).
+    pub rate: f32,
+    /// Offset of the camera from the ring, m.
+    pub offset: Vec2,
+    /// Follow only along x (the camera keeps its height).
+    pub horizontal_only: bool,
+}
+
+impl CameraFollow {
+    /// Follows `target` closely (rate 8/s), both axes.
+    pub fn new(target: Entity) -> CameraFollow {
+        CameraFollow {
+            target,
+            enabled: true,
+            rate: 8.0,
+            offset: Vec2::ZERO,
+            horizontal_only: false,
+        }
+    }
+}
+
+/// The one vertex-colour material every ring mesh uses.
+#[derive(Resource)]
+struct RingMaterial(Handle<ColorMaterial>);
+
+fn attach_meshes(
+    mut commands: Commands,
+    time: Res<Time<Fixed>>,
+    rings: Query<(Entity, &RingNodes, &RingMesh, &Transform), Without<Mesh2d>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<ColorMaterial>>,
+    material: Option<Res<RingMaterial>>,
+) {
+    let mut material = material.map(|m| m.0.clone());
+    for (entity, nodes, style, transform) in &rings {
+        // The mesh is made once the ring has nodes (after its first tick).
+        let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
+            .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, Vec::<[f32; 3]>::new())
+            .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, Vec::<[f32; 4]>::new());
+        if !fill_mesh(
+            &mut mesh,
+            nodes,
+            style,
+            transform,
+            alpha(&time, style.interpolate),
+        ) {
+            continue;
+        }
+        let material = material.get_or_insert_with(|| {
+            let handle = materials.add(ColorMaterial::from_color(Color::WHITE));
+            commands.insert_resource(RingMaterial(handle.clone()));
+            handle
+        });
+        commands
+            .entity(entity)
+            .insert((Mesh2d(meshes.add(mesh)), MeshMaterial2d(material.clone())));
+    }
+}
+
+/// Fraction of the way from the last fixed tick to the next.
+fn alpha(time: &Time<Fixed>, interpolate: bool) -> f64 {
+    if interpolate {
+        time.overstep_fraction_f64().clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
+fn update_meshes(
+    time: Res<Time<Fixed>>,
+    rings: Query<(&RingNodes, &RingMesh, &Transform, &Mesh2d)>,
+    mut meshes: ResMut<Assets<Mesh>>,
+) {
+    for (nodes, style, transform, mesh) in &rings {
+        if let Some(mut mesh) = meshes.get_mut(&mesh.0) {
+            fill_mesh(
+                &mut mesh,
+                nodes,
+                style,
+                transform,
+                alpha(&time, style.interpolate),
+            );
+        }
+    }
+}
+
+/// Writes the body (a fan around the centre of mass) and the outline (a
+/// band along the nodes) into `mesh`, in the frame of `transform`, with
+/// the nodes `alpha` of the way between the ticks. False if the ring has
+/// no nodes yet. No allocation once the buffers have grown.
+fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &Transform, a: f64) -> bool {
+    let n = nodes.current.len();
+    if n < 3 || nodes.previous.len() != n {
+        return false;
+    }
+    // Vertices in the entity's frame (its Transform is the last tick's).
+    let inverse = transform.rotation.inverse();
+    let origin = transform.translation;
+    let local =
+        |p: DVec2, z: f32| inverse * (Vec3::new(p.x as f32, p.y as f32, origin.z) - origin) + z * Vec3::Z;
+    let center = nodes.center(a);
+    let width = style.outline_width.max(0.0) as f64;
+    let outlined = width > 0.0;
+    let count = 1 + n + if outlined { 2 * n } else { 0 };
+    if let Some(VertexAttributeValues::Float32x3(positions)) = mesh.attribute_mut(Mesh::ATTRIBUTE_POSITION) {
+        positions.clear();
+        positions.push(local(center, 0.0).to_array());
+        positions.extend((0..n).map(|i| local(nodes.interpolated(i, a), 0.0).to_array()));
+        if outlined {
+            for i in 0..n {
+                let p = nodes.interpolated(i, a);
+                let before = nodes.interpolated((i + n - 1) % n, a);
+                let after = nodes.interpolated((i + 1) % n, a);
+                // Outward normal of a counter-clockwise ring: the tangent turned −90°.
+                let t = (after - before).normalize_or_zero();
+                let normal = DVec2::new(t.y, -t.x);
+                positions.push(local(p - 0.5 * width * normal, 0.01).to_array());
+                positions.push(local(p + 0.5 * width * normal, 0.01).to_array());
+            }
+        }
+    }
+    let (fill, line) = (
+        style.fill.to_linear().to_f32_array(),
+        style.outline.to_linear().to_f32_array(),
+    );
+    if let Some(VertexAttributeValues::Float32x4(colors)) = mesh.attribute_mut(Mesh::ATTRIBUTE_COLOR) {
+        colors.clear();
+        colors.extend(std::iter::repeat_n(fill, 1 + n));
+        colors.extend(std::iter::repeat_n(line, count - 1 - n));
+    }
+    // The triangles change only with the node count.
+    let triangles = 3 * n + if outlined { 6 * n } else { 0 };
+    if mesh.indices().is_none_or(|ix| ix.len() != triangles) {
+        let mut ix = Vec::with_capacity(triangles);
+        for i in 0..n as u32 {
+            let j = (i + 1) % n as u32;
+            ix.extend([0, 1 + i, 1 + j]);
+        }
+        if outlined {
+            let base = 1 + n as u32;
+            for i in 0..n as u32 {
+                let j = (i + 1) % n as u32;
+                let (a0, a1, b0, b1) = (base + 2 * i, base + 2 * i + 1, base + 2 * j, base + 2 * j + 1);
+                ix.extend([a0, a1, b1, a0, b1, b0]);
+            }
+        }
+        mesh.insert_indices(Indices::U32(ix));
+    }
+    true
+}
+
+fn follow(
+    real: Res<Time>,
+    time: Res<Time<Fixed>>,
+    mut cameras: Query<(&CameraFollow, &mut Transform), Without<RingNodes>>,
+    rings: Query<(&RingNodes, Option<&RingMesh>), With<crate::SoftRing>>,
+) {
+    for (follow, mut transform) in &mut cameras {
+        if !follow.enabled {
+            continue;
+        }
+        let Ok((nodes, style)) = rings.get(follow.target) else {
+            continue;
+        };
+        if nodes.current.is_empty() {
+            continue;
+        }
+        let c = nodes.center(alpha(&time, style.is_none_or(|s| s.interpolate)));
+        let goal = Vec2::new(c.x as f32, c.y as f32) + follow.offset;
+        let keep = if follow.rate.is_finite() {
+            (-follow.rate * real.delta_secs()).exp()
+        } else {
+            0.0
+        };
+        let now = transform.translation.truncate();
+        let mut next = goal + (now - goal) * keep;
+        if follow.horizontal_only {
+            next.y = now.y;
+        }
+        transform.translation = next.extend(transform.translation.z);
+        transform.rotation = Quat::IDENTITY;
+    }
+}
