@@ -44,7 +44,12 @@ fn each_ring_touches_only_the_surfaces_it_lists() {
     let (free, braked) = (momentum_x(&app, rings[0]), momentum_x(&app, rings[1]));
     assert!((free + 2.5).abs() < 1e-9, "frictionless ring: v_x = {free}");
     assert!(braked > -2.0, "ring on μ = 0.2: v_x = {braked}");
-    let touched = app.world().get::<RingStats>(rings[1]).unwrap().summary.first_contact_time;
+    let touched = app
+        .world()
+        .get::<RingStats>(rings[1])
+        .unwrap()
+        .summary
+        .first_contact_time;
     assert!(touched.is_some_and(|t| (t - 0.1056).abs() < 1e-3), "{touched:?}");
     // A scene naming a surface it does not have is refused with the path.
     let bad = softring::scene::Scene::from_ron(
@@ -53,7 +58,10 @@ fn each_ring_touches_only_the_surfaces_it_lists() {
     )
     .unwrap();
     let err = bad.build().unwrap_err().to_string();
-    assert!(err.contains("rings[0].surfaces[0]") && err.contains("no surface 1"), "{err}");
+    assert!(
+        err.contains("rings[0].surfaces[0]") && err.contains("no surface 1"),
+        "{err}"
+    );
 }
 
 /// The mesh holds the body (centre of mass, then the nodes) and the
@@ -120,5 +128,8 @@ fn the_ring_mesh_and_the_camera_follow_the_interpolated_nodes() {
         assert!(outer.distance(expect(nodes.center(alpha))) > inner.distance(expect(nodes.center(alpha))));
     }
     let cam = world.get::<Transform>(camera).unwrap().translation.truncate();
-    assert!(cam.distance(expect(nodes.center(alpha))) < 1e-5, "camera at {cam}");
+    assert!(
+        cam.distance(expect(nodes.center(alpha))) < 1e-5,
+        "camera at {cam}"
+    );
 }

@@ -123,7 +123,11 @@ fn update_hud(
         ""
     };
     // The scene's clock: the first ring's time (it restarts with a reset).
-    let t = scene.rings.first().and_then(|&e| rings.get(e).ok()).map_or(0.0, |(_, s)| s.time);
+    let t = scene
+        .rings
+        .first()
+        .and_then(|&e| rings.get(e).ok())
+        .map_or(0.0, |(_, s)| s.time);
     if let Ok(mut text) = texts.p0().single_mut() {
         text.0 = format!("t = {t:.3} s{state}");
     }
