@@ -4,7 +4,27 @@
 //!
 //! Add [`SoftRingRenderPlugin`] next to [`SoftRingPlugin`](crate::SoftRingPlugin)
 //! in an app with a renderer (`DefaultPlugins`), then put [`RingMesh`] on a
-//! ring and [`CameraFollow`] on a camera.
+//! ring and [`CameraFollow`] on a camera:
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_softring::prelude::*;
+//!
+//! App::new()
+//!     .add_plugins((DefaultPlugins, SoftRingPlugin::default(), SoftRingRenderPlugin))
+//!     .add_systems(Startup, |mut commands: Commands| {
+//!         let ring = commands
+//!             .spawn((SoftRing::circle(DVec2::new(0.0, 1.0), 0.15, 32).with_pressure(10.0), RingMesh::default()))
+//!             .id();
+//!         commands.spawn(SoftSurface::ground(0.0, 0.5));
+//!         commands.spawn((
+//!             Camera2d,
+//!             Projection::Orthographic(OrthographicProjection { scale: 0.004, ..OrthographicProjection::default_2d() }),
+//!             CameraFollow::new(ring),
+//!         ));
+//!     })
+//!     .run();
+//! ```
 
 use crate::components::RingNodes;
 use bevy::app::{App, Plugin, PostUpdate};

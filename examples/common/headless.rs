@@ -14,8 +14,51 @@ use std::time::{Duration, Instant};
 /// the scene's duration).
 const HZ: f64 = 64.0;
 
+/// A ring's failed step in a headless run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// Index of the ring in scene order.
+    pub ring: usize,
+    /// Simulated time of its last good state, s.
+    pub time: f64,
+    /// Why the step failed.
+    pub reason: String,
+}
+
 /// Runs `scene` and prints its summary (as JSON with `json`).
 pub fn run(scene: &Scene, json: bool) -> ExitCode {
+    let (summary, failure) = match simulate(scene) {
+        Ok(done) => done,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if json {
+        match serde_json::to_string(&summary) {
+            Ok(text) => println!("{text}"),
+            Err(e) => eprintln!("error: {e}"),
+        }
+    } else {
+        print!("{summary}");
+    }
+    match failure {
+        Some(f) => {
+            eprintln!(
+                "error: ring {} failed at t = {:.6} s: {}",
+                f.ring, f.time, f.reason
+            );
+            ExitCode::FAILURE
+        }
+        None => ExitCode::SUCCESS,
+    }
+}
+
+/// Runs `scene` for its duration through [`SoftRingPlugin`] in a
+/// windowless app (fixed ticks near 64 Hz that end exactly on the
+/// duration) and returns the summary the `softring` command prints, with
+/// the first failed step if a ring's step failed (the run stops there).
+pub fn simulate(scene: &Scene) -> Result<(Summary, Option<Failure>), softring::scene::SceneError> {
     let ticks = (scene.duration * HZ).ceil().max(1.0) as u32;
     let tick = Duration::from_secs_f64(scene.duration / ticks as f64);
     let mut app = App::new();
@@ -27,13 +70,7 @@ pub fn run(scene: &Scene, json: bool) -> ExitCode {
         let mut commands = world.commands();
         let rings = bevy_softring::spawn_scene(&mut commands, scene);
         world.flush();
-        match rings {
-            Ok(rings) => rings,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::FAILURE;
-            }
-        }
+        rings?
     };
     let wall = Instant::now();
     let mut failure = None;
@@ -47,7 +84,11 @@ pub fn run(scene: &Scene, json: bool) -> ExitCode {
             .drain()
             .next();
         if let Some(f) = failed {
-            failure = Some(f);
+            failure = Some(Failure {
+                ring: rings.iter().position(|&e| e == f.ring).unwrap_or(0),
+                time: f.time,
+                reason: f.reason,
+            });
             break;
         }
     }
@@ -67,21 +108,5 @@ pub fn run(scene: &Scene, json: bool) -> ExitCode {
         simulated = simulated.max(s.time);
         per_ring.push(s.summary);
     }
-    let summary = Summary::new(simulated, wall, &stats, per_ring);
-    if json {
-        match serde_json::to_string(&summary) {
-            Ok(text) => println!("{text}"),
-            Err(e) => eprintln!("error: {e}"),
-        }
-    } else {
-        print!("{summary}");
-    }
-    match failure {
-        Some(f) => {
-            let index = rings.iter().position(|&e| e == f.ring).unwrap_or(0);
-            eprintln!("error: ring {index} failed at t = {:.6} s: {}", f.time, f.reason);
-            ExitCode::FAILURE
-        }
-        None => ExitCode::SUCCESS,
-    }
+    Ok((Summary::new(simulated, wall, &stats, per_ring), failure))
 }
