@@ -116,6 +116,21 @@ pub fn run(example: Example) -> ExitCode {
 }
 
 fn windowed(example: Example, scene: Scene, args: &Args) -> ExitCode {
+    // A display that cannot be opened (DISPLAY set, no server) makes winit
+    // panic while the app is built: one line instead of a backtrace.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if info
+            .payload_as_str()
+            .is_some_and(|m| m.contains("Failed to build event loop"))
+        {
+            eprintln!(
+                "error: cannot open a window on this display; run with --headless to simulate without one"
+            );
+            std::process::exit(1);
+        }
+        default_hook(info);
+    }));
     let mut app = App::new();
     app.add_plugins(DefaultPlugins.set(WindowPlugin {
         primary_window: Some(Window {
