@@ -120,10 +120,12 @@ fn windowed(example: Example, scene: Scene, args: &Args) -> ExitCode {
     // panic while the app is built: one line instead of a backtrace.
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
-        if info
-            .payload_as_str()
-            .is_some_and(|m| m.contains("Failed to build event loop"))
-        {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied());
+        if message.is_some_and(|m| m.contains("Failed to build event loop")) {
             eprintln!(
                 "error: cannot open a window on this display; run with --headless to simulate without one"
             );
