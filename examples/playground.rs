@@ -1,6 +1,8 @@
-//! A sandbox: the arrow keys roll the player's ball (ring 0); click empty
+//! A sandbox: the arrow keys roll the player's ball (ring 0, the camera
+//! follows it; T toggles); click empty
 //! space to spawn a ring; drag a ring with the mouse; + and − inflate and
-//! deflate every ring; F changes the ground's friction; Q and E tilt it.
+//! deflate every ring; F changes the ground's friction; holding Q or E
+//! tilts it.
 //!
 //! `cargo run --release --example playground` (`--headless`, `--scene
 //! FILE`, `--screenshot FILE.png --frames N`).
@@ -15,7 +17,7 @@ fn main() -> std::process::ExitCode {
         title: "playground",
         scene: "playground.ron",
         labels: &["player", "ring"],
-        follow: false,
+        follow: true,
         replay: false,
         setup: |app| {
             app.init_resource::<Grab>()
@@ -29,6 +31,8 @@ fn main() -> std::process::ExitCode {
 const TORQUE: f64 = 0.06;
 /// Spring and damper of the mouse drag: N/m and N·s/m on the grabbed node.
 const DRAG: (f64, f64) = (6.0, 0.3);
+/// How fast Q and E tilt the ground, degrees per second (up to ±20°).
+const TILT_RATE: f64 = 5.0;
 /// The ground's friction settings, cycled by F.
 const FRICTIONS: [f64; 4] = [0.0, 0.2, 0.6, 1.0];
 
@@ -42,7 +46,7 @@ struct Grab {
 fn help(mut controls: ResMut<Controls>) {
     if controls.help.is_empty() {
         controls.help =
-            "arrows roll the ball | click: new ring | drag a ring | + / - inflate, deflate | F friction | Q / E tilt".into();
+            "arrows roll the ball | click: new ring | drag a ring | + / - inflate, deflate | F friction | hold Q / E tilt".into();
     }
 }
 
@@ -168,6 +172,7 @@ fn roll(
 
 fn keys(
     input: Res<ButtonInput<KeyCode>>,
+    time: Res<Time>,
     mut rings: Query<&mut SoftRing>,
     mut surfaces: Query<&mut SoftSurface>,
     mut friction: Local<usize>,
@@ -191,17 +196,17 @@ fn keys(
             s.dynamic_friction = FRICTIONS[*friction];
         }
     }
-    let tilt = match (
-        input.just_pressed(KeyCode::KeyQ),
-        input.just_pressed(KeyCode::KeyE),
-    ) {
-        (true, false) => 2f64.to_radians(),
-        (false, true) => -2f64.to_radians(),
+    // The ground turns while the key is held, slowly: turning it at once
+    // would put it centimetres deep into the rings away from its pivot.
+    let rate = TILT_RATE.to_radians() * time.delta_secs_f64();
+    let tilt = match (input.pressed(KeyCode::KeyQ), input.pressed(KeyCode::KeyE)) {
+        (true, false) => rate,
+        (false, true) => -rate,
         _ => 0.0,
     };
     if tilt != 0.0 {
         for mut s in &mut surfaces {
-            let angle = (s.normal.to_angle() + tilt).clamp(60f64.to_radians(), 120f64.to_radians());
+            let angle = (s.normal.to_angle() + tilt).clamp(70f64.to_radians(), 110f64.to_radians());
             s.normal = DVec2::from_angle(angle);
         }
     }
