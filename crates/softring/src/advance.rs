@@ -284,16 +284,7 @@ impl Simulation {
         duration: f64,
         mut observer: impl FnMut(&RodState, &StepReport),
     ) -> Result<AdvanceStats, AdvanceError> {
-        advance_with(
-            &self.rod,
-            &mut self.state,
-            &mut self.workspace,
-            &self.env,
-            &self.settings,
-            &mut self.controller,
-            duration,
-            &mut observer,
-        )
+        self.advance_observing(duration, |_, state, report| observer(state, report))
     }
 
     /// [`advance_with`](Self::advance_with), with the rod passed to the
