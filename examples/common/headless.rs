@@ -6,24 +6,13 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_softring::prelude::*;
 use softring::AdvanceStats;
 use softring::scene::Scene;
-use softring::summary::Summary;
+use softring::summary::{Failure, Summary};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 /// Fixed ticks per second (near 64 Hz, so that the ticks end exactly on
 /// the scene's duration).
 const HZ: f64 = 64.0;
-
-/// A ring's failed step in a headless run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Failure {
-    /// Index of the ring in scene order.
-    pub ring: usize,
-    /// Simulated time of its last good state, s.
-    pub time: f64,
-    /// Why the step failed.
-    pub reason: String,
-}
 
 /// Runs `scene` and prints its summary (as JSON with `json`).
 pub fn run(scene: &Scene, json: bool) -> ExitCode {

@@ -10,7 +10,7 @@ mod headless;
 mod hud;
 mod scenery;
 
-pub use headless::{Failure, simulate as simulate_headless};
+pub use headless::simulate as simulate_headless;
 pub use hud::Controls;
 pub use scenery::{Framing, frame_scene};
 

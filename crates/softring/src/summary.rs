@@ -40,6 +40,17 @@ impl RingSummary {
     }
 }
 
+/// A body whose step failed, which stopped a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// Index of the body in scene order.
+    pub ring: usize,
+    /// Simulated time of its last good state, s.
+    pub time: f64,
+    /// Why it failed.
+    pub reason: String,
+}
+
 /// The whole run.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]

@@ -5,20 +5,10 @@
 pub mod output;
 
 use softring::scene::{Scene, SceneError};
+pub use softring::summary::Failure;
 use softring::summary::{RingSummary, Summary};
 use softring::{AdvanceStats, Simulation};
 use std::time::Instant;
-
-/// A body whose step failed.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Failure {
-    /// Index of the body in scene order.
-    pub ring: usize,
-    /// Simulated time of its last good state, s.
-    pub time: f64,
-    /// Why it failed.
-    pub reason: String,
-}
 
 /// What a run produced.
 pub struct Run {
