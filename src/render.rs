@@ -163,6 +163,9 @@ fn attach_meshes(
     let mut material = material.map(|m| m.0.clone());
     for (entity, nodes, style, transform) in &rings {
         // The mesh is made once the ring has nodes (after its first tick).
+        if !drawable(nodes) {
+            continue;
+        }
         let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
             .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, Vec::<[f32; 3]>::new())
             .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, Vec::<[f32; 4]>::new());
@@ -213,15 +216,20 @@ fn update_meshes(
     }
 }
 
+/// Whether the ring has the nodes of two ticks to draw from.
+fn drawable(nodes: &RingNodes) -> bool {
+    nodes.current.len() >= 3 && nodes.previous.len() == nodes.current.len()
+}
+
 /// Writes the body (a fan around the centre of mass) and the outline (a
 /// band along the nodes) into `mesh`, in the frame of `transform`, with
 /// the nodes `alpha` of the way between the ticks. False if the ring has
 /// no nodes yet. No allocation once the buffers have grown.
 fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &Transform, a: f64) -> bool {
-    let n = nodes.current.len();
-    if n < 3 || nodes.previous.len() != n {
+    if !drawable(nodes) {
         return false;
     }
+    let n = nodes.current.len();
     // Vertices in the entity's frame (its Transform is the last tick's).
     let inverse = transform.rotation.inverse();
     let origin = transform.translation;

@@ -188,14 +188,15 @@ fn spawn(mut commands: Commands, mut pending: ResMut<Pending>) {
             .entity(ring)
             .insert(RingMesh::colored(PALETTE[i % PALETTE.len()]));
     }
-    let mut framing = frame_scene(&scene);
-    if example.follow {
-        // A tracking camera shows the ring's neighbourhood, not its whole path.
-        framing.size = Vec2::new(3.2, 1.8);
-        if let Some(r) = scene.rings.first() {
-            framing.center = Vec2::new(r.center.0 as f32, r.center.1 as f32);
-        }
-    }
+    // A tracking camera shows the ring's neighbourhood, not its whole path
+    // (which is then not simulated ahead for the framing).
+    let framing = match (example.follow, scene.rings.first()) {
+        (true, Some(r)) => Framing {
+            center: Vec2::new(r.center.0 as f32, r.center.1 as f32),
+            size: Vec2::new(3.2, 1.8),
+        },
+        _ => frame_scene(&scene),
+    };
     let mut camera = commands.spawn((
         Camera2d,
         Projection::Orthographic(OrthographicProjection {
