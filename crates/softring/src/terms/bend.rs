@@ -32,20 +32,17 @@ pub struct Hinge {
 }
 
 impl Hinge {
-    /// Hessian block `(r, s)`, r and s in 0..3 (x_{i−1}, x_i, x_{i+1}).
+    /// `scale ×` the 3×3 blocks of the Hessian, `[row][col]` over
+    /// (x_{i−1}, x_i, x_{i+1}), from the pieces (the layout above).
     #[inline]
-    pub fn hessian(&self, r: usize, s: usize) -> Mat2 {
-        let [p, q, c] = self.pieces;
-        match (r, s) {
-            (0, 0) => p,
-            (0, 1) => c - p,
-            (0, 2) => -c,
-            (1, 1) => p + q - c - c.transpose(),
-            (1, 2) => c - q,
-            (2, 2) => q,
-            (r, s) if r > s => self.hessian(s, r).transpose(),
-            _ => panic!("hinge Hessian block ({r}, {s}) out of range"),
-        }
+    pub fn hessian_blocks(&self, scale: f64) -> [[Mat2; 3]; 3] {
+        let [p, q, c] = self.pieces.map(|m| scale * m);
+        let (ct, pc, qc) = (c.transpose(), c - p, c - q);
+        [
+            [p, pc, -c],
+            [pc.transpose(), p + q - c - ct, qc],
+            [-ct, qc.transpose(), q],
+        ]
     }
 }
 
@@ -162,18 +159,12 @@ pub fn accumulate(
             grad[*node] += g;
         }
         if let Some(sink) = hess.as_deref_mut() {
-            let [p, q, c] = h.pieces.map(|m| sink.scale * m);
-            let (ct, pc, qc) = (c.transpose(), c - p, c - q);
-            let band = &mut *sink.band;
-            band.add(nodes[0], 0, p);
-            band.add(nodes[0], 1, pc);
-            band.add(nodes[0], 2, -c);
-            band.add(nodes[1], -1, pc.transpose());
-            band.add(nodes[1], 0, p + q - c - ct);
-            band.add(nodes[1], 1, qc);
-            band.add(nodes[2], -2, -ct);
-            band.add(nodes[2], -1, qc.transpose());
-            band.add(nodes[2], 0, q);
+            let blocks = h.hessian_blocks(sink.scale);
+            for (r, row) in blocks.iter().enumerate() {
+                for (s, block) in row.iter().enumerate() {
+                    sink.band.add(nodes[r], s as isize - r as isize, *block);
+                }
+            }
         }
     }
     Ok(())
