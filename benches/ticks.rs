@@ -6,6 +6,7 @@
 //! run are timed (impacts included), median and mean reported; with the
 //! default impulse limit (1 mN·s) and with the limit off.
 
+use bevy::app::{TaskPoolOptions, TaskPoolPlugin};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_softring::prelude::*;
@@ -15,15 +16,26 @@ const HZ: f64 = 64.0;
 
 fn app(rings: usize, impulse_limit: f64) -> App {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, SoftRingPlugin::default()))
-        .insert_resource(SoftRingSolver {
-            impulse_limit,
-            ..Default::default()
-        })
-        .insert_resource(Time::<Fixed>::from_hz(HZ))
-        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-            1.0 / HZ,
-        )));
+    // Bevy's default pools leave compute one thread on a 2-core machine
+    // (one each goes to IO and async compute); a physics-heavy app gives
+    // compute every core.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut pools = TaskPoolOptions::default();
+    pools.compute.min_threads = cores;
+    app.add_plugins((
+        MinimalPlugins.set(TaskPoolPlugin {
+            task_pool_options: pools,
+        }),
+        SoftRingPlugin::default(),
+    ))
+    .insert_resource(SoftRingSolver {
+        impulse_limit,
+        ..Default::default()
+    })
+    .insert_resource(Time::<Fixed>::from_hz(HZ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        1.0 / HZ,
+    )));
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.3));
     for k in 0..rings {
         let x = 0.4 * (k % 32) as f64;
@@ -45,9 +57,9 @@ fn main() {
     };
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
-        "| rings | impulse limit (N·s) | ms per tick (median) | ms per tick (mean) | real-time factor ({threads} threads) |"
+        "| rings | impulse limit (N·s) | ms per tick (median) | ms per tick (mean) | real-time factor ({threads} threads) | substeps accepted / rejected per ring and tick | Newton its (factorisations) per substep |"
     );
-    println!("|---:|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---:|---:|---:|");
     for (&rings, limit) in counts.iter().flat_map(|r| [(r, 1e-3), (r, 0.0)]) {
         let mut app = app(rings, limit);
         let fixed_ticks = |app: &mut App| {
@@ -59,12 +71,17 @@ fn main() {
         for _ in 0..32 {
             fixed_ticks(&mut app);
         }
+        let before = totals(&mut app);
         let mut times = Vec::new();
         for _ in 0..64 {
             let t = Instant::now();
             fixed_ticks(&mut app);
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
+        let after = totals(&mut app);
+        let ring_ticks = (rings * times.len()) as f64;
+        let accepted = (after[0] - before[0]) as f64;
+        let per_tick = |k: usize| (after[k] - before[k]) as f64 / ring_ticks;
         let mean = times.iter().sum::<f64>() / times.len() as f64;
         times.sort_by(f64::total_cmp);
         let median = times[times.len() / 2];
@@ -74,8 +91,26 @@ fn main() {
             "off".to_string()
         };
         println!(
-            "| {rings} | {limit} | {median:.2} | {mean:.2} | {:.2}× |",
-            1e3 / HZ / mean
+            "| {rings} | {limit} | {median:.2} | {mean:.2} | {:.2}× | {:.2} / {:.2} | {:.2} ({:.2}) |",
+            1e3 / HZ / mean,
+            per_tick(0),
+            per_tick(1),
+            (after[2] - before[2]) as f64 / accepted.max(1.0),
+            (after[3] - before[3]) as f64 / accepted.max(1.0),
         );
     }
+}
+
+/// Accepted substeps, rejected substeps, Newton iterations and
+/// factorisations, summed over every ring.
+fn totals(app: &mut App) -> [usize; 4] {
+    let mut query = app.world_mut().query::<&RingStats>();
+    query.iter(app.world()).fold([0; 4], |t, s| {
+        [
+            t[0] + s.steps_accepted,
+            t[1] + s.steps_rejected,
+            t[2] + s.newton_iterations,
+            t[3] + s.factorizations,
+        ]
+    })
 }

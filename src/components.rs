@@ -379,6 +379,9 @@ pub struct RingStats {
     pub steps_rejected: usize,
     /// Newton iterations.
     pub newton_iterations: usize,
+    /// Of those, the ones that factored a new Newton matrix (the others
+    /// were chord iterations).
+    pub factorizations: usize,
     /// Smallest dt of the last tick, s (its last substep may be clipped to
     /// land on the tick).
     pub last_dt_min: f64,

@@ -94,6 +94,9 @@ pub struct SoftRingSolver {
     pub newton_max_iter: usize,
     /// θ of the implicit scheme, in [½, 1].
     pub theta: f64,
+    /// Chord iterations reusing a factorised Newton matrix while they
+    /// converge fast (see `softring::SolverSettings::jacobian_reuse`).
+    pub jacobian_reuse: bool,
 }
 
 impl Default for SoftRingSolver {
@@ -106,6 +109,7 @@ impl Default for SoftRingSolver {
             newton_tol: s.newton_tol,
             newton_max_iter: s.newton_max_iter,
             theta: s.theta,
+            jacobian_reuse: s.jacobian_reuse,
         }
     }
 }
@@ -120,6 +124,7 @@ impl SoftRingSolver {
             newton_tol: self.newton_tol,
             newton_max_iter: self.newton_max_iter,
             theta: self.theta,
+            jacobian_reuse: self.jacobian_reuse,
             ..Default::default()
         }
     }
@@ -134,6 +139,7 @@ impl From<softring::scene::Solver> for SoftRingSolver {
             newton_tol: s.newton_tol,
             newton_max_iter: s.newton_max_iter,
             theta: s.theta,
+            jacobian_reuse: s.jacobian_reuse,
         }
     }
 }

@@ -178,6 +178,7 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
                 stats.steps_accepted += s.accepted;
                 stats.steps_rejected += s.rejected;
                 stats.newton_iterations += s.newton_iterations;
+                stats.factorizations += s.factorizations;
                 stats.rounds += s.rounds;
                 stats.last_dt_min = s.dt_smallest;
                 stats.last_dt_max = s.dt_largest;

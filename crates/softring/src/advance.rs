@@ -62,6 +62,8 @@ pub struct AdvanceStats {
     pub rejected: usize,
     /// Newton iterations over all accepted steps.
     pub newton_iterations: usize,
+    /// Of those, the ones that factored a new matrix.
+    pub factorizations: usize,
     /// Smallest accepted dt, s (∞ if none).
     pub dt_smallest: f64,
     /// Largest accepted dt, s.
@@ -90,6 +92,7 @@ impl AdvanceStats {
         self.accepted += other.accepted;
         self.rejected += other.rejected;
         self.newton_iterations += other.newton_iterations;
+        self.factorizations += other.factorizations;
         self.dt_smallest = self.dt_smallest.min(other.dt_smallest);
         self.dt_largest = self.dt_largest.max(other.dt_largest);
         self.max_impulse = self.max_impulse.max(other.max_impulse);
@@ -100,6 +103,7 @@ impl AdvanceStats {
     pub fn record(&mut self, report: &StepReport) {
         self.accepted += 1;
         self.newton_iterations += report.iterations;
+        self.factorizations += report.factorizations;
         self.rounds += report.rounds;
         self.dt_smallest = self.dt_smallest.min(report.dt);
         self.dt_largest = self.dt_largest.max(report.dt);

@@ -153,10 +153,12 @@ pub enum StepError {
         rounds: usize,
     },
     /// The largest contact impulse exceeded the limit (DESIGN §5): retry
-    /// with a smaller step.
+    /// with a smaller step. Found after the solve, or before a round's
+    /// solve from the normal impulse its contacts are bound to take (see
+    /// [`step`](crate::step::step)).
     #[error("contact impulse {impulse:e} N·s exceeds the limit {limit:e} N·s")]
     ImpulseTooLarge {
-        /// The largest impulse `max_i |R_i| dt`.
+        /// The largest impulse `max_i |R_i| dt` (or the predicted one).
         impulse: f64,
         /// The limit.
         limit: f64,

@@ -22,11 +22,26 @@ use crate::workspace::Workspace;
 /// Shortest step length of the backtracking line search.
 const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
 
+/// A warm start whose residual is below this fraction of the weight is
+/// taken without trying the cold one.
+const WARM_ENOUGH: f64 = 0.01;
+
+/// A chord iteration must shrink the residual's mass-weighted norm by at
+/// least this factor, or the next iteration rebuilds the matrix (and a
+/// Newton step must have, for chord iterations to follow it). Over the
+/// bundled scenes 0.03–0.1 cost the same work; 0.05 keeps the linear solves
+/// per Newton solve below 4, 0.25 and more take over 4, and 0.5 spends
+/// the iteration cap on slow chord iterations in hard steps.
+const CHORD_CONTRACTION: f64 = 0.05;
+
 /// A converged Newton solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Solved {
     /// Newton iterations (linear solves).
     pub iterations: usize,
+    /// Of those, the ones that built and factored a new matrix (the others
+    /// were chord iterations).
+    pub factorizations: usize,
     /// Final force-scaled residual, N.
     pub residual: f64,
     /// Gas pressure at x_θ, N/m.
@@ -67,14 +82,16 @@ pub(crate) fn solve(
     if ws.residuals.capacity() < settings.newton_max_iter + 1 {
         ws.residuals.reserve(settings.newton_max_iter + 1);
     }
-    let mut iterations = 0;
+    let (mut iterations, mut factorizations) = (0, 0);
     // Of the two starts the smaller residual wins; the warm one (in
-    // `dv_base`) is tried first, and if it already meets the tolerance the
-    // cold one is not evaluated at all.
+    // `dv_base`) is tried first, and if it is already within 1 % of the
+    // weight the cold one is not evaluated at all (the cold start's residual
+    // is about each free node's weight; measured over the bundled scenes,
+    // it never won against a warm start below 3 % of the total weight).
     swap_iterates(ws);
     let warm = residual(rod, state, ws, env, dt, theta);
     let mut current = match warm {
-        Ok(w) if w.max <= tol => w,
+        Ok(w) if w.max <= tol.max(WARM_ENOUGH * force_scale) => w,
         _ => {
             swap_iterates(ws);
             let cold = residual(rod, state, ws, env, dt, theta)?;
@@ -90,7 +107,10 @@ pub(crate) fn solve(
     // The tolerance, raised to the rounding floor of the residual where that
     // is higher: for very fine or stiff rods the forces that one rounding of
     // the coordinates makes (~EI·ε·|x|/l̄⁴ per node) exceed the tolerance.
-    let mut reachable = tol;
+    // Chord iterations reuse factors made for the same coefficients and
+    // filter (this solve's, or an earlier step's) while they converge fast.
+    let mut chord = settings.jacobian_reuse && ws.factored.matches(sx, sv, &ws.filter);
+    let mut reachable = if chord { tol.max(ws.factored.floor) } else { tol };
     loop {
         ws.residuals.push(current.max);
         if current.max <= reachable {
@@ -103,9 +123,29 @@ pub(crate) fn solve(
                 tolerance: reachable,
             });
         }
-        let update = newton_update(rod, state, ws, env, sx, sv, dt)?;
-        reachable = tol.max(update.floor);
         iterations += 1;
+        if chord {
+            let next = chord_update(rod, ws, dt).and_then(|()| residual(rod, state, ws, env, dt, theta));
+            match next {
+                Ok(next) if next.merit <= CHORD_CONTRACTION * CHORD_CONTRACTION * current.merit => {
+                    current = next;
+                    continue;
+                }
+                // Slow but downhill: keep the iterate, rebuild the matrix.
+                Ok(next) if next.merit < current.merit => current = next,
+                // Uphill or unevaluable: back to the iterate before it.
+                _ => {
+                    ws.dv.copy_from_slice(&ws.dv_base);
+                    current = residual(rod, state, ws, env, dt, theta)?;
+                }
+            }
+            chord = false;
+            continue;
+        }
+        let update = newton_update(rod, state, ws, env, sx, sv, dt)?;
+        factorizations += 1;
+        reachable = tol.max(update.floor);
+        let before = current.merit;
         // Backtracking on the mass-weighted residual norm ‖m r‖₂, for which
         // the Newton direction is a descent direction; an iterate whose
         // forces cannot be evaluated (a fold, an inverted area) counts as
@@ -127,9 +167,15 @@ pub(crate) fn solve(
                 }
             }
         };
+        // Chord iterations follow only a full Newton step that converged
+        // fast: the iterate is then close enough for the matrix to serve on.
+        chord = settings.jacobian_reuse
+            && alpha == 1.0
+            && current.merit <= CHORD_CONTRACTION * CHORD_CONTRACTION * before;
     }
     Ok(Solved {
         iterations,
+        factorizations,
         residual: current.max,
         pressure: current.pressure,
     })
@@ -388,6 +434,7 @@ fn newton_update(
             (left[2 * i], left[2 * i + 1]) = (-c * su.x, -c * su.y);
         }
     }
+    ws.factored.valid = false;
     ws.solver
         .factor_symmetric(&ws.band)
         .map_err(|_| StepError::Singular)?;
@@ -401,16 +448,51 @@ fn newton_update(
             &mut ws.rhs,
         )
         .map_err(|_| StepError::Singular)?;
+    let factored = &mut ws.factored;
+    (factored.valid, factored.sx, factored.sv, factored.floor) = (true, sx, sv, floor);
+    factored.filter.copy_from_slice(&ws.filter);
+    let size = apply_update(rod, ws, dt)?;
+    Ok(Update { size, floor })
+}
+
+/// A chord update of `ws.dv`: like [`newton_update`], with the factors
+/// (and Woodbury correction) the workspace already holds instead of a new
+/// matrix at this iterate.
+fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError> {
+    ws.dv_base.copy_from_slice(&ws.dv);
+    let mass = rod.masses();
+    for i in 0..rod.nodes() {
+        let r = ws.filter[i] * Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]) * mass[i];
+        ws.rhs[2 * i] = r.x;
+        ws.rhs[2 * i + 1] = r.y;
+    }
+    let rank = ws.low_rank.len();
+    let right: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.low_rank.term(k).1);
+    ws.woodbury
+        .solve_again(
+            &mut ws.solver as &mut dyn SparseSolver,
+            &right[..rank],
+            &mut ws.rhs,
+        )
+        .map_err(|_| StepError::Singular)?;
+    apply_update(rod, ws, dt).map(|_| ())
+}
+
+/// Takes the full update `δ` from `ws.rhs`: the iterate is saved in
+/// `dv_base`, the direction in `delta` (for the line search). Returns the
+/// force-scaled size `max_i m_i |δ_i| / dt`.
+fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError> {
+    if !ws.rhs.iter().all(|d| d.is_finite()) {
+        return Err(StepError::NonFinite);
+    }
+    let mass = rod.masses();
     let mut largest: f64 = 0.0;
-    for i in 0..n {
+    for i in 0..rod.nodes() {
         let d = Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]);
-        if !(d.x.is_finite() && d.y.is_finite()) {
-            return Err(StepError::NonFinite);
-        }
         ws.dv_base[i] = ws.dv[i];
         ws.delta[i] = d;
         ws.dv[i] += d;
         largest = largest.max(mass[i] * d.norm() / dt);
     }
-    Ok(Update { size: largest, floor })
+    Ok(largest)
 }

@@ -56,7 +56,8 @@ pub struct Scene {
 
 /// Solver settings of a scene; each field defaults to [`SolverSettings`]'s
 /// default (dt_max 5 ms, dt_min 1 µs, impulse_limit 1 mN·s, newton_tol 1e-7,
-/// newton_max_iter 25, theta 1, max_contact_rounds 8, linear_solver Banded).
+/// newton_max_iter 25, theta 1, max_contact_rounds 8, linear_solver Banded,
+/// jacobian_reuse true).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Solver {
@@ -76,6 +77,9 @@ pub struct Solver {
     pub max_contact_rounds: usize,
     /// Sparse solver.
     pub linear_solver: LinearSolverKind,
+    /// Reuse the factorised Newton matrix while it converges fast
+    /// (default true; see [`SolverSettings::jacobian_reuse`]).
+    pub jacobian_reuse: bool,
 }
 
 impl Default for Solver {
@@ -90,6 +94,7 @@ impl Default for Solver {
             theta: s.theta,
             max_contact_rounds: s.max_contact_rounds,
             linear_solver: s.linear_solver,
+            jacobian_reuse: s.jacobian_reuse,
         }
     }
 }
@@ -105,6 +110,7 @@ impl From<Solver> for SolverSettings {
             linear_solver: s.linear_solver,
             impulse_limit: s.impulse_limit,
             max_contact_rounds: s.max_contact_rounds,
+            jacobian_reuse: s.jacobian_reuse,
         }
     }
 }

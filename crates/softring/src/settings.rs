@@ -32,6 +32,12 @@ pub struct SolverSettings {
     pub impulse_limit: Option<f64>,
     /// Active-set rounds per step before it is rejected (DESIGN §3: ~8).
     pub max_contact_rounds: usize,
+    /// Chord iterations: a Newton iteration may reuse the factorised matrix
+    /// of an earlier iterate (of the same step or an earlier one with the
+    /// same dt and contact filter) while that still shrinks the residual
+    /// at least fourfold per iteration; otherwise the matrix is rebuilt. The
+    /// converged result meets the same tolerance either way.
+    pub jacobian_reuse: bool,
 }
 
 impl Default for SolverSettings {
@@ -45,6 +51,7 @@ impl Default for SolverSettings {
             linear_solver: LinearSolverKind::Banded,
             impulse_limit: Some(1e-3),
             max_contact_rounds: 8,
+            jacobian_reuse: true,
         }
     }
 }

@@ -20,6 +20,9 @@ pub struct StepReport {
     pub dt: f64,
     /// Newton iterations (linear solves) over all active-set rounds.
     pub iterations: usize,
+    /// Of those, the ones that factored a new matrix (the rest reused one:
+    /// chord iterations, see [`SolverSettings::jacobian_reuse`]).
+    pub factorizations: usize,
     /// Active-set rounds (Newton solves from the start state).
     pub rounds: usize,
     /// Final force-scaled residual, N.
@@ -35,7 +38,10 @@ pub struct StepReport {
 }
 
 /// Advances `state` by one step of size `dt`. On error the state is
-/// unchanged.
+/// unchanged. With an impulse limit, a round whose contact nodes are bound
+/// to take more normal impulse than the limit (see [`predicted_impulse`])
+/// is rejected before its solve: a node landing faster than `limit / m`
+/// exceeds it at any dt above `dt_min`.
 pub fn step(
     rod: &Rod,
     state: &mut RodState,
@@ -58,7 +64,7 @@ pub fn step(
         ws.detached[i] = false;
         ws.pinned[i] = false;
     }
-    let mut iterations = 0;
+    let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;
     let solved = loop {
         for i in 0..n {
@@ -73,8 +79,17 @@ pub fn step(
             ws.filter[i] = s;
             ws.z[i] = z;
         }
+        if let Some(limit) = settings.impulse_limit
+            && dt > settings.dt_min
+        {
+            let impulse = predicted_impulse(rod, state, ws, surfaces, dt, rounds == 0);
+            if impulse > limit {
+                return Err(StepError::ImpulseTooLarge { impulse, limit });
+            }
+        }
         let solved = solve(rod, state, ws, env, settings, dt, rounds == 0)?;
         iterations += solved.iterations;
+        factorizations += solved.factorizations;
         rounds += 1;
         let change = contact::refine(rod, state, ws, surfaces, dt);
         if change == contact::Change::None
@@ -124,6 +139,7 @@ pub fn step(
     Ok(StepReport {
         dt,
         iterations,
+        factorizations,
         rounds,
         residual: solved.residual,
         pressure,
@@ -131,6 +147,39 @@ pub fn step(
         max_constraint_impulse: clamp_impulse,
         contact_nodes,
     })
+}
+
+/// The largest normal impulse a contact node of this round is bound to
+/// take: its normal velocity change is prescribed (`z·n`, the node lands on
+/// the surface), so while it stays in contact its reaction impulse is at
+/// least `λ dt = m z·n − dt F·n`. The force F is estimated by the last
+/// round's (in a step's first round, the last step's `m a − R`). A node
+/// landing faster than `limit / m` makes this exceed the limit at any dt,
+/// and the step would be rejected after its solves anyway.
+fn predicted_impulse(
+    rod: &Rod,
+    state: &RodState,
+    ws: &Workspace,
+    surfaces: &[crate::contact::Surface],
+    dt: f64,
+    first_round: bool,
+) -> f64 {
+    let mass = rod.masses();
+    let mut largest: f64 = 0.0;
+    for i in 0..rod.nodes() {
+        let Some(k) = ws.trial[i].surface() else { continue };
+        if state.constraints[i] != NodeConstraint::Free {
+            continue;
+        }
+        let force = if first_round {
+            mass[i] * state.accelerations[i] - state.reactions[i]
+        } else {
+            ws.forces[i]
+        };
+        let n = surfaces[k].normal(state.positions[i]);
+        largest = largest.max(mass[i] * ws.z[i].dot(&n) - dt * force.dot(&n));
+    }
+    largest
 }
 
 /// Sizes, the step and the state must be sane before anything is touched.

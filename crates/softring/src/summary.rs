@@ -65,8 +65,12 @@ pub struct Summary {
     pub steps_accepted: usize,
     /// Steps rejected and retried, all rings.
     pub steps_rejected: usize,
-    /// Mean Newton iterations per Newton solve (per active-set round).
+    /// Mean Newton iterations (linear solves) per Newton solve (per
+    /// active-set round).
     pub newton_iterations_mean: f64,
+    /// Mean matrix factorisations per Newton solve (the other iterations
+    /// reused a factorised matrix).
+    pub factorizations_mean: f64,
     /// Mean active-set rounds (Newton solves) per accepted step.
     pub rounds_per_step: f64,
     /// Per ring (and rod), in scene order.
@@ -88,6 +92,7 @@ impl Summary {
             steps_accepted: stats.accepted,
             steps_rejected: stats.rejected,
             newton_iterations_mean: stats.newton_iterations as f64 / stats.rounds.max(1) as f64,
+            factorizations_mean: stats.factorizations as f64 / stats.rounds.max(1) as f64,
             rounds_per_step: stats.rounds as f64 / stats.accepted.max(1) as f64,
             rings,
         }
@@ -117,13 +122,14 @@ impl std::fmt::Display for Summary {
         }
         writeln!(
             f,
-            "simulated {:.3} s in {:.3} s of wall time ({:.0}× real time); steps: {} accepted, {} rejected; {:.2} Newton iterations per solve",
+            "simulated {:.3} s in {:.3} s of wall time ({:.0}× real time); steps: {} accepted, {} rejected; {:.2} Newton iterations ({:.2} factorisations) per solve",
             self.simulated_seconds,
             self.wall_seconds,
             self.realtime_factor,
             self.steps_accepted,
             self.steps_rejected,
-            self.newton_iterations_mean
+            self.newton_iterations_mean,
+            self.factorizations_mean
         )
     }
 }

@@ -7,6 +7,31 @@ use crate::linalg::{AnySolver, BlockBand, LinearSolverKind, LowRank, MAX_RANK, S
 use crate::math::{Mat2, Vec2};
 use crate::rod::Rod;
 
+/// What the factorisation held in a workspace's solver was made for: a
+/// later Newton iteration, of this step or a later one, may reuse it as a
+/// chord iteration when the matrix's step coefficients and contact filter
+/// are the same (the matrix then differs only through the iterate).
+#[derive(Debug, Clone)]
+pub(crate) struct Factored {
+    /// Whether the solver holds factors at all.
+    pub(crate) valid: bool,
+    /// `θ²dt²`, the coefficient of ∂F/∂x.
+    pub(crate) sx: f64,
+    /// `θ dt`, the coefficient of ∂F/∂v.
+    pub(crate) sv: f64,
+    /// The filter S of every node.
+    pub(crate) filter: Vec<Mat2>,
+    /// The rounding floor of the residual at that iterate, N.
+    pub(crate) floor: f64,
+}
+
+impl Factored {
+    /// Whether the factors were made for these coefficients and filter.
+    pub(crate) fn matches(&self, sx: f64, sv: f64, filter: &[Mat2]) -> bool {
+        self.valid && self.sx == sx && self.sv == sv && self.filter == filter
+    }
+}
+
 /// Reusable buffers of one rod's step.
 #[derive(Debug)]
 pub struct Workspace {
@@ -29,6 +54,7 @@ pub struct Workspace {
     pub(crate) solver: AnySolver,
     pub(crate) woodbury: Woodbury,
     pub(crate) residuals: Vec<f64>,
+    pub(crate) factored: Factored,
     pub(crate) trial: Vec<Contact>,
     pub(crate) lambda: Vec<f64>,
     pub(crate) released: Vec<bool>,
@@ -61,6 +87,13 @@ impl Workspace {
             woodbury: Woodbury::new(2 * n),
             band,
             residuals: Vec::with_capacity(64),
+            factored: Factored {
+                valid: false,
+                sx: 0.0,
+                sv: 0.0,
+                filter: vec![Mat2::identity(); n],
+                floor: 0.0,
+            },
             trial: vec![Contact::Free; n],
             lambda: vec![0.0; n],
             released: vec![false; n],
@@ -108,7 +141,7 @@ impl Workspace {
             .iter()
             .map(|v| v.capacity() * std::mem::size_of::<Vec2>())
             .sum::<usize>()
-            + self.filter.capacity() * std::mem::size_of::<Mat2>()
+            + (self.filter.capacity() + self.factored.filter.capacity()) * std::mem::size_of::<Mat2>()
             + (self.rhs.capacity()
                 + self.rhs_spare.capacity()
                 + self.residuals.capacity()

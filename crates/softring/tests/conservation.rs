@@ -60,7 +60,19 @@ fn free_flight_center_of_mass_follows_the_discrete_ballistic_recursion() {
     }
 }
 
+const SPIN_STEPS: usize = 400;
+const SPIN_DT: f64 = 5e-3;
+const SPIN_TOL: f64 = 1e-10;
+
 fn spin_loss(theta: f64, damping: Damping) -> f64 {
+    spin_loss_with(theta, damping, false)
+}
+
+/// Relative angular momentum drift of a ring spinning at 20 rad/s without
+/// gravity over 400 steps of 5 ms. Without Jacobian reuse every solve ends
+/// on a Newton iteration, whose quadratic convergence lands far below the
+/// tolerance; with it, the last (chord) iteration lands just below it.
+fn spin_loss_with(theta: f64, damping: Damping, jacobian_reuse: bool) -> f64 {
     let rod = Rod::circle(Vec2::zeros(), 0.15, 32, Material::SEED)
         .unwrap()
         .with_pressure(Pressure::IdealGas(10.0))
@@ -71,14 +83,15 @@ fn spin_loss(theta: f64, damping: Damping) -> f64 {
         .with_rigid_velocity(&rod, Vec2::zeros(), 20.0)
         .unwrap();
     let s = SolverSettings {
-        newton_tol: 1e-10,
+        newton_tol: SPIN_TOL,
+        jacobian_reuse,
         ..settings(theta)
     };
     let mut sim = Simulation::new(rod, state, Environment::zero_gravity(), s).unwrap();
     let l0 = sim.state.angular_momentum(&sim.rod);
     let mut worst: f64 = 0.0;
-    for _ in 0..400 {
-        sim.step(5e-3).unwrap();
+    for _ in 0..SPIN_STEPS {
+        sim.step(SPIN_DT).unwrap();
         worst = worst.max(((sim.state.angular_momentum(&sim.rod) - l0) / l0).abs());
     }
     worst
@@ -89,6 +102,24 @@ fn spinning_ring_keeps_angular_momentum_at_midpoint() {
     let free = spin_loss(0.5, Damping::None);
     let deform = spin_loss(0.5, Damping::Deformation(10.0));
     assert!(free < 1e-9, "θ = ½, no damping: relative L drift {free:e}");
+    // With chord iterations the drift is bounded by the tolerance itself:
+    // each step's force residual (≤ tol · M g₀ per node) changes L by at
+    // most N · R · tol · M g₀ · dt.
+    let chord = spin_loss_with(0.5, Damping::None, true);
+    let rod = Rod::circle(Vec2::zeros(), 0.15, 32, Material::SEED).unwrap();
+    let l0 = rod.total_mass() * 0.15 * 0.15 * 20.0;
+    let bound = SPIN_STEPS as f64
+        * 32.0
+        * 0.15
+        * SPIN_TOL
+        * rod.total_mass()
+        * softring::settings::STANDARD_GRAVITY
+        * SPIN_DT
+        / l0;
+    assert!(
+        chord < bound,
+        "θ = ½, chord iterations: relative L drift {chord:e} above the tolerance's bound {bound:e}"
+    );
     assert!(
         deform < 1e-9,
         "θ = ½, Deformation damping: relative L drift {deform:e}"

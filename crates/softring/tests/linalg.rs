@@ -172,9 +172,17 @@ fn woodbury_matches_the_dense_low_rank_solve() {
         let mut x = b.clone();
         let l: Vec<&[f64]> = left.iter().map(|v| v.as_slice()).collect();
         let r: Vec<&[f64]> = right.iter().map(|v| v.as_slice()).collect();
-        Woodbury::new(n).solve(&mut solver, &l, &r, &mut x).unwrap();
+        let mut woodbury = Woodbury::new(n);
+        woodbury.solve(&mut solver, &l, &r, &mut x).unwrap();
         let err = (DVector::from_column_slice(&x) - &expected).amax() / expected.amax();
         assert!(err < 1e-10, "rank {rank}: relative error {err:e}");
+        // A second right-hand side against the kept Z and capacitance.
+        let b2: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let expected = full.lu().solve(&DVector::from_column_slice(&b2)).unwrap();
+        let mut x = b2;
+        woodbury.solve_again(&mut solver, &r, &mut x).unwrap();
+        let err = (DVector::from_column_slice(&x) - &expected).amax() / expected.amax();
+        assert!(err < 1e-10, "rank {rank}, solved again: relative error {err:e}");
     }
 }
 

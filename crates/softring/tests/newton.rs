@@ -27,6 +27,8 @@ fn newton_converges_quadratically_on_a_squashed_ideal_gas_ring() {
             theta,
             newton_tol: 1e-11,
             newton_max_iter: 40,
+            // Newton's own convergence (chord iterations converge linearly).
+            jacobian_reuse: false,
             ..Default::default()
         };
         let mut sim = Simulation::new(rod.clone(), state.clone(), Environment::default(), settings).unwrap();
@@ -90,7 +92,12 @@ fn fine_rings_far_from_the_origin_converge_at_the_rounding_floor() {
     // N = 4096 (edges of 0.23 mm): the residual floor that rounding sets is
     // above the default tolerance; the solve must see that and stop, and
     // must not care where in the world the ring is.
-    for center in [Vec2::new(0.0, 1.0), Vec2::new(1.0e3, -2.0e3)] {
+    for (center, jacobian_reuse) in [
+        (Vec2::new(0.0, 1.0), false),
+        (Vec2::new(1.0e3, -2.0e3), false),
+        (Vec2::new(0.0, 1.0), true),
+        (Vec2::new(1.0e3, -2.0e3), true),
+    ] {
         let rod = Rod::circle(center, 0.15, 4096, Material::SEED)
             .unwrap()
             .with_pressure(Pressure::IdealGas(10.0))
@@ -100,12 +107,19 @@ fn fine_rings_far_from_the_origin_converge_at_the_rounding_floor() {
         let state = RodState::at_rest(&rod)
             .with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0)
             .unwrap();
-        let mut sim = Simulation::new(rod, state, Environment::default(), SolverSettings::default()).unwrap();
+        let settings = SolverSettings {
+            jacobian_reuse,
+            ..Default::default()
+        };
+        let mut sim = Simulation::new(rod, state, Environment::default(), settings).unwrap();
         let stats = sim.advance(0.05).unwrap();
         assert_eq!(stats.rejected, 0, "centre {center:?}");
+        // Stopping at the floor, not at the cap (25): Newton needs 1–2
+        // iterations, chord iterations (cheaper, linear) up to 3.
+        let most = if jacobian_reuse { 3.0 } else { 2.0 };
         assert!(
-            stats.mean_iterations() <= 2.0,
-            "centre {center:?}: {} iterations per step",
+            stats.mean_iterations() <= most,
+            "centre {center:?}, Jacobian reuse {jacobian_reuse}: {} iterations per step",
             stats.mean_iterations()
         );
     }

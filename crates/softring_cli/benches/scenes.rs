@@ -1,6 +1,7 @@
 //! Every bundled scene through the command's own runner (`simulate`, the
 //! code behind `softring run`): median wall time over repeated runs, real-
-//! time factor, Newton iterations per solve. Single thread. Run with
+//! time factor, Newton iterations and factorisations per solve, each scene
+//! with and without Jacobian reuse (chord iterations). Single thread. Run with
 //! `cargo bench -p softring_cli --bench scenes`; prints a Markdown table.
 
 use softring::scene::Scene;
@@ -18,11 +19,12 @@ fn main() {
     paths.retain(|p| p.extension().is_some_and(|e| e == "ron"));
     paths.sort();
     println!(
-        "| scene | simulated (s) | wall (ms, median of {runs}) | real-time factor | steps accepted / rejected | rounds/step | Newton its/solve |"
+        "| scene | simulated (s) | wall (ms, median of {runs}) | real-time factor | steps accepted / rejected | rounds/step | Newton its/solve | factorisations/solve |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|");
-    for path in paths {
-        let scene = Scene::load(&path).unwrap();
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    for (path, reuse) in paths.iter().flat_map(|p| [(p, true), (p, false)]) {
+        let mut scene = Scene::load(path).unwrap();
+        scene.solver.jacobian_reuse = reuse;
         let mut walls = Vec::new();
         let mut last = None;
         for _ in 0..runs {
@@ -35,15 +37,17 @@ fn main() {
         let wall = walls[walls.len() / 2];
         let s = last.unwrap();
         println!(
-            "| {} | {:.1} | {:.1} | {:.0}× | {} / {} | {:.2} | {:.2} |",
+            "| {}{} | {:.1} | {:.1} | {:.0}× | {} / {} | {:.2} | {:.2} | {:.2} |",
             path.file_name().unwrap().to_string_lossy(),
+            if reuse { "" } else { " (no reuse)" },
             s.simulated_seconds,
             1e3 * wall,
             s.simulated_seconds / wall,
             s.steps_accepted,
             s.steps_rejected,
             s.rounds_per_step,
-            s.newton_iterations_mean
+            s.newton_iterations_mean,
+            s.factorizations_mean
         );
     }
 }

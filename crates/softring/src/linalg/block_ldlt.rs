@@ -88,21 +88,14 @@ impl BlockLdlt {
             }
             let det = p0 * p1;
             let inv = Mat2::new(d[(1, 1)], -d[(0, 1)], -d[(1, 0)], d[(0, 0)]) / det;
-            let col = self.columns[k];
-            let mut l = [Mat2::zeros(); MAX_WIDTH + 1];
-            for s in 1..=m {
-                l[s] = col[s] * inv;
+            // The full-width columns (all but the last w) take a loop of
+            // fixed length, unrolled.
+            let (head, rest) = self.columns[k..].split_first_mut().expect("column k exists");
+            match m {
+                4 => eliminate::<4>(head, rest, inv),
+                2 => eliminate::<2>(head, rest, inv),
+                _ => eliminate_partial(head, rest, inv, m),
             }
-            for s in 1..=m {
-                let y = col[s].transpose();
-                let target = &mut self.columns[k + s];
-                for t in s..=m {
-                    target[t - s] -= l[t] * y;
-                }
-            }
-            let out = &mut self.columns[k];
-            out[0] = inv;
-            out[1..=m].copy_from_slice(&l[1..=m]);
         }
         true
     }
@@ -137,27 +130,28 @@ impl BlockLdlt {
                 x[p][1 + c] = load(v, node);
             }
         }
-        for k in 0..n {
-            let xk = x[k];
-            let col = &self.columns[k];
-            for s in 1..=w.min(n - 1 - k) {
+        for (k, col) in self.columns.iter().enumerate() {
+            let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+            let m = w.min(below.len());
+            for (s, xs) in below[..m].iter_mut().enumerate() {
                 for c in 0..M {
-                    x[k + s][c] -= col[s] * xk[c];
+                    xs[c] -= col[s + 1] * xk[c];
                 }
             }
         }
-        for k in (0..n).rev() {
-            let col = &self.columns[k];
+        for (k, col) in self.columns.iter().enumerate().rev() {
+            let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+            let m = w.min(below.len());
             let mut v = [Vec2::zeros(); M];
             for c in 0..M {
-                v[c] = col[0] * x[k][c];
+                v[c] = col[0] * xk[c];
             }
-            for s in 1..=w.min(n - 1 - k) {
+            for (s, xs) in below[..m].iter().enumerate() {
                 for c in 0..M {
-                    v[c] -= col[s].tr_mul(&x[k + s][c]);
+                    v[c] -= col[s + 1].tr_mul(&xs[c]);
                 }
             }
-            x[k] = v;
+            *xk = v;
         }
         let store =
             |v: &mut [f64], node: usize, value: Vec2| (v[2 * node], v[2 * node + 1]) = (value.x, value.y);
@@ -175,4 +169,41 @@ impl BlockLdlt {
             + (self.scratch.capacity() + self.diag.capacity()) * std::mem::size_of::<Vec2>()
             + self.pos.capacity() * std::mem::size_of::<usize>()
     }
+}
+
+/// One elimination step at a column of full width `W`: `L_{k+s,k} =
+/// A_{k+s,k} D⁻¹` and the Schur update of the next `W` columns; column k
+/// then holds `D⁻¹` and the L blocks.
+#[inline(always)]
+fn eliminate<const W: usize>(head: &mut Column, rest: &mut [Column], inv: Mat2) {
+    let col = *head;
+    let mut l = [Mat2::zeros(); W];
+    for s in 0..W {
+        l[s] = col[s + 1] * inv;
+    }
+    for (s, target) in rest[..W].iter_mut().enumerate() {
+        let y = col[s + 1].transpose();
+        for t in s..W {
+            target[t - s] -= l[t] * y;
+        }
+    }
+    head[0] = inv;
+    head[1..=W].copy_from_slice(&l);
+}
+
+/// [`eliminate`] for the last columns, of width `m` < the band's.
+fn eliminate_partial(head: &mut Column, rest: &mut [Column], inv: Mat2, m: usize) {
+    let col = *head;
+    let mut l = [Mat2::zeros(); MAX_WIDTH];
+    for s in 0..m {
+        l[s] = col[s + 1] * inv;
+    }
+    for (s, target) in rest[..m].iter_mut().enumerate() {
+        let y = col[s + 1].transpose();
+        for t in s..m {
+            target[t - s] -= l[t] * y;
+        }
+    }
+    head[0] = inv;
+    head[1..=m].copy_from_slice(&l[..m]);
 }

@@ -3,12 +3,20 @@
 //! `x = y − Z (I + Uᵀ Z)⁻¹ Uᵀ y`, `y = A⁻¹ b`, `Z = A⁻¹ Ũ`.
 
 use super::{FactorError, MAX_RANK, SparseSolver};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::linalg::LU;
+use nalgebra::{Const, SMatrix, SVector};
 
-/// Buffers for the low-rank correction, sized for one rod.
+type Capacitance = SMatrix<f64, MAX_RANK, MAX_RANK>;
+
+/// Buffers for the low-rank correction, sized for one rod. After a
+/// [`solve`](Self::solve) they hold `Z` and the factored capacitance, so
+/// that [`solve_again`](Self::solve_again) reuses them with the same factors
+/// of A for a new right-hand side.
 #[derive(Debug, Clone)]
 pub struct Woodbury {
     z: [Vec<f64>; MAX_RANK],
+    rank: usize,
+    capacitance: Option<LU<f64, Const<MAX_RANK>, Const<MAX_RANK>>>,
 }
 
 impl Woodbury {
@@ -16,6 +24,8 @@ impl Woodbury {
     pub fn new(n: usize) -> Woodbury {
         Woodbury {
             z: std::array::from_fn(|_| vec![0.0; n]),
+            rank: 0,
+            capacitance: None,
         }
     }
 
@@ -30,6 +40,8 @@ impl Woodbury {
         b: &mut [f64],
     ) -> Result<(), FactorError> {
         let k = left.len();
+        self.rank = k;
+        self.capacitance = None;
         for (z, u) in self.z.iter_mut().zip(left) {
             z.copy_from_slice(u);
         }
@@ -38,16 +50,46 @@ impl Woodbury {
             return Ok(());
         }
         // Capacitance C = I + Uᵀ Z (padded with identity to MAX_RANK).
-        let mut cap = SMatrix::<f64, MAX_RANK, MAX_RANK>::identity();
-        let mut rhs = SVector::<f64, MAX_RANK>::zeros();
+        let mut cap = Capacitance::identity();
         for r in 0..k {
             for c in 0..k {
                 cap[(r, c)] += dot(right[r], &self.z[c]);
             }
-            rhs[r] = dot(right[r], b);
         }
-        let t = cap.lu().solve(&rhs).ok_or(FactorError::Singular)?;
-        for (c, z) in self.z.iter().enumerate().take(k) {
+        let lu = cap.lu();
+        if !lu.is_invertible() {
+            return Err(FactorError::Singular);
+        }
+        self.capacitance = Some(lu);
+        self.correct(right, b)
+    }
+
+    /// Solves in place for a new right-hand side with the factors of A and
+    /// the `Z` of the last [`solve`](Self::solve); `right` must be the u_k
+    /// that solve was given.
+    pub fn solve_again(
+        &mut self,
+        solver: &mut dyn SparseSolver,
+        right: &[&[f64]],
+        b: &mut [f64],
+    ) -> Result<(), FactorError> {
+        debug_assert_eq!(right.len(), self.rank);
+        solver.solve_in_place(b);
+        if self.rank == 0 {
+            return Ok(());
+        }
+        self.correct(right, b)
+    }
+
+    /// `b ← b − Z C⁻¹ Uᵀ b`.
+    fn correct(&self, right: &[&[f64]], b: &mut [f64]) -> Result<(), FactorError> {
+        let cap = self.capacitance.as_ref().ok_or(FactorError::Singular)?;
+        let mut rhs = SVector::<f64, MAX_RANK>::zeros();
+        for (r, u) in right.iter().enumerate().take(self.rank) {
+            rhs[r] = dot(u, b);
+        }
+        let t = cap.solve(&rhs).ok_or(FactorError::Singular)?;
+        for (c, z) in self.z.iter().enumerate().take(self.rank) {
             let tc = t[c];
             for (bi, zi) in b.iter_mut().zip(z) {
                 *bi -= tc * zi;

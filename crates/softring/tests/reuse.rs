@@ -1,0 +1,138 @@
+//! Chord iterations (`SolverSettings::jacobian_reuse`) and the impulse
+//! prediction of the step: both save work without changing what a step
+//! computes beyond the Newton tolerance.
+
+use softring::{
+    Contact, Damping, Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, StepError,
+    Surface, Vec2,
+};
+
+/// A seed ring squashed 3 % and thrown spinning through free flight for 1 s.
+fn flight(jacobian_reuse: bool) -> (Simulation, softring::AdvanceStats) {
+    let rod = Rod::circle(Vec2::new(0.0, 1.0), 0.15, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(10.0))
+        .unwrap()
+        .with_damping(Damping::CenterOfMass(1.0))
+        .unwrap();
+    let mut state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0)
+        .unwrap();
+    for x in &mut state.positions {
+        x.x *= 1.03;
+    }
+    let settings = SolverSettings {
+        jacobian_reuse,
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(rod, state, Environment::default(), settings).unwrap();
+    let stats = sim.advance(1.0).unwrap();
+    (sim, stats)
+}
+
+#[test]
+fn chord_iterations_follow_newton_to_its_tolerance_with_fewer_factorizations() {
+    let (newton, plain) = flight(false);
+    let (chord, reused) = flight(true);
+    assert_eq!(plain.accepted, reused.accepted);
+    // Each step's solution may differ by the tolerance: a force residual of
+    // tol · M g₀ per node moves a node by at most that × dt²/m per step, and
+    // the difference of the velocities carries over, so after K steps by
+    // K²/2 times it.
+    let m = newton.rod.masses()[0];
+    let force = 1e-7 * newton.rod.total_mass() * softring::settings::STANDARD_GRAVITY;
+    let k = plain.accepted as f64;
+    let bound = 0.5 * k * k * force * 5e-3 * 5e-3 / m;
+    let worst = newton
+        .state
+        .positions
+        .iter()
+        .zip(&chord.state.positions)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    println!(
+        "{} steps: Newton {} factorisations, chord {} of {} iterations; node positions agree to {worst:.1e} m (bound {bound:.1e})",
+        plain.accepted, plain.factorizations, reused.factorizations, reused.newton_iterations
+    );
+    assert!(
+        worst < bound,
+        "positions differ by {worst:e} m, more than {bound:e}"
+    );
+    assert_eq!(plain.factorizations, plain.newton_iterations);
+    assert!(
+        (reused.factorizations as f64) < 0.8 * plain.factorizations as f64,
+        "chord iterations saved little: {} against {} factorisations",
+        reused.factorizations,
+        plain.factorizations
+    );
+    assert!(
+        reused.mean_iterations() <= 4.0,
+        "{} linear solves per step",
+        reused.mean_iterations()
+    );
+}
+
+#[test]
+fn a_node_landing_faster_than_the_limit_allows_is_rejected_before_any_solve() {
+    // Node 0 on the ground (sticking) while the ring falls at 5 m/s: it must
+    // stop, an impulse of m·5 m/s, over the 1 mN·s limit at any dt.
+    let rod = Rod::circle(Vec2::new(0.0, 0.15), 0.15, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::Constant(10.0))
+        .unwrap();
+    let mut state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(0.0, -5.0), 0.0)
+        .unwrap();
+    let bottom = (0..32)
+        .min_by(|&a, &b| state.positions[a].y.total_cmp(&state.positions[b].y))
+        .unwrap();
+    let lift = -state.positions[bottom].y;
+    for x in &mut state.positions {
+        x.y += lift;
+    }
+    state.contacts[bottom] = Contact::Sticking(0);
+    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap();
+    let settings = SolverSettings {
+        dt_min: 1e-5,
+        impulse_limit: Some(1e-3),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(
+        rod,
+        state.clone(),
+        Environment::with_surfaces(vec![ground]),
+        settings,
+    )
+    .unwrap();
+    let m = sim.rod.masses()[bottom];
+    assert!(m * 5.0 > 1e-3, "the test needs m·v = {} above the limit", m * 5.0);
+    match sim.step(1e-3) {
+        Err(StepError::ImpulseTooLarge { impulse, limit }) => {
+            assert_eq!(limit, 1e-3);
+            // m·v plus the weight and stretch forces over 1 ms at most.
+            assert!(
+                (impulse - m * 5.0).abs() < 0.05 * m * 5.0,
+                "predicted {impulse:e} N·s, m·v = {:e}",
+                m * 5.0
+            );
+        }
+        other => panic!("expected a rejection, got {other:?}"),
+    }
+    assert!(
+        sim.workspace().residual_history().is_empty(),
+        "a Newton solve ran: {:?}",
+        sim.workspace().residual_history()
+    );
+    assert_eq!(
+        sim.state.positions, state.positions,
+        "a rejected step changed the state"
+    );
+    // At dt_min the step is taken, and the solve finds about the same impulse.
+    let report = sim.step(1e-5).unwrap();
+    assert!(
+        (report.max_contact_impulse - m * 5.0).abs() < 0.05 * m * 5.0,
+        "solved impulse {:e} N·s, m·v = {:e}",
+        report.max_contact_impulse,
+        m * 5.0
+    );
+}
