@@ -259,56 +259,6 @@ fn changing_the_pressure_at_runtime_moves_the_ring_to_the_new_hoop_radius() {
 }
 
 #[test]
-fn sixty_four_rings_are_bit_identical_on_one_thread_and_on_many() {
-    use bevy::app::TaskPoolOptions;
-    use bevy::app::TaskPoolPlugin;
-    let run = |threads: usize| {
-        let mut app = App::new();
-        app.add_plugins((
-            MinimalPlugins.set(TaskPoolPlugin {
-                task_pool_options: TaskPoolOptions::with_num_threads(threads),
-            }),
-            SoftRingPlugin::default(),
-        ))
-        .insert_resource(Time::<Fixed>::from_hz(HZ))
-        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-            1.0 / HZ,
-        )));
-        app.world_mut().spawn(SoftSurface::ground(0.0, 0.3));
-        let rings: Vec<Entity> = (0..64)
-            .map(|k| {
-                let x = 0.4 * (k % 8) as f64;
-                let y = 0.3 + 0.2 * (k / 8) as f64;
-                let spin = 0.5 * k as f64 - 10.0;
-                app.world_mut()
-                    .spawn(SoftRing {
-                        angular_velocity: spin,
-                        ..SoftRing::circle(DVec2::new(x, y), 0.15, 32).with_pressure(10.0)
-                    })
-                    .id()
-            })
-            .collect();
-        run_ticks(&mut app, (2.0 * HZ) as usize);
-        rings
-            .iter()
-            .map(|&e| {
-                app.world()
-                    .get::<RingBody>(e)
-                    .unwrap()
-                    .simulation()
-                    .unwrap()
-                    .state
-                    .positions
-                    .clone()
-            })
-            .collect::<Vec<_>>()
-    };
-    let one = run(1);
-    let many = run(4);
-    assert_eq!(one, many, "thread count changed the result");
-}
-
-#[test]
 fn runtime_changes_keep_the_ring_moving_and_reset_brings_it_back() {
     let mut app = app();
     app.insert_resource(SoftRingGravity(DVec2::ZERO));

@@ -153,9 +153,11 @@ pub fn step(
 /// take: its normal velocity change is prescribed (`z·n`, the node lands on
 /// the surface), so while it stays in contact its reaction impulse is at
 /// least `λ dt = m z·n − dt F·n`. The force F is estimated by the last
-/// round's (in a step's first round, the last step's `m a − R`). A node
-/// landing faster than `limit / m` makes this exceed the limit at any dt,
-/// and the step would be rejected after its solves anyway.
+/// round's (in a step's first round, the last step's `m a − R`); in a
+/// step's first round, free nodes that the warm start puts inside a surface
+/// count as landing. A node landing faster than `limit / m` makes this
+/// exceed the limit at any dt, and the step would be rejected after its
+/// solves anyway.
 fn predicted_impulse(
     rod: &Rod,
     state: &RodState,
@@ -167,17 +169,32 @@ fn predicted_impulse(
     let mass = rod.masses();
     let mut largest: f64 = 0.0;
     for i in 0..rod.nodes() {
-        let Some(k) = ws.trial[i].surface() else { continue };
         if state.constraints[i] != NodeConstraint::Free {
             continue;
         }
+        let (x, v) = (state.positions[i], state.velocities[i]);
         let force = if first_round {
             mass[i] * state.accelerations[i] - state.reactions[i]
         } else {
             ws.forces[i]
         };
-        let n = surfaces[k].normal(state.positions[i]);
-        largest = largest.max(mass[i] * ws.z[i].dot(&n) - dt * force.dot(&n));
+        let (k, dv_n) = match ws.trial[i].surface() {
+            Some(k) => (k, ws.z[i].dot(&surfaces[k].normal(x))),
+            // A free node of a step's first round that the warm start (its
+            // last acceleration continued) puts inside a surface lands in
+            // this step: the next round would prescribe `−d/dt − v·n`.
+            None if first_round => {
+                let end = x + dt * (v + dt * state.accelerations[i]);
+                let Some(k) = surfaces.iter().position(|s| s.signed_distance(end) < 0.0) else {
+                    continue;
+                };
+                let s = &surfaces[k];
+                (k, -s.signed_distance(x) / dt - s.normal(x).dot(&v))
+            }
+            None => continue,
+        };
+        let n = surfaces[k].normal(x);
+        largest = largest.max(mass[i] * dv_n - dt * force.dot(&n));
     }
     largest
 }

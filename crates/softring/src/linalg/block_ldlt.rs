@@ -11,7 +11,7 @@
 //! same order would (each scalar pivot positive and above a floor times its
 //! original diagonal); otherwise the caller falls back to band LU.
 
-use super::{BlockBand, HALF_BAND, MAX_RANK};
+use super::{BlockBand, HALF_BAND, MAX_RANK, SLOTS};
 use crate::math::{Mat2, Vec2};
 
 /// Largest block half-width after the zig-zag reordering.
@@ -34,6 +34,12 @@ pub struct BlockLdlt {
     diag: Vec<Vec2>,
     /// Right-hand sides in band order, interleaved (up to `MAX_RANK + 1`).
     scratch: Vec<Vec2>,
+    /// Where each lower-half block of the [`BlockBand`] goes: (its index
+    /// in the band, its index in the flattened columns), made on the first
+    /// factorisation for that band's shape.
+    gather: Vec<(usize, usize)>,
+    /// The (nodes, closed) shape `gather` was made for.
+    gathered_for: Option<(usize, bool)>,
 }
 
 impl BlockLdlt {
@@ -48,6 +54,8 @@ impl BlockLdlt {
             columns: vec![[Mat2::zeros(); MAX_WIDTH + 1]; n],
             diag: vec![Vec2::zeros(); n],
             scratch: vec![Vec2::zeros(); n * (MAX_RANK + 1)],
+            gather: Vec::new(),
+            gathered_for: None,
         }
     }
 
@@ -61,12 +69,27 @@ impl BlockLdlt {
             *c = [Mat2::zeros(); MAX_WIDTH + 1];
         }
         // The lower half in band order: block (i, j) with pos i ≥ pos j.
-        a.for_each(|i, j, b| {
-            let (pi, pj) = (self.pos[i], self.pos[j]);
-            if pi >= pj {
-                self.columns[pj][pi - pj] += *b;
+        let shape = (a.nodes(), a.is_closed());
+        if self.gathered_for != Some(shape) {
+            self.gather.clear();
+            for i in 0..a.nodes() {
+                for slot in 0..SLOTS {
+                    let Some(j) = a.column(i, slot as isize - HALF_BAND as isize) else {
+                        continue;
+                    };
+                    let (pi, pj) = (self.pos[i], self.pos[j]);
+                    if pi >= pj {
+                        self.gather
+                            .push((i * SLOTS + slot, pj * (MAX_WIDTH + 1) + (pi - pj)));
+                    }
+                }
             }
-        });
+            self.gathered_for = Some(shape);
+        }
+        let flat = self.columns.as_flattened_mut();
+        for &(source, target) in &self.gather {
+            flat[target] += a.blocks[source];
+        }
         for (d, c) in self.diag.iter_mut().zip(&self.columns) {
             *d = Vec2::new(c[0][(0, 0)].abs(), c[0][(1, 1)].abs());
         }
@@ -168,6 +191,7 @@ impl BlockLdlt {
         self.columns.capacity() * std::mem::size_of::<Column>()
             + (self.scratch.capacity() + self.diag.capacity()) * std::mem::size_of::<Vec2>()
             + self.pos.capacity() * std::mem::size_of::<usize>()
+            + self.gather.capacity() * std::mem::size_of::<(usize, usize)>()
     }
 }
 

@@ -13,7 +13,7 @@ use crate::math::Mat2;
 
 /// Neighbour offsets a node couples to: stretch i↔i±1, bending i↔i±2.
 pub const HALF_BAND: usize = 2;
-const SLOTS: usize = 2 * HALF_BAND + 1;
+pub(crate) const SLOTS: usize = 2 * HALF_BAND + 1;
 
 /// A square matrix of 2×2 blocks in which node i couples only to nodes
 /// i−2..=i+2 (indices mod N for a closed ring). Slot `(i, d)` holds the block

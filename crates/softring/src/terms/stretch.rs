@@ -11,10 +11,11 @@ pub fn edge_energy(e: Vec2, rest: f64, ea: f64) -> f64 {
     0.5 * ea * rest * strain * strain
 }
 
-/// Gradient of [`edge_energy`] with respect to e: `EA (|e|/l̄ − 1) ê`.
-pub fn edge_gradient(e: Vec2, rest: f64, ea: f64) -> Vec2 {
-    let len = e.norm();
-    ea * (len / rest - 1.0) * e / len
+/// Gradient of [`edge_energy`] with respect to e, `EA (|e|/l̄ − 1) ê`, for
+/// `len = |e|`.
+#[inline]
+pub fn edge_gradient(e: Vec2, len: f64, rest: f64, ea: f64) -> Vec2 {
+    (ea * (len / rest - 1.0) / len) * e
 }
 
 /// Hessian with respect to e: `EA[(1/l̄) êêᵀ + (1/l̄ − 1/|e|)(I − êêᵀ)]`.
@@ -48,10 +49,11 @@ pub fn accumulate(
     for (i, &l) in rod.rest_lengths().iter().enumerate() {
         let j = next(i, n);
         let e = x[j] - x[i];
-        if !(e.norm() > 1e-12 * l) {
+        let len = e.norm();
+        if !(len > 1e-12 * l) {
             return Err(StepError::CollapsedEdge { edge: i });
         }
-        let g = edge_gradient(e, l, ea);
+        let g = edge_gradient(e, len, l, ea);
         grad[i] -= g;
         grad[j] += g;
         if let Some(h) = hess.as_deref_mut() {
