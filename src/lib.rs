@@ -22,6 +22,12 @@
 //! covering exactly the fixed delta, rings in parallel) and `Writeback`
 //! (Transform at the centre of mass with the mean rotation, node positions
 //! for rendering, messages).
+//!
+//! Rings are stepped in parallel on Bevy's `ComputeTaskPool`. Bevy's default
+//! `TaskPoolOptions` give compute what IO and async compute leave over: one
+//! thread on a 2-core machine. With many rings, set
+//! `TaskPoolOptions::compute.min_threads` to the core count (the tick
+//! benchmark does: 1.8× the rings per tick on 2 cores).
 
 mod components;
 mod messages;

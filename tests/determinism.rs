@@ -19,13 +19,15 @@ const TEST: &str = "sixty_four_rings_are_bit_identical_on_one_thread_and_on_many
 /// returns the pool's actual thread count and a hash of every node
 /// position's bits.
 fn run(threads: usize) -> (usize, u64) {
-    let mut pools = TaskPoolOptions::default();
-    pools.compute = TaskPoolThreadAssignmentPolicy {
-        min_threads: threads,
-        max_threads: threads,
-        percent: 1.0,
-        on_thread_spawn: None,
-        on_thread_destroy: None,
+    let pools = TaskPoolOptions {
+        compute: TaskPoolThreadAssignmentPolicy {
+            min_threads: threads,
+            max_threads: threads,
+            percent: 1.0,
+            on_thread_spawn: None,
+            on_thread_destroy: None,
+        },
+        ..Default::default()
     };
     let mut app = App::new();
     app.add_plugins((
