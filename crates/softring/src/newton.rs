@@ -397,32 +397,41 @@ fn newton_update(
     // the rounding floor.
     let (mut stiffness, mut extent): (f64, f64) = (0.0, 0.0);
     let nodes = n as isize;
-    // Free nodes (most of them) have S = I: their blocks skip the products.
+    // Free nodes (most of them) have S = I: their blocks skip the products,
+    // and with no node in contact (flight) every block just changes sign.
     let identity = Mat2::identity();
+    let all_free = ws.filter.iter().all(|s| *s == identity);
     for i in 0..n {
         let si = ws.filter[i];
         extent = extent.max(ws.x_theta[i].amax());
-        for (slot, block) in ws.band.row_mut(i).iter_mut().enumerate() {
+        let row = ws.band.row_mut(i);
+        for (slot, block) in row.iter_mut().enumerate() {
             let d = slot as isize - crate::linalg::HALF_BAND as isize;
             if d == 0 {
-                stiffness = stiffness.max(block.amax() / sx);
-                let projected = if si == identity { *block } else { si * *block * si };
+                stiffness = stiffness.max(block.amax());
+                let projected = if all_free || si == identity {
+                    *block
+                } else {
+                    si * *block * si
+                };
                 *block = mass[i] * identity - projected;
-                continue;
+            } else if all_free {
+                *block = -*block;
+            } else {
+                let sj = ws.filter[(i as isize + d).rem_euclid(nodes) as usize];
+                *block = match (si == identity, sj == identity) {
+                    (true, true) => -*block,
+                    (true, false) => -(*block * sj),
+                    (false, true) => -(si * *block),
+                    (false, false) => -(si * *block * sj),
+                };
             }
-            let sj = ws.filter[(i as isize + d).rem_euclid(nodes) as usize];
-            *block = match (si == identity, sj == identity) {
-                (true, true) => -*block,
-                (true, false) => -(*block * sj),
-                (false, true) => -(si * *block),
-                (false, false) => -(si * *block * sj),
-            };
         }
         let r = si * Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]) * mass[i];
         ws.rhs[2 * i] = r.x;
         ws.rhs[2 * i + 1] = r.y;
     }
-    let floor = ROUNDING_FLOOR_FACTOR * f64::EPSILON * stiffness * extent;
+    let floor = ROUNDING_FLOOR_FACTOR * f64::EPSILON * (stiffness / sx) * extent;
     let rank = ws.low_rank.len();
     for k in 0..rank {
         let (c, u) = ws.low_rank.term_mut(k);
