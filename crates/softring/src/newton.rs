@@ -23,8 +23,12 @@ use crate::workspace::Workspace;
 const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
 
 /// A warm start whose residual is below this fraction of the weight is
-/// taken without trying the cold one.
+/// taken without trying the cold one: in a step's first round (the last
+/// step's acceleration continued), and in later rounds (the last round's
+/// solution under the new active set). Over the bundled scenes the cold
+/// start never won below 3 % and 27 % of the weight.
 const WARM_ENOUGH: f64 = 0.01;
+const WARM_ENOUGH_LATER: f64 = 0.1;
 
 /// A chord iteration must shrink the residual's mass-weighted norm by at
 /// least this factor, or the next iteration rebuilds the matrix (and a
@@ -84,14 +88,18 @@ pub(crate) fn solve(
     }
     let (mut iterations, mut factorizations) = (0, 0);
     // Of the two starts the smaller residual wins; the warm one (in
-    // `dv_base`) is tried first, and if it is already within 1 % of the
-    // weight the cold one is not evaluated at all (the cold start's residual
-    // is about each free node's weight; measured over the bundled scenes,
-    // it never won against a warm start below 3 % of the total weight).
+    // `dv_base`) is tried first, and if it is already close (see
+    // `WARM_ENOUGH`) the cold one is not evaluated at all (the cold start's
+    // residual is about each free node's weight).
     swap_iterates(ws);
+    let warm_enough = if first_round {
+        WARM_ENOUGH
+    } else {
+        WARM_ENOUGH_LATER
+    };
     let warm = residual(rod, state, ws, env, dt, theta);
     let mut current = match warm {
-        Ok(w) if w.max <= tol.max(WARM_ENOUGH * force_scale) => w,
+        Ok(w) if w.max <= tol.max(warm_enough * force_scale) => w,
         _ => {
             swap_iterates(ws);
             let cold = residual(rod, state, ws, env, dt, theta)?;
@@ -301,10 +309,18 @@ fn residual(
     // the world origin then keep their precision (the rounding of x_θ sets
     // the floor of the residual).
     let origin = state.positions[0];
-    for i in 0..rod.nodes() {
-        let dv = ws.dv[i];
-        ws.v_theta[i] = state.velocities[i] + dv - (1.0 - theta) * (ws.filter[i] * dv);
-        ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * ws.v_theta[i];
+    if theta == 1.0 {
+        // Backward Euler: v_θ = v⁺ for free and constrained parts alike.
+        for i in 0..rod.nodes() {
+            ws.v_theta[i] = state.velocities[i] + ws.dv[i];
+            ws.x_theta[i] = (state.positions[i] - origin) + dt * ws.v_theta[i];
+        }
+    } else {
+        for i in 0..rod.nodes() {
+            let dv = ws.dv[i];
+            ws.v_theta[i] = state.velocities[i] + dv - (1.0 - theta) * (ws.filter[i] * dv);
+            ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * ws.v_theta[i];
+        }
     }
     let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
     let pressure = evaluate_forces(
