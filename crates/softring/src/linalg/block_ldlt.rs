@@ -115,9 +115,9 @@ impl BlockLdlt {
             // fixed length, unrolled.
             let (head, rest) = self.columns[k..].split_first_mut().expect("column k exists");
             match m {
-                4 => eliminate::<4>(head, rest, inv),
-                2 => eliminate::<2>(head, rest, inv),
-                _ => eliminate_partial(head, rest, inv, m),
+                4 => eliminate(head, rest, inv, 4),
+                2 => eliminate(head, rest, inv, 2),
+                _ => eliminate(head, rest, inv, m),
             }
         }
         true
@@ -195,28 +195,12 @@ impl BlockLdlt {
     }
 }
 
-/// One elimination step at a column of full width `W`: `L_{k+s,k} =
-/// A_{k+s,k} D⁻¹` and the Schur update of the next `W` columns; column k
-/// then holds `D⁻¹` and the L blocks.
+/// One elimination step at a column of width `m` (the band's, or less in
+/// the last columns): `L_{k+s,k} = A_{k+s,k} D⁻¹` and the Schur update of
+/// the next `m` columns; column k then holds `D⁻¹` and the L blocks.
+/// Always inlined, so that a call with a constant width unrolls its loops.
 #[inline(always)]
-fn eliminate<const W: usize>(head: &mut Column, rest: &mut [Column], inv: Mat2) {
-    let col = *head;
-    let mut l = [Mat2::zeros(); W];
-    for s in 0..W {
-        l[s] = col[s + 1] * inv;
-    }
-    for (s, target) in rest[..W].iter_mut().enumerate() {
-        let y = col[s + 1].transpose();
-        for t in s..W {
-            target[t - s] -= l[t] * y;
-        }
-    }
-    head[0] = inv;
-    head[1..=W].copy_from_slice(&l);
-}
-
-/// [`eliminate`] for the last columns, of width `m` < the band's.
-fn eliminate_partial(head: &mut Column, rest: &mut [Column], inv: Mat2, m: usize) {
+fn eliminate(head: &mut Column, rest: &mut [Column], inv: Mat2, m: usize) {
     let col = *head;
     let mut l = [Mat2::zeros(); MAX_WIDTH];
     for s in 0..m {
