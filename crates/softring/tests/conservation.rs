@@ -8,30 +8,14 @@ use softring::{
 };
 use std::f64::consts::PI;
 
+mod common;
+use common::thrown_ring;
+
 fn settings(theta: f64) -> SolverSettings {
     SolverSettings {
         theta,
         ..SolverSettings::default()
     }
-}
-
-/// A seed ring (R = 0.15 m, N = 32) squashed into an ellipse so that the
-/// internal forces work hard, thrown and spinning.
-fn thrown_ring(pressure: Pressure, damping: Damping) -> (Rod, RodState) {
-    let rod = Rod::circle(Vec2::new(0.0, 1.0), 0.15, 32, Material::SEED)
-        .unwrap()
-        .with_pressure(pressure)
-        .unwrap()
-        .with_damping(damping)
-        .unwrap();
-    let mut state = RodState::at_rest(&rod)
-        .with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0)
-        .unwrap();
-    for x in &mut state.positions {
-        x.x *= 1.02;
-        x.y = 1.0 + (x.y - 1.0) * 0.98;
-    }
-    (rod, state)
 }
 
 #[test]

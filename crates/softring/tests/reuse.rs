@@ -7,20 +7,13 @@ use softring::{
     Surface, Vec2,
 };
 
-/// A seed ring squashed 3 % and thrown spinning through free flight for 1 s.
+mod common;
+use common::thrown_ring;
+
+/// The thrown, squashed seed ring of the conservation tests through free
+/// flight for 1 s.
 fn flight(jacobian_reuse: bool) -> (Simulation, softring::AdvanceStats) {
-    let rod = Rod::circle(Vec2::new(0.0, 1.0), 0.15, 32, Material::SEED)
-        .unwrap()
-        .with_pressure(Pressure::IdealGas(10.0))
-        .unwrap()
-        .with_damping(Damping::CenterOfMass(1.0))
-        .unwrap();
-    let mut state = RodState::at_rest(&rod)
-        .with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0)
-        .unwrap();
-    for x in &mut state.positions {
-        x.x *= 1.03;
-    }
+    let (rod, state) = thrown_ring(Pressure::IdealGas(10.0), Damping::CenterOfMass(1.0));
     let settings = SolverSettings {
         jacobian_reuse,
         ..Default::default()

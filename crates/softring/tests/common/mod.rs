@@ -1,7 +1,7 @@
 //! Helpers shared by the physics tests.
 #![allow(dead_code)]
 
-use softring::{Gas, Rod, Simulation};
+use softring::{Damping, Gas, Material, Pressure, Rod, RodState, Simulation, Vec2};
 use std::f64::consts::PI;
 
 /// Equilibrium circumradius of a regular N-gon ring under gas `gas`
@@ -52,4 +52,23 @@ pub fn measure_frequency(
     let half_periods = (crossings.len() - 1) as f64;
     let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / half_periods;
     2.0 * PI / period
+}
+
+/// A seed ring (R = 0.15 m, N = 32) squashed into an ellipse so that the
+/// internal forces work hard, thrown and spinning.
+pub fn thrown_ring(pressure: Pressure, damping: Damping) -> (Rod, RodState) {
+    let rod = Rod::circle(Vec2::new(0.0, 1.0), 0.15, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(pressure)
+        .unwrap()
+        .with_damping(damping)
+        .unwrap();
+    let mut state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(-2.5, 7.5), 6.0)
+        .unwrap();
+    for x in &mut state.positions {
+        x.x *= 1.02;
+        x.y = 1.0 + (x.y - 1.0) * 0.98;
+    }
+    (rod, state)
 }
