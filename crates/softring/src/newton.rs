@@ -309,18 +309,15 @@ fn residual(
     // the world origin then keep their precision (the rounding of x_θ sets
     // the floor of the residual).
     let origin = state.positions[0];
-    if theta == 1.0 {
-        // Backward Euler: v_θ = v⁺ for free and constrained parts alike.
-        for i in 0..rod.nodes() {
-            ws.v_theta[i] = state.velocities[i] + ws.dv[i];
-            ws.x_theta[i] = (state.positions[i] - origin) + dt * ws.v_theta[i];
+    for i in 0..rod.nodes() {
+        let dv = ws.dv[i];
+        let mut v_theta = state.velocities[i] + dv;
+        // Backward Euler (θ = 1) mixes nothing: v_θ = v⁺ throughout.
+        if theta != 1.0 {
+            v_theta -= (1.0 - theta) * (ws.filter[i] * dv);
         }
-    } else {
-        for i in 0..rod.nodes() {
-            let dv = ws.dv[i];
-            ws.v_theta[i] = state.velocities[i] + dv - (1.0 - theta) * (ws.filter[i] * dv);
-            ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * ws.v_theta[i];
-        }
+        ws.v_theta[i] = v_theta;
+        ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * v_theta;
     }
     let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
     let pressure = evaluate_forces(

@@ -35,7 +35,7 @@ pub struct SolverSettings {
     /// Chord iterations: a Newton iteration may reuse the factorised matrix
     /// of an earlier iterate (of the same step or an earlier one with the
     /// same dt and contact filter) while that still shrinks the residual
-    /// at least fourfold per iteration; otherwise the matrix is rebuilt. The
+    /// twentyfold per iteration; otherwise the matrix is rebuilt. The
     /// converged result meets the same tolerance either way.
     pub jacobian_reuse: bool,
 }

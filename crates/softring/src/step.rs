@@ -178,22 +178,24 @@ fn predicted_impulse(
         } else {
             ws.forces[i]
         };
-        let (k, dv_n) = match ws.trial[i].surface() {
-            Some(k) => (k, ws.z[i].dot(&surfaces[k].normal(x))),
+        let (n, dv_n) = match ws.trial[i].surface() {
+            Some(k) => {
+                let n = surfaces[k].normal(x);
+                (n, ws.z[i].dot(&n))
+            }
             // A free node of a step's first round that the warm start (its
             // last acceleration continued) puts inside a surface lands in
             // this step: the next round would prescribe `−d/dt − v·n`.
             None if first_round => {
                 let end = x + dt * (v + dt * state.accelerations[i]);
-                let Some(k) = surfaces.iter().position(|s| s.signed_distance(end) < 0.0) else {
+                let Some(s) = surfaces.iter().find(|s| s.signed_distance(end) < 0.0) else {
                     continue;
                 };
-                let s = &surfaces[k];
-                (k, -s.signed_distance(x) / dt - s.normal(x).dot(&v))
+                let n = s.normal(x);
+                (n, -s.signed_distance(x) / dt - n.dot(&v))
             }
             None => continue,
         };
-        let n = surfaces[k].normal(x);
         largest = largest.max(mass[i] * dv_n - dt * force.dot(&n));
     }
     largest
