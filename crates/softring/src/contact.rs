@@ -176,6 +176,70 @@ pub(crate) enum Change {
 /// round (its kinetic friction uses the lagged value).
 const LAG_TOLERANCE: f64 = 0.25;
 
+/// The surface `x` lies deepest inside, if any.
+fn deepest(surfaces: &[Surface], x: Vec2) -> Option<usize> {
+    let (mut deepest, mut depth) = (None, 0.0);
+    for (k, s) in surfaces.iter().enumerate() {
+        let d = s.signed_distance(x);
+        if d < depth {
+            (deepest, depth) = (Some(k), d);
+        }
+    }
+    deepest
+}
+
+/// The contact a node takes on landing on surface k: sticking, or sliding
+/// on a surface without static friction or after breaking loose earlier
+/// in the step.
+fn landing(surface: &Surface, k: usize, released: bool) -> Contact {
+    if surface.static_friction > 0.0 && !released {
+        Contact::Sticking(k)
+    } else {
+        Contact::Sliding(k)
+    }
+}
+
+/// Whether a sliding node's slip (tangential velocity, old and new) stops
+/// or reverses, so that it sticks again.
+fn slip_stops(slip_old: f64, slip_new: f64) -> bool {
+    slip_new * slip_old < 0.0 || slip_new.abs() < crate::terms::friction::SLIP_SMOOTHING
+}
+
+/// The first round's active set: the contacts carried in `ws.trial`, with
+/// the changes [`refine`] would make after a solve that ended where the
+/// warm start (each node's last acceleration continued) goes, so that a
+/// smooth step settles in one round: a free node that would end below a
+/// surface lands, and a sliding node whose slip would stop sticks. A wrong
+/// guess costs the round that refine then spends undoing it.
+pub(crate) fn predict(
+    state: &crate::state::RodState,
+    ws: &mut crate::workspace::Workspace,
+    surfaces: &[Surface],
+    dt: f64,
+) {
+    for i in 0..state.positions.len() {
+        if state.constraints[i] != NodeConstraint::Free {
+            continue;
+        }
+        let (x, v) = (state.positions[i], state.velocities[i]);
+        let v_end = v + dt * state.accelerations[i];
+        match ws.trial[i] {
+            Contact::Free => {
+                if let Some(k) = deepest(surfaces, x + dt * v_end) {
+                    ws.trial[i] = landing(&surfaces[k], k, false);
+                }
+            }
+            Contact::Sliding(k) if surfaces[k].static_friction > 0.0 => {
+                let t = tangent(surfaces[k].normal(x));
+                if slip_stops(t.dot(&v), t.dot(&v_end)) {
+                    ws.trial[i] = Contact::Sticking(k);
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
 /// Applies DESIGN §3's active-set rules to the solved iterate in `ws`:
 /// a free node ending below a surface starts sticking (sliding when μs = 0);
 /// a node the surface would pull (λ < 0) comes free; a sticking node whose
@@ -204,20 +268,8 @@ pub(crate) fn refine(
         let reaction = mass[i] * ws.dv[i] / dt - ws.forces[i];
         match ws.trial[i] {
             Contact::Free => {
-                let (mut deepest, mut depth) = (None, 0.0);
-                for (k, s) in surfaces.iter().enumerate() {
-                    let d = s.signed_distance(x_new);
-                    if d < depth {
-                        (deepest, depth) = (Some(k), d);
-                    }
-                }
-                if let Some(k) = deepest {
-                    let sticks = surfaces[k].static_friction > 0.0 && !ws.released[i];
-                    ws.trial[i] = if sticks {
-                        Contact::Sticking(k)
-                    } else {
-                        Contact::Sliding(k)
-                    };
+                if let Some(k) = deepest(surfaces, x_new) {
+                    ws.trial[i] = landing(&surfaces[k], k, ws.released[i]);
                     // Came free earlier in this step and sank again: it
                     // belongs on the surface with λ ≈ 0; keep it there for
                     // the rest of the step, so the rounds cannot cycle.
@@ -254,10 +306,7 @@ pub(crate) fn refine(
                     (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
                     ws.detached[i] = true;
                     change = Change::States;
-                } else if s.static_friction > 0.0
-                    && !ws.released[i]
-                    && (slip_new * slip_old < 0.0 || slip_new.abs() < crate::terms::friction::SLIP_SMOOTHING)
-                {
+                } else if s.static_friction > 0.0 && !ws.released[i] && slip_stops(slip_old, slip_new) {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Sticking(k), lambda);
                     change = Change::States;
                 } else {

@@ -64,6 +64,8 @@ pub fn step(
         ws.detached[i] = false;
         ws.pinned[i] = false;
     }
+    // The first round starts from the active set the warm start predicts.
+    contact::predict(state, ws, surfaces, dt);
     let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;
     let solved = loop {
@@ -153,9 +155,9 @@ pub fn step(
 /// take: its normal velocity change is prescribed (`z·n`, the node lands on
 /// the surface), so while it stays in contact its reaction impulse is at
 /// least `λ dt = m z·n − dt F·n`. The force F is estimated by the last
-/// round's (in a step's first round, the last step's `m a − R`); in a
-/// step's first round, free nodes that the warm start puts inside a surface
-/// count as landing. A node landing faster than `limit / m` makes this
+/// round's (in a step's first round, the last step's `m a − R`; that
+/// round's active set already holds the nodes the warm start lands, see
+/// [`contact::predict`]). A node landing faster than `limit / m` makes this
 /// exceed the limit at any dt, and the step would be rejected after its
 /// solves anyway.
 fn predicted_impulse(
@@ -172,31 +174,16 @@ fn predicted_impulse(
         if state.constraints[i] != NodeConstraint::Free {
             continue;
         }
-        let (x, v) = (state.positions[i], state.velocities[i]);
         let force = if first_round {
             mass[i] * state.accelerations[i] - state.reactions[i]
         } else {
             ws.forces[i]
         };
-        let (n, dv_n) = match ws.trial[i].surface() {
-            Some(k) => {
-                let n = surfaces[k].normal(x);
-                (n, ws.z[i].dot(&n))
-            }
-            // A free node of a step's first round that the warm start (its
-            // last acceleration continued) puts inside a surface lands in
-            // this step: the next round would prescribe `−d/dt − v·n`.
-            None if first_round => {
-                let end = x + dt * (v + dt * state.accelerations[i]);
-                let Some(s) = surfaces.iter().find(|s| s.signed_distance(end) < 0.0) else {
-                    continue;
-                };
-                let n = s.normal(x);
-                (n, -s.signed_distance(x) / dt - n.dot(&v))
-            }
-            None => continue,
+        let Some(k) = ws.trial[i].surface() else {
+            continue;
         };
-        largest = largest.max(mass[i] * dv_n - dt * force.dot(&n));
+        let n = surfaces[k].normal(state.positions[i]);
+        largest = largest.max(mass[i] * ws.z[i].dot(&n) - dt * force.dot(&n));
     }
     largest
 }

@@ -368,3 +368,29 @@ fn impulse_limit_holds_and_dt_shrinks_at_impact_and_grows_in_flight() {
         stats.accepted, stats.rejected, stats.max_impulse
     );
 }
+
+#[test]
+fn a_landing_the_warm_start_foresees_settles_in_one_round() {
+    // The resting ring lifted 5 mm and sinking at 0.2 m/s, stepped at 1 ms:
+    // the step in which node 0 lands is one its last acceleration continued
+    // foresees, so its first round already holds the node in contact
+    // (DESIGN §3's rules would otherwise add it in a second round).
+    let mut sim = ring_on_slope(0.0, 0.5, 32, 10.0, 1.0);
+    let lifted = RodState::at_rest(&sim.rod)
+        .with_rigid_velocity(&sim.rod, Vec2::new(0.0, -0.2), 0.0)
+        .unwrap();
+    sim.state = lifted;
+    for p in sim.state.positions.iter_mut() {
+        p.y += 5e-3;
+    }
+    let landing = (0..100)
+        .map(|_| sim.step(1e-3).unwrap())
+        .find(|report| report.contact_nodes > 0)
+        .expect("never landed");
+    assert!(
+        matches!(sim.state.contacts[0], Contact::Sticking(0)),
+        "node 0 should stick, is {:?}",
+        sim.state.contacts[0]
+    );
+    assert_eq!(landing.rounds, 1, "the landing took {} rounds", landing.rounds);
+}
