@@ -25,10 +25,12 @@ const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
 /// A warm start whose residual is below this fraction of the weight is
 /// taken without trying the cold one: in a step's first round (the last
 /// step's acceleration continued), and in later rounds (the last round's
-/// solution under the new active set). Over the bundled scenes the cold
-/// start never won below 3 % and 27 % of the weight.
-const WARM_ENOUGH: f64 = 0.01;
-const WARM_ENOUGH_LATER: f64 = 0.1;
+/// solution under the new active set). Where the cold start wins below
+/// this, Newton takes as many iterations from either: over the bundled
+/// scenes and the tick benchmark's rings, thresholds from 0.01 to 1 gave
+/// the same iteration counts, and 0.3 the fewest evaluations (a threshold
+/// of 0.01 cost 2–3 % more work).
+const WARM_ENOUGH: f64 = 0.3;
 
 /// A chord iteration must shrink the residual's mass-weighted norm by at
 /// least this factor, or the next iteration rebuilds the matrix (and a
@@ -92,14 +94,9 @@ pub(crate) fn solve(
     // `WARM_ENOUGH`) the cold one is not evaluated at all (the cold start's
     // residual is about each free node's weight).
     swap_iterates(ws);
-    let warm_enough = if first_round {
-        WARM_ENOUGH
-    } else {
-        WARM_ENOUGH_LATER
-    };
     let warm = residual(rod, state, ws, env, dt, theta);
     let mut current = match warm {
-        Ok(w) if w.max <= tol.max(warm_enough * force_scale) => w,
+        Ok(w) if w.max <= tol.max(WARM_ENOUGH * force_scale) => w,
         _ => {
             swap_iterates(ws);
             let cold = residual(rod, state, ws, env, dt, theta)?;
