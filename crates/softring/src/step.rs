@@ -51,6 +51,7 @@ pub fn step(
     dt: f64,
 ) -> Result<StepReport, StepError> {
     check_inputs(rod, state, ws, settings, dt)?;
+    ws.residuals.clear();
     let n = rod.nodes();
     let surfaces = env.surfaces.as_slice();
     // The contacts carried over from the last step start the active set
@@ -129,6 +130,10 @@ pub fn step(
         state.velocities[i] += dv;
         state.accelerations[i] = dv / dt;
         state.reactions[i] = mass[i] * dv / dt - ws.forces[i];
+        ws.normal_force_rates[i] = match (state.contacts[i].surface(), ws.trial[i].surface()) {
+            (Some(before), Some(after)) if before == after => (ws.lambda[i] - state.normal_forces[i]) / dt,
+            _ => 0.0,
+        };
         state.contacts[i] = ws.trial[i];
         state.normal_forces[i] = ws.lambda[i];
     }
@@ -155,11 +160,14 @@ pub fn step(
 /// take: its normal velocity change is prescribed (`z·n`, the node lands on
 /// the surface), so while it stays in contact its reaction impulse is at
 /// least `λ dt = m z·n − dt F·n`. The force F is estimated by the last
-/// round's (in a step's first round, the last step's `m a − R`; that
-/// round's active set already holds the nodes the warm start lands, see
-/// [`contact::predict`]). A node landing faster than `limit / m` makes this
-/// exceed the limit at any dt, and the step would be rejected after its
-/// solves anyway.
+/// round's (in a step's first round, the last step's `m a − R`, its normal
+/// part growing on as it grew over the last step; that round's active set
+/// already holds the nodes the warm start lands, see [`contact::predict`]).
+/// A node landing faster than `limit / m` makes this exceed the limit at
+/// any dt, and the step would be rejected after its solves anyway. (Of the
+/// rejections after a solve on the seed's bouncing ring, most missed the
+/// limit by a few per cent while the ring was still being compressed: the
+/// growth term catches them before the solve.)
 fn predicted_impulse(
     rod: &Rod,
     state: &RodState,
@@ -183,7 +191,14 @@ fn predicted_impulse(
             continue;
         };
         let n = surfaces[k].normal(state.positions[i]);
-        largest = largest.max(mass[i] * ws.z[i].dot(&n) - dt * force.dot(&n));
+        // A first round's force is the last step's: a normal force that was
+        // growing is taken to grow on at the same rate.
+        let growth = if first_round {
+            dt * dt * ws.normal_force_rates[i].max(0.0)
+        } else {
+            0.0
+        };
+        largest = largest.max(mass[i] * ws.z[i].dot(&n) - dt * force.dot(&n) + growth);
     }
     largest
 }

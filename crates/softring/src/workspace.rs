@@ -60,6 +60,10 @@ pub struct Workspace {
     pub(crate) released: Vec<bool>,
     pub(crate) detached: Vec<bool>,
     pub(crate) pinned: Vec<bool>,
+    /// Per node, the rate (N/s) at which its normal force changed over the
+    /// last step, if it stayed on the same surface (else 0): the impulse
+    /// prediction's trend.
+    pub(crate) normal_force_rates: Vec<f64>,
 }
 
 impl Workspace {
@@ -99,6 +103,7 @@ impl Workspace {
             released: vec![false; n],
             detached: vec![false; n],
             pinned: vec![false; n],
+            normal_force_rates: vec![0.0; n],
         }
     }
 
@@ -112,8 +117,9 @@ impl Workspace {
         self.dv.len() == rod.nodes() && self.band.is_closed() == rod.is_closed() && self.solver.kind() == kind
     }
 
-    /// Force-scaled Newton residuals (N) of the last solve, one per
-    /// evaluation, the last one the converged (or final) value.
+    /// Force-scaled Newton residuals (N) of the last step's last solve, one
+    /// per evaluation, the last one the converged (or final) value; empty
+    /// if that step was rejected before any solve.
     pub fn residual_history(&self) -> &[f64] {
         &self.residuals
     }
@@ -145,7 +151,8 @@ impl Workspace {
             + (self.rhs.capacity()
                 + self.rhs_spare.capacity()
                 + self.residuals.capacity()
-                + self.lambda.capacity())
+                + self.lambda.capacity()
+                + self.normal_force_rates.capacity())
                 * 8
             + self.trial.capacity() * std::mem::size_of::<Contact>()
             + self.released.capacity()

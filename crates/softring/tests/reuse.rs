@@ -129,3 +129,71 @@ fn a_node_landing_faster_than_the_limit_allows_is_rejected_before_any_solve() {
         m * 5.0
     );
 }
+
+#[test]
+fn a_normal_force_growing_past_the_limit_is_rejected_before_the_solve() {
+    // A ring settled on the ground, then a load on its lowest node growing
+    // at 50 N/s: after 10 steps of 1 ms, a step sized so that the last
+    // normal force alone would stay at 98 % of the limit takes more, as
+    // the load grows on; the prediction carries the growth and rejects it
+    // unsolved.
+    let rod = Rod::circle(Vec2::new(0.0, 0.15), 0.15, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(10.0))
+        .unwrap();
+    let mut state = RodState::at_rest(&rod);
+    let bottom = (0..32)
+        .min_by(|&a, &b| state.positions[a].y.total_cmp(&state.positions[b].y))
+        .unwrap();
+    let lift = -state.positions[bottom].y;
+    for x in &mut state.positions {
+        x.y += lift;
+    }
+    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap();
+    let settings = SolverSettings {
+        dt_min: 1e-5,
+        impulse_limit: Some(1e-3),
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+    sim.advance(0.5).unwrap();
+    let (rate, start) = (50.0, sim.state.time);
+    let load = |t: f64| Vec2::new(0.0, -rate * (t - start));
+    for _ in 0..10 {
+        sim.state.external_forces[bottom] = load(sim.state.time + 1e-3);
+        sim.step(1e-3).unwrap();
+    }
+    let lambda = sim.state.normal_forces[bottom];
+    let dt = 0.98e-3 / lambda;
+    sim.state.external_forces[bottom] = load(sim.state.time + dt);
+    // What the step really takes, solved without a limit.
+    let mut unlimited = Simulation::new(
+        sim.rod.clone(),
+        sim.state.clone(),
+        sim.env.clone(),
+        SolverSettings {
+            impulse_limit: None,
+            ..*sim.settings()
+        },
+    )
+    .unwrap();
+    let solved = unlimited.step(dt).unwrap().max_contact_impulse;
+    assert!(solved > 1e-3, "the step takes only {solved:e} N·s");
+    let before = sim.state.clone();
+    match sim.step(dt) {
+        Err(StepError::ImpulseTooLarge { impulse, .. }) => assert!(
+            (impulse - solved).abs() < 0.01 * solved,
+            "predicted {impulse:e} N·s, solved {solved:e} N·s"
+        ),
+        other => panic!("expected a rejection, got {other:?}"),
+    }
+    assert!(
+        sim.workspace().residual_history().is_empty(),
+        "a Newton solve ran: {:?}",
+        sim.workspace().residual_history()
+    );
+    assert_eq!(
+        sim.state.positions, before.positions,
+        "a rejected step changed the state"
+    );
+}
