@@ -93,28 +93,40 @@ pub(crate) fn solve(
     // `dv_base`) is tried first, and if it is already close (see
     // `WARM_ENOUGH`) the cold one is not evaluated at all (the cold start's
     // residual is about each free node's weight).
+    // Chord iterations reuse factors made for the same coefficients and
+    // filter (this solve's, or an earlier step's) while they converge fast.
+    // Without such factors the first iteration is a Newton one at the warm
+    // start (when that is taken), so its matrix is assembled along with
+    // the warm start's forces (the held factors' low-rank vectors are then
+    // overwritten: they are marked stale).
+    let mut chord = settings.jacobian_reuse && ws.factored.matches(sx, sv, &ws.filter);
+    let with_matrix = (!chord).then_some((sx, sv));
+    if with_matrix.is_some() {
+        ws.factored.valid = false;
+    }
     swap_iterates(ws);
-    let warm = residual(rod, state, ws, env, dt, theta);
+    let warm = residual(rod, state, ws, env, dt, theta, with_matrix);
+    let mut assembled = with_matrix.is_some() && warm.is_ok();
     let mut current = match warm {
         Ok(w) if w.max <= tol.max(WARM_ENOUGH * force_scale) => w,
         _ => {
             swap_iterates(ws);
-            let cold = residual(rod, state, ws, env, dt, theta)?;
+            let cold = residual(rod, state, ws, env, dt, theta, None)?;
             match warm {
                 Ok(w) if w.merit < cold.merit => {
                     swap_iterates(ws);
                     w
                 }
-                _ => cold,
+                _ => {
+                    assembled = false;
+                    cold
+                }
             }
         }
     };
     // The tolerance, raised to the rounding floor of the residual where that
     // is higher: for very fine or stiff rods the forces that one rounding of
     // the coordinates makes (~EI·ε·|x|/l̄⁴ per node) exceed the tolerance.
-    // Chord iterations reuse factors made for the same coefficients and
-    // filter (this solve's, or an earlier step's) while they converge fast.
-    let mut chord = settings.jacobian_reuse && ws.factored.matches(sx, sv, &ws.filter);
     let mut reachable = if chord { tol.max(ws.factored.floor) } else { tol };
     loop {
         ws.residuals.push(current.max);
@@ -130,7 +142,8 @@ pub(crate) fn solve(
         }
         iterations += 1;
         if chord {
-            let next = chord_update(rod, ws, dt).and_then(|()| residual(rod, state, ws, env, dt, theta));
+            let next =
+                chord_update(rod, ws, dt).and_then(|()| residual(rod, state, ws, env, dt, theta, None));
             match next {
                 Ok(next) if next.merit <= CHORD_CONTRACTION * CHORD_CONTRACTION * current.merit => {
                     current = next;
@@ -141,13 +154,14 @@ pub(crate) fn solve(
                 // Uphill or unevaluable: back to the iterate before it.
                 _ => {
                     ws.dv.copy_from_slice(&ws.dv_base);
-                    current = residual(rod, state, ws, env, dt, theta)?;
+                    current = residual(rod, state, ws, env, dt, theta, None)?;
                 }
             }
             chord = false;
             continue;
         }
-        let update = newton_update(rod, state, ws, env, sx, sv, dt)?;
+        let update = newton_update(rod, state, ws, env, sx, sv, dt, assembled)?;
+        assembled = false;
         factorizations += 1;
         reachable = tol.max(update.floor);
         let before = current.merit;
@@ -157,7 +171,7 @@ pub(crate) fn solve(
         // worse.
         let mut alpha = 1.0;
         current = loop {
-            match residual(rod, state, ws, env, dt, theta) {
+            match residual(rod, state, ws, env, dt, theta, None) {
                 Ok(next)
                     if next.merit <= (1.0 - 1e-4 * alpha) * current.merit || alpha <= MIN_STEP_LENGTH =>
                 {
@@ -260,7 +274,16 @@ pub fn newton_iteration(
     dt: f64,
 ) -> Result<Update, StepError> {
     let theta = settings.theta;
-    newton_update(rod, state, ws, env, theta * theta * dt * dt, theta * dt, dt)
+    newton_update(
+        rod,
+        state,
+        ws,
+        env,
+        theta * theta * dt * dt,
+        theta * dt,
+        dt,
+        false,
+    )
 }
 
 /// What one Newton update did.
@@ -291,7 +314,9 @@ struct Residual {
 
 /// Evaluates the forces at the iterate `ws.dv` (into `ws.forces`) and the
 /// negated residual (into `ws.rhs`); `ws.x_theta` holds x_θ relative to node
-/// 0's start position.
+/// 0's start position. With `matrix = Some((sx, sv))`, also the force
+/// Jacobian `sx ∂F/∂x + sv ∂F/∂v` (into `ws.band` and `ws.low_rank`), for a
+/// Newton update at this iterate.
 fn residual(
     rod: &Rod,
     state: &RodState,
@@ -299,6 +324,7 @@ fn residual(
     env: &Environment,
     dt: f64,
     theta: f64,
+    matrix: Option<(f64, f64)>,
 ) -> Result<Residual, StepError> {
     let mass = rod.masses();
     // Every force is translation invariant, so they are evaluated in
@@ -325,7 +351,7 @@ fn residual(
         &ws.v_theta,
         &mut ws.forces,
         friction.as_ref(),
-        None,
+        matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
     )?;
     let (mut max, mut merit): (f64, f64) = (0.0, 0.0);
     for i in 0..rod.nodes() {
@@ -376,8 +402,10 @@ fn swap_iterates(ws: &mut Workspace) {
 /// One Newton update of `ws.dv` (saving the iterate in `dv_base` and the
 /// direction in `delta` for the line search): assembles `M − S A S`,
 /// `A = sx ∂F/∂x + sv ∂F/∂v`,
-/// at the current iterate, factors its banded part and solves `J δ = rhs`
-/// with the low-rank part by Woodbury.
+/// at the current iterate (unless `assembled`: the residual evaluation
+/// there already left A in the workspace), factors its banded part and
+/// solves `J δ = rhs` with the low-rank part by Woodbury.
+#[allow(clippy::too_many_arguments)]
 fn newton_update(
     rod: &Rod,
     state: &RodState,
@@ -386,20 +414,23 @@ fn newton_update(
     sx: f64,
     sv: f64,
     dt: f64,
+    assembled: bool,
 ) -> Result<Update, StepError> {
     let n = rod.nodes();
     let mass = rod.masses();
-    let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
-    evaluate_forces(
-        rod,
-        state,
-        env,
-        &ws.x_theta,
-        &ws.v_theta,
-        &mut ws.forces,
-        friction.as_ref(),
-        Some((&mut ws.band, &mut ws.low_rank, sx, sv)),
-    )?;
+    if !assembled {
+        let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
+        evaluate_forces(
+            rod,
+            state,
+            env,
+            &ws.x_theta,
+            &ws.v_theta,
+            &mut ws.forces,
+            friction.as_ref(),
+            Some((&mut ws.band, &mut ws.low_rank, sx, sv)),
+        )?;
+    }
     // The Newton system J δ = −r with J = I − S M⁻¹ A, multiplied by M and
     // restricted to the free components (δ's constrained components are
     // zero): K δ = −M S r with K = M − S A S, symmetric because A is. On the
