@@ -542,7 +542,7 @@ fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError
         ws.dv_base[i] = ws.dv[i];
         ws.delta[i] = d;
         ws.dv[i] += d;
-        largest = largest.max(mass[i] * d.norm() / dt);
+        largest = largest.max(mass[i] * mass[i] * d.norm_squared());
     }
-    Ok(largest)
+    Ok(largest.sqrt() / dt)
 }

@@ -60,7 +60,13 @@ pub fn step(
         let carried = state.contacts[i];
         let valid = carried.surface().is_none_or(|k| k < surfaces.len());
         ws.trial[i] = if valid { carried } else { Contact::Free };
-        ws.lambda[i] = if valid { state.normal_forces[i] } else { 0.0 };
+        // The lagged normal force (kinetic friction's) starts from the last
+        // step's, grown on at its last rate.
+        ws.lambda[i] = if valid {
+            (state.normal_forces[i] + dt * ws.normal_force_rates[i]).max(0.0)
+        } else {
+            0.0
+        };
         ws.released[i] = false;
         ws.detached[i] = false;
         ws.pinned[i] = false;

@@ -62,7 +62,7 @@ pub struct Workspace {
     pub(crate) pinned: Vec<bool>,
     /// Per node, the rate (N/s) at which its normal force changed over the
     /// last step, if it stayed on the same surface (else 0): the impulse
-    /// prediction's trend.
+    /// prediction's trend, and the first round's lagged normal force.
     pub(crate) normal_force_rates: Vec<f64>,
 }
 
