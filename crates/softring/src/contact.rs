@@ -212,11 +212,13 @@ fn slip_stops(slip_old: f64, slip_new: f64) -> bool {
 /// surface lands, and a sliding node whose slip would stop sticks. A wrong
 /// guess costs the round that refine then spends undoing it.
 pub(crate) fn predict(
+    rod: &crate::rod::Rod,
     state: &crate::state::RodState,
     ws: &mut crate::workspace::Workspace,
     surfaces: &[Surface],
     dt: f64,
 ) {
+    let mass = rod.masses();
     for i in 0..state.positions.len() {
         if state.constraints[i] != NodeConstraint::Free {
             continue;
@@ -226,7 +228,21 @@ pub(crate) fn predict(
         match ws.trial[i] {
             Contact::Free => {
                 if let Some(k) = deepest(surfaces, x + dt * v_end) {
-                    ws.trial[i] = landing(&surfaces[k], k, false);
+                    // It sticks if stopping its slip takes a tangential
+                    // impulse within μs of the normal one that lands it;
+                    // sliding, its friction starts from the normal force
+                    // that landing takes against the last step's force.
+                    let s = &surfaces[k];
+                    let n = s.normal(x);
+                    let landing_dv = -s.signed_distance(x) / dt - n.dot(&v);
+                    let slip = tangent(n).dot(&v).abs();
+                    ws.trial[i] = if slip <= s.static_friction * landing_dv {
+                        landing(s, k, false)
+                    } else {
+                        let force = mass[i] * state.accelerations[i] - state.reactions[i];
+                        ws.lambda[i] = (mass[i] * landing_dv / dt - force.dot(&n)).max(0.0);
+                        Contact::Sliding(k)
+                    };
                 }
             }
             Contact::Sliding(k) if surfaces[k].static_friction > 0.0 => {

@@ -72,7 +72,7 @@ pub fn step(
         ws.pinned[i] = false;
     }
     // The first round starts from the active set the warm start predicts.
-    contact::predict(state, ws, surfaces, dt);
+    contact::predict(rod, state, ws, surfaces, dt);
     let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;
     let solved = loop {

@@ -374,23 +374,33 @@ fn a_landing_the_warm_start_foresees_settles_in_one_round() {
     // The resting ring lifted 5 mm and sinking at 0.2 m/s, stepped at 1 ms:
     // the step in which node 0 lands is one its last acceleration continued
     // foresees, so its first round already holds the node in contact
-    // (DESIGN §3's rules would otherwise add it in a second round).
-    let mut sim = ring_on_slope(0.0, 0.5, 32, 10.0, 1.0);
-    let lifted = RodState::at_rest(&sim.rod)
-        .with_rigid_velocity(&sim.rod, Vec2::new(0.0, -0.2), 0.0)
-        .unwrap();
-    sim.state = lifted;
-    for p in sim.state.positions.iter_mut() {
-        p.y += 5e-3;
+    // (DESIGN §3's rules would otherwise add it in a second round). Landing
+    // straight down it sticks; thrown sideways at 1 m/s, faster than
+    // μs = 0.5 of the 0.2 m/s landing can stop, it slides from the start.
+    for (sideways, sticks) in [(0.0, true), (1.0, false)] {
+        let mut sim = ring_on_slope(0.0, 0.5, 32, 10.0, 1.0);
+        let lifted = RodState::at_rest(&sim.rod)
+            .with_rigid_velocity(&sim.rod, Vec2::new(sideways, -0.2), 0.0)
+            .unwrap();
+        sim.state = lifted;
+        for p in sim.state.positions.iter_mut() {
+            p.y += 5e-3;
+        }
+        let landing = (0..100)
+            .map(|_| sim.step(1e-3).unwrap())
+            .find(|report| report.contact_nodes > 0)
+            .expect("never landed");
+        let node = (0..32).find(|&i| sim.state.contacts[i] != Contact::Free).unwrap();
+        let expected = if sticks {
+            Contact::Sticking(0)
+        } else {
+            Contact::Sliding(0)
+        };
+        assert_eq!(sim.state.contacts[node], expected, "thrown at {sideways} m/s");
+        assert_eq!(
+            landing.rounds, 1,
+            "thrown at {sideways} m/s, the landing took {} rounds",
+            landing.rounds
+        );
     }
-    let landing = (0..100)
-        .map(|_| sim.step(1e-3).unwrap())
-        .find(|report| report.contact_nodes > 0)
-        .expect("never landed");
-    assert!(
-        matches!(sim.state.contacts[0], Contact::Sticking(0)),
-        "node 0 should stick, is {:?}",
-        sim.state.contacts[0]
-    );
-    assert_eq!(landing.rounds, 1, "the landing took {} rounds", landing.rounds);
 }
