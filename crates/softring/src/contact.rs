@@ -205,6 +205,17 @@ fn slip_stops(slip_old: f64, slip_new: f64) -> bool {
     slip_new * slip_old < 0.0 || slip_new.abs() < crate::terms::friction::SLIP_SMOOTHING
 }
 
+/// The tangential force (along `t`) a sliding node would need to have
+/// stuck instead: the kinetic friction it took (`lagged` normal force, at
+/// `v_theta`) and the force that takes its remaining slip out,
+/// `f_t − m s⁺/dt`.
+fn sticking_force(s: &Surface, lagged: f64, t: Vec2, v_theta: Vec2, slip_new: f64, m: f64, dt: f64) -> f64 {
+    use crate::terms::friction::{node_force, smoothing_speed};
+    let mu = s.dynamic_friction;
+    let (f, _) = node_force(mu, lagged, t, v_theta, smoothing_speed(mu, lagged, dt, m));
+    f.dot(&t) - m * slip_new / dt
+}
+
 /// The first round's active set: the contacts carried in `ws.trial`, with
 /// the changes [`refine`] would make after a solve that ended where the
 /// warm start (each node's last acceleration continued) goes, so that a
@@ -260,7 +271,8 @@ pub(crate) fn predict(
 /// a free node ending below a surface starts sticking (sliding when μs = 0);
 /// a node the surface would pull (λ < 0) comes free; a sticking node whose
 /// tangential reaction exceeds μs λ slides; a sliding node whose slip stops
-/// or reverses sticks again (unless it broke loose in this step). A node
+/// or reverses sticks again if the force that takes (see [`sticking_force`])
+/// is within μs λ, unless it broke loose in this step. A node
 /// that came free and then sank again in the same step stays on the surface
 /// for the rest of the step (its λ is then ≈ 0), so the rounds terminate.
 /// Updates `ws.trial` and the lagged normal forces `ws.lambda`.
@@ -322,7 +334,12 @@ pub(crate) fn refine(
                     (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
                     ws.detached[i] = true;
                     change = Change::States;
-                } else if s.static_friction > 0.0 && !ws.released[i] && slip_stops(slip_old, slip_new) {
+                } else if s.static_friction > 0.0
+                    && !ws.released[i]
+                    && slip_stops(slip_old, slip_new)
+                    && sticking_force(s, ws.lambda[i], t, ws.v_theta[i], slip_new, mass[i], dt).abs()
+                        <= s.static_friction * lambda
+                {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Sticking(k), lambda);
                     change = Change::States;
                 } else {
@@ -339,4 +356,46 @@ pub(crate) fn refine(
         }
     }
     change
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::LinearSolverKind;
+    use crate::rod::{Material, Rod};
+    use crate::state::RodState;
+    use crate::workspace::Workspace;
+
+    /// Node 0 of a ring slides on the ground (μs = μk = 0.3) at 10 mm/s
+    /// and the solve reverses its slip to −5 mm/s, under a normal force of
+    /// 1 N now but a lagged 3 N in its friction: it would take about
+    /// μk·3 N of tangential force to hold, over μs·1 N, so it slides on
+    /// (DESIGN §3: the slip reverses *and* the needed force is within the
+    /// cone); with the lagged force at 1 N it sticks.
+    #[test]
+    fn a_reversing_slip_sticks_only_within_the_friction_cone() {
+        let rod = Rod::circle(Vec2::new(0.0, 0.15), 0.15, 8, Material::SEED).unwrap();
+        let ground = [Surface::ground(Vec2::zeros(), 0.0, 0.3, 0.3).unwrap()];
+        let dt = 1e-3;
+        for (lagged, sticks) in [(3.0, false), (1.0, true)] {
+            let mut state = RodState::at_rest(&rod);
+            let mut ws = Workspace::new(&rod, LinearSolverKind::Banded);
+            let m = rod.masses()[0];
+            state.positions[0].y = 0.0;
+            state.velocities[0] = Vec2::new(0.01, 0.0);
+            ws.trial[0] = Contact::Sliding(0);
+            ws.lambda[0] = lagged;
+            ws.dv[0] = Vec2::new(-0.015, 0.0);
+            ws.v_theta[0] = state.velocities[0] + ws.dv[0];
+            // Reaction (m Δv/dt − F)·n = 1 N.
+            ws.forces[0] = Vec2::new(m * ws.dv[0].x / dt, -1.0);
+            refine(&rod, &state, &mut ws, &ground, dt);
+            let expected = if sticks {
+                Contact::Sticking(0)
+            } else {
+                Contact::Sliding(0)
+            };
+            assert_eq!(ws.trial[0], expected, "lagged normal force {lagged} N");
+        }
+    }
 }

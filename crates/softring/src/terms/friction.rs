@@ -37,6 +37,12 @@ pub struct KineticFriction<'a> {
     pub dt: f64,
 }
 
+/// The smoothing speed ε of a node of mass `m` under normal force `lambda`.
+#[inline]
+pub fn smoothing_speed(mu: f64, lambda: f64, dt: f64, m: f64) -> f64 {
+    SLIP_SMOOTHING.max(STEP_SMOOTHING * mu * lambda.max(0.0) * dt / m)
+}
+
 /// The friction force of one sliding node at velocity `v` with smoothing
 /// speed `eps`, and its velocity Jacobian coefficient c (∂F/∂v = c t tᵀ).
 #[inline]
@@ -65,7 +71,7 @@ pub fn accumulate(
         let t = tangent(surface.normal(x[i] + kf.origin));
         let mu = surface.dynamic_friction;
         let lambda = kf.normal_forces[i].max(0.0);
-        let eps = SLIP_SMOOTHING.max(STEP_SMOOTHING * mu * lambda * kf.dt / kf.masses[i]);
+        let eps = smoothing_speed(mu, lambda, kf.dt, kf.masses[i]);
         let (f, c) = node_force(mu, lambda, t, v[i], eps);
         forces[i] += f;
         if let Some(h) = jac.as_deref_mut() {
