@@ -39,7 +39,7 @@ pub struct StepReport {
 
 /// Advances `state` by one step of size `dt`. On error the state is
 /// unchanged. With an impulse limit, a round whose contact nodes are bound
-/// to take more normal impulse than the limit (see [`predicted_impulse`])
+/// to take more normal impulse than the limit (see `predicted_impulse`)
 /// is rejected before its solve: a node landing faster than `limit / m`
 /// exceeds it at any dt above `dt_min`.
 pub fn step(
