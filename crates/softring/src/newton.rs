@@ -353,19 +353,23 @@ fn residual(
         friction.as_ref(),
         matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
     )?;
-    let (mut max, mut merit): (f64, f64) = (0.0, 0.0);
+    let (mut max2, mut merit): (f64, f64) = (0.0, 0.0);
     for i in 0..rod.nodes() {
         let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
         ws.rhs[2 * i] = -r.x;
         ws.rhs[2 * i + 1] = -r.y;
-        let f = mass[i] * r.norm() / dt;
-        max = max.max(f);
-        merit += f * f;
+        let f2 = (mass[i] / dt).powi(2) * r.norm_squared();
+        max2 = max2.max(f2);
+        merit += f2;
     }
-    if !max.is_finite() {
+    if !merit.is_finite() {
         return Err(StepError::NonFinite);
     }
-    Ok(Residual { max, merit, pressure })
+    Ok(Residual {
+        max: max2.sqrt(),
+        merit,
+        pressure,
+    })
 }
 
 /// The friction term's view of the trial contacts, if any node slides.
