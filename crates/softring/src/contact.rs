@@ -220,8 +220,9 @@ fn sticking_force(s: &Surface, lagged: f64, t: Vec2, v_theta: Vec2, slip_new: f6
 /// the changes [`refine`] would make after a solve that ended where the
 /// warm start (each node's last acceleration continued) goes, so that a
 /// smooth step settles in one round: a free node that would end below a
-/// surface lands, and a sliding node whose slip would stop sticks. A wrong
-/// guess costs the round that refine then spends undoing it.
+/// surface lands (sticking, or sliding if μs of its landing impulse cannot
+/// stop its slip), and a sliding node whose slip would stop sticks. A
+/// wrong guess costs the round that refine then spends undoing it.
 pub(crate) fn predict(
     rod: &crate::rod::Rod,
     state: &crate::state::RodState,
