@@ -23,6 +23,51 @@ fn flight(jacobian_reuse: bool) -> (Simulation, softring::AdvanceStats) {
     (sim, stats)
 }
 
+/// The seed ring (32 nodes) moving at `velocity` with its lowest node on
+/// ground of friction 0.5 (sticking there if `stuck`), a 1 mN·s impulse
+/// limit and dt_min = 10 µs; and that node's index.
+fn on_lowest_node(pressure: Pressure, velocity: Vec2, stuck: bool) -> (Simulation, usize) {
+    let rod = Rod::circle(Vec2::new(0.0, 0.15), 0.15, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(pressure)
+        .unwrap();
+    let mut state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, velocity, 0.0)
+        .unwrap();
+    let bottom = (0..32)
+        .min_by(|&a, &b| state.positions[a].y.total_cmp(&state.positions[b].y))
+        .unwrap();
+    let lift = -state.positions[bottom].y;
+    for x in &mut state.positions {
+        x.y += lift;
+    }
+    if stuck {
+        state.contacts[bottom] = Contact::Sticking(0);
+    }
+    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap();
+    let settings = SolverSettings {
+        dt_min: 1e-5,
+        impulse_limit: Some(1e-3),
+        ..Default::default()
+    };
+    let sim = Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+    (sim, bottom)
+}
+
+/// A step just rejected must have run no Newton solve and left the state
+/// at `before`.
+fn assert_rejected_unsolved(sim: &Simulation, before: &RodState) {
+    assert!(
+        sim.workspace().residual_history().is_empty(),
+        "a Newton solve ran: {:?}",
+        sim.workspace().residual_history()
+    );
+    assert_eq!(
+        sim.state.positions, before.positions,
+        "a rejected step changed the state"
+    );
+}
+
 #[test]
 fn chord_iterations_follow_newton_to_its_tolerance_with_fewer_factorizations() {
     let (newton, plain) = flight(false);
@@ -69,34 +114,8 @@ fn chord_iterations_follow_newton_to_its_tolerance_with_fewer_factorizations() {
 fn a_node_landing_faster_than_the_limit_allows_is_rejected_before_any_solve() {
     // Node 0 on the ground (sticking) while the ring falls at 5 m/s: it must
     // stop, an impulse of m·5 m/s, over the 1 mN·s limit at any dt.
-    let rod = Rod::circle(Vec2::new(0.0, 0.15), 0.15, 32, Material::SEED)
-        .unwrap()
-        .with_pressure(Pressure::Constant(10.0))
-        .unwrap();
-    let mut state = RodState::at_rest(&rod)
-        .with_rigid_velocity(&rod, Vec2::new(0.0, -5.0), 0.0)
-        .unwrap();
-    let bottom = (0..32)
-        .min_by(|&a, &b| state.positions[a].y.total_cmp(&state.positions[b].y))
-        .unwrap();
-    let lift = -state.positions[bottom].y;
-    for x in &mut state.positions {
-        x.y += lift;
-    }
-    state.contacts[bottom] = Contact::Sticking(0);
-    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap();
-    let settings = SolverSettings {
-        dt_min: 1e-5,
-        impulse_limit: Some(1e-3),
-        ..Default::default()
-    };
-    let mut sim = Simulation::new(
-        rod,
-        state.clone(),
-        Environment::with_surfaces(vec![ground]),
-        settings,
-    )
-    .unwrap();
+    let (mut sim, bottom) = on_lowest_node(Pressure::Constant(10.0), Vec2::new(0.0, -5.0), true);
+    let state = sim.state.clone();
     let m = sim.rod.masses()[bottom];
     assert!(m * 5.0 > 1e-3, "the test needs m·v = {} above the limit", m * 5.0);
     match sim.step(1e-3) {
@@ -111,15 +130,7 @@ fn a_node_landing_faster_than_the_limit_allows_is_rejected_before_any_solve() {
         }
         other => panic!("expected a rejection, got {other:?}"),
     }
-    assert!(
-        sim.workspace().residual_history().is_empty(),
-        "a Newton solve ran: {:?}",
-        sim.workspace().residual_history()
-    );
-    assert_eq!(
-        sim.state.positions, state.positions,
-        "a rejected step changed the state"
-    );
+    assert_rejected_unsolved(&sim, &state);
     // At dt_min the step is taken, and the solve finds about the same impulse.
     let report = sim.step(1e-5).unwrap();
     assert!(
@@ -137,25 +148,7 @@ fn a_normal_force_growing_past_the_limit_is_rejected_before_the_solve() {
     // normal force alone would stay at 98 % of the limit takes more, as
     // the load grows on; the prediction carries the growth and rejects it
     // unsolved.
-    let rod = Rod::circle(Vec2::new(0.0, 0.15), 0.15, 32, Material::SEED)
-        .unwrap()
-        .with_pressure(Pressure::IdealGas(10.0))
-        .unwrap();
-    let mut state = RodState::at_rest(&rod);
-    let bottom = (0..32)
-        .min_by(|&a, &b| state.positions[a].y.total_cmp(&state.positions[b].y))
-        .unwrap();
-    let lift = -state.positions[bottom].y;
-    for x in &mut state.positions {
-        x.y += lift;
-    }
-    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap();
-    let settings = SolverSettings {
-        dt_min: 1e-5,
-        impulse_limit: Some(1e-3),
-        ..Default::default()
-    };
-    let mut sim = Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+    let (mut sim, bottom) = on_lowest_node(Pressure::IdealGas(10.0), Vec2::zeros(), false);
     sim.advance(0.5).unwrap();
     let (rate, start) = (50.0, sim.state.time);
     let load = |t: f64| Vec2::new(0.0, -rate * (t - start));
@@ -187,13 +180,5 @@ fn a_normal_force_growing_past_the_limit_is_rejected_before_the_solve() {
         ),
         other => panic!("expected a rejection, got {other:?}"),
     }
-    assert!(
-        sim.workspace().residual_history().is_empty(),
-        "a Newton solve ran: {:?}",
-        sim.workspace().residual_history()
-    );
-    assert_eq!(
-        sim.state.positions, before.positions,
-        "a rejected step changed the state"
-    );
+    assert_rejected_unsolved(&sim, &before);
 }
