@@ -342,17 +342,7 @@ fn residual(
         ws.v_theta[i] = v_theta;
         ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * v_theta;
     }
-    let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
-    let pressure = evaluate_forces(
-        rod,
-        state,
-        env,
-        &ws.x_theta,
-        &ws.v_theta,
-        &mut ws.forces,
-        friction.as_ref(),
-        matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
-    )?;
+    let pressure = forces_at_iterate(rod, state, ws, env, dt, matrix)?;
     let (mut max2, mut merit): (f64, f64) = (0.0, 0.0);
     for i in 0..rod.nodes() {
         let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
@@ -370,6 +360,30 @@ fn residual(
         merit,
         pressure,
     })
+}
+
+/// [`evaluate_forces`] at the workspace's x_θ, v_θ (into `ws.forces`), with
+/// kinetic friction on the trial contacts; with `matrix = Some((sx, sv))`
+/// also `sx ∂F/∂x + sv ∂F/∂v` into `ws.band` and `ws.low_rank`.
+fn forces_at_iterate(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    dt: f64,
+    matrix: Option<(f64, f64)>,
+) -> Result<f64, StepError> {
+    let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
+    evaluate_forces(
+        rod,
+        state,
+        env,
+        &ws.x_theta,
+        &ws.v_theta,
+        &mut ws.forces,
+        friction.as_ref(),
+        matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
+    )
 }
 
 /// The friction term's view of the trial contacts, if any node slides.
@@ -423,17 +437,7 @@ fn newton_update(
     let n = rod.nodes();
     let mass = rod.masses();
     if !assembled {
-        let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
-        evaluate_forces(
-            rod,
-            state,
-            env,
-            &ws.x_theta,
-            &ws.v_theta,
-            &mut ws.forces,
-            friction.as_ref(),
-            Some((&mut ws.band, &mut ws.low_rank, sx, sv)),
-        )?;
+        forces_at_iterate(rod, state, ws, env, dt, Some((sx, sv)))?;
     }
     // The Newton system J δ = −r with J = I − S M⁻¹ A, multiplied by M and
     // restricted to the free components (δ's constrained components are
