@@ -251,7 +251,7 @@ pub(crate) fn predict(
                     ws.trial[i] = if slip <= s.static_friction * landing_dv {
                         landing(s, k, false)
                     } else {
-                        let force = mass[i] * state.accelerations[i] - state.reactions[i];
+                        let force = state.last_force(i, mass[i]);
                         ws.lambda[i] = (mass[i] * landing_dv / dt - force.dot(&n)).max(0.0);
                         Contact::Sliding(k)
                     };

@@ -144,6 +144,12 @@ impl RodState {
         self.positions.len()
     }
 
+    /// The total force on node `i` at the end of the last step (at its
+    /// x_θ, v_θ), from that step's acceleration and reaction: `m a − R`, N.
+    pub(crate) fn last_force(&self, i: usize, mass: f64) -> Vec2 {
+        mass * self.accelerations[i] - self.reactions[i]
+    }
+
     /// Centre of mass, m.
     pub fn center_of_mass(&self, rod: &Rod) -> Vec2 {
         weighted_mean(rod.masses(), &self.positions)

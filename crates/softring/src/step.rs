@@ -188,13 +188,13 @@ fn predicted_impulse(
         if state.constraints[i] != NodeConstraint::Free {
             continue;
         }
-        let force = if first_round {
-            mass[i] * state.accelerations[i] - state.reactions[i]
-        } else {
-            ws.forces[i]
-        };
         let Some(k) = ws.trial[i].surface() else {
             continue;
+        };
+        let force = if first_round {
+            state.last_force(i, mass[i])
+        } else {
+            ws.forces[i]
         };
         let n = surfaces[k].normal(state.positions[i]);
         // A first round's force is the last step's: a normal force that was
