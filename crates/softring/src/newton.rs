@@ -16,7 +16,7 @@ use crate::rod::Rod;
 use crate::settings::{Environment, STANDARD_GRAVITY, SolverSettings};
 use crate::state::RodState;
 use crate::terms::friction::KineticFriction;
-use crate::terms::{bend, damping, friction, gravity, pressure, stretch};
+use crate::terms::{bend, damping, friction, gravity, ring, stretch};
 use crate::workspace::Workspace;
 
 /// Shortest step length of the backtracking line search.
@@ -232,11 +232,11 @@ pub fn evaluate_forces(
         }
         None => (None, None),
     };
-    stretch::accumulate(rod, x, forces, sink_x.as_mut())?;
-    bend::accumulate(rod, x, forces, sink_x.as_mut())?;
     let p = if rod.is_closed() {
-        pressure::accumulate(&state.gas, x, forces, sink_x.as_mut())?
+        ring::accumulate(rod, &state.gas, x, forces, sink_x.as_mut())?
     } else {
+        stretch::accumulate(rod, x, forces, sink_x.as_mut())?;
+        bend::accumulate(rod, x, forces, sink_x.as_mut())?;
         0.0
     };
     gravity::accumulate(rod.masses(), env.gravity, &state.external_forces, forces);
@@ -445,40 +445,52 @@ fn newton_update(
     // way, the largest diagonal stiffness |A_ii|/(θ²dt²) and coordinate, for
     // the rounding floor.
     let (mut stiffness, mut extent): (f64, f64) = (0.0, 0.0);
-    let nodes = n as isize;
-    // Free nodes (most of them) have S = I: their blocks skip the products,
-    // and with no node in contact (flight) every block just changes sign.
+    // Free nodes (most of them) have S = I: one pass changes every block's
+    // sign (projecting only the diagonal blocks of constrained nodes), and a
+    // second one applies S_i from the left to the rows and from the right
+    // to the columns of the few constrained nodes: −S_i A_ij S_j in all.
     let identity = Mat2::identity();
-    let all_free = ws.filter.iter().all(|s| *s == identity);
+    let h = crate::linalg::HALF_BAND;
     for i in 0..n {
         let si = ws.filter[i];
         extent = extent.max(ws.x_theta[i].amax());
-        let row = ws.band.row_mut(i);
-        for (slot, block) in row.iter_mut().enumerate() {
-            let d = slot as isize - crate::linalg::HALF_BAND as isize;
-            if d == 0 {
-                stiffness = stiffness.max(block.amax());
-                let projected = if all_free || si == identity {
-                    *block
-                } else {
-                    si * *block * si
-                };
-                *block = mass[i] * identity - projected;
-            } else if all_free {
-                *block = -*block;
-            } else {
-                let sj = ws.filter[(i as isize + d).rem_euclid(nodes) as usize];
-                *block = match (si == identity, sj == identity) {
-                    (true, true) => -*block,
-                    (true, false) => -(*block * sj),
-                    (false, true) => -(si * *block),
-                    (false, false) => -(si * *block * sj),
-                };
-            }
+        let (before, rest) = ws.band.row_mut(i).split_at_mut(h);
+        let (diagonal, after) = rest.split_first_mut().expect("the diagonal slot");
+        for block in before.iter_mut().chain(after) {
+            *block = -*block;
         }
-        let r = si * Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]) * mass[i];
+        stiffness = stiffness.max(diagonal.amax());
+        let projected = if si == identity {
+            *diagonal
+        } else {
+            si * *diagonal * si
+        };
+        *diagonal = mass[i] * identity - projected;
+        let r = Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]);
+        let r = if si == identity { r } else { si * r } * mass[i];
         ws.rhs[2 * i] = r.x;
         ws.rhs[2 * i + 1] = r.y;
+    }
+    let constrained = |s: &Mat2| *s != identity;
+    if ws.filter.iter().any(constrained) {
+        // Slot d of node j names column j + d (mod n; open rods have zero
+        // blocks past their ends).
+        for c in (0..n).filter(|&c| constrained(&ws.filter[c])) {
+            let sc = ws.filter[c];
+            let (before, rest) = ws.band.row_mut(c).split_at_mut(h);
+            for block in before.iter_mut().chain(&mut rest[1..]) {
+                *block = sc * *block;
+            }
+        }
+        for c in (0..n).filter(|&c| constrained(&ws.filter[c])) {
+            let sc = ws.filter[c];
+            for slot in (0..crate::linalg::SLOTS).filter(|&slot| slot != h) {
+                // Node j = c − d, d = slot − h, has column c in this slot.
+                let j = (c + n + h - slot) % n;
+                let block = &mut ws.band.row_mut(j)[slot];
+                *block *= sc;
+            }
+        }
     }
     let floor = ROUNDING_FLOOR_FACTOR * f64::EPSILON * (stiffness / sx) * extent;
     let rank = ws.low_rank.len();
@@ -487,8 +499,11 @@ fn newton_update(
         let c = *c;
         let left = &mut ws.left[k];
         for i in 0..n {
-            let su = ws.filter[i] * Vec2::new(u[2 * i], u[2 * i + 1]);
-            (u[2 * i], u[2 * i + 1]) = (su.x, su.y);
+            let mut su = Vec2::new(u[2 * i], u[2 * i + 1]);
+            if ws.filter[i] != identity {
+                su = ws.filter[i] * su;
+                (u[2 * i], u[2 * i + 1]) = (su.x, su.y);
+            }
             (left[2 * i], left[2 * i + 1]) = (-c * su.x, -c * su.y);
         }
     }

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector};
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 use softring::linalg::{BlockBand, LowRank, MatrixSink};
-use softring::terms::{bend, damping, gravity, pressure, stretch};
+use softring::terms::{bend, damping, gravity, pressure, ring, stretch};
 use softring::{Damping, Gas, Material, Rod, Vec2};
 
 const H: f64 = 1e-6;
@@ -205,6 +205,61 @@ fn pressure_derivatives_match_finite_differences() {
                 &|x, g, h| {
                     pressure::accumulate(&gas, x, g, h).unwrap();
                 },
+            );
+        }
+    }
+}
+
+/// The gradient and dense Hessian (band + low rank) `deriv` gives at `x`.
+fn derivatives_at(x: &[Vec2], deriv: &Derivatives<'_>) -> (DVector<f64>, DMatrix<f64>) {
+    let n = x.len();
+    let (mut band, mut low) = (BlockBand::new(n, true), LowRank::new(n));
+    let mut g = vec![Vec2::zeros(); n];
+    deriv(
+        x,
+        &mut g,
+        Some(&mut MatrixSink {
+            band: &mut band,
+            low_rank: &mut low,
+            scale: 1.0,
+        }),
+    );
+    let mut h = band.to_dense();
+    low.add_to_dense(&mut h);
+    (flat(&g), h)
+}
+
+/// The one-pass evaluation of a closed ring: its derivatives match finite
+/// differences of stretch + bend + pressure, and equal the three terms'
+/// own sum to rounding (1e-12 relative), with and without a gas.
+#[test]
+fn ring_pass_matches_the_terms_and_finite_differences() {
+    let mut rng = SmallRng::seed_from_u64(7);
+    for (rod, x) in rods(&mut rng).into_iter().filter(|(r, _)| r.is_closed()) {
+        for gas in [
+            Gas::None,
+            Gas::Constant { pressure: 7.5 },
+            Gas::IdealGas {
+                pv: 10.0 * rod.rest_area(),
+            },
+        ] {
+            let energy = |x: &[Vec2]| {
+                stretch::energy(&rod, x) + bend::energy(&rod, x).unwrap() + pressure::energy(&gas, x).unwrap()
+            };
+            let ring = |x: &[Vec2], g: &mut [Vec2], h: Option<&mut MatrixSink>| {
+                ring::accumulate(&rod, &gas, x, g, h).unwrap();
+            };
+            check_term("ring", &x, true, &energy, &ring);
+            let terms = |x: &[Vec2], g: &mut [Vec2], mut h: Option<&mut MatrixSink>| {
+                stretch::accumulate(&rod, x, g, h.as_deref_mut()).unwrap();
+                bend::accumulate(&rod, x, g, h.as_deref_mut()).unwrap();
+                pressure::accumulate(&gas, x, g, h).unwrap();
+            };
+            let ((g1, h1), (g2, h2)) = (derivatives_at(&x, &ring), derivatives_at(&x, &terms));
+            let (eg, eh) = (rel_err_vec(&g1, &g2), rel_err_mat(&h1, &h2));
+            assert!(
+                eg < 1e-12 && eh < 1e-12,
+                "{gas:?}: ring vs terms: gradient {eg:e}, Hessian {eh:e}"
             );
         }
     }

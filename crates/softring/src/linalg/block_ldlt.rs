@@ -155,26 +155,17 @@ impl BlockLdlt {
         }
         for (k, col) in self.columns.iter().enumerate() {
             let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-            let m = w.min(below.len());
-            for (s, xs) in below[..m].iter_mut().enumerate() {
-                for c in 0..M {
-                    xs[c] -= col[s + 1] * xk[c];
-                }
+            match w.min(below.len()) {
+                MAX_WIDTH => forward::<M, MAX_WIDTH>(col, xk, below),
+                m => forward::<M, 0>(col, xk, &mut below[..m]),
             }
         }
         for (k, col) in self.columns.iter().enumerate().rev() {
             let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-            let m = w.min(below.len());
-            let mut v = [Vec2::zeros(); M];
-            for c in 0..M {
-                v[c] = col[0] * xk[c];
-            }
-            for (s, xs) in below[..m].iter().enumerate() {
-                for c in 0..M {
-                    v[c] -= col[s + 1].tr_mul(&xs[c]);
-                }
-            }
-            *xk = v;
+            *xk = match w.min(below.len()) {
+                MAX_WIDTH => backward::<M, MAX_WIDTH>(col, xk, below),
+                m => backward::<M, 0>(col, xk, &below[..m]),
+            };
         }
         let store =
             |v: &mut [f64], node: usize, value: Vec2| (v[2 * node], v[2 * node + 1]) = (value.x, value.y);
@@ -193,6 +184,36 @@ impl BlockLdlt {
             + self.pos.capacity() * std::mem::size_of::<usize>()
             + self.gather.capacity() * std::mem::size_of::<(usize, usize)>()
     }
+}
+
+/// Forward substitution at column k: `x_{k+s} −= L_{k+s,k} x_k` for the
+/// rows below (all of `below`, or its first `W` when `W` > 0: a constant
+/// width unrolls the loop).
+#[inline(always)]
+fn forward<const M: usize, const W: usize>(col: &Column, xk: &[Vec2; M], below: &mut [[Vec2; M]]) {
+    let m = if W > 0 { W } else { below.len() };
+    for (s, xs) in below[..m].iter_mut().enumerate() {
+        for c in 0..M {
+            xs[c] -= col[s + 1] * xk[c];
+        }
+    }
+}
+
+/// Backward substitution at column k: `D_k⁻¹ x_k − Σ_s L_{k+s,k}ᵀ x_{k+s}`
+/// (the rows below already solved; their count as in [`forward`]).
+#[inline(always)]
+fn backward<const M: usize, const W: usize>(col: &Column, xk: &[Vec2; M], below: &[[Vec2; M]]) -> [Vec2; M] {
+    let m = if W > 0 { W } else { below.len() };
+    let mut v = [Vec2::zeros(); M];
+    for c in 0..M {
+        v[c] = col[0] * xk[c];
+    }
+    for (s, xs) in below[..m].iter().enumerate() {
+        for c in 0..M {
+            v[c] -= col[s + 1].tr_mul(&xs[c]);
+        }
+    }
+    v
 }
 
 /// One elimination step at a column of width `m` (the band's, or less in

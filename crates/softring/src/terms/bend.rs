@@ -6,7 +6,7 @@
 //! κ'(φ) = 1 + κ²/4, κ''(φ) = (κ/2)(1 + κ²/4), then the chain rule.
 
 use crate::error::StepError;
-use crate::linalg::MatrixSink;
+use crate::linalg::{HALF_BAND, MatrixSink};
 use crate::math::{Mat2, Vec2, cross, next, perp, prev};
 use crate::rod::Rod;
 
@@ -59,6 +59,37 @@ pub fn hinge_energy(a: Vec2, b: Vec2, rest_curvature: f64, ei: f64, voronoi: f64
     curvature(a, b).map(|k| 0.5 * ei * (k - rest_curvature).powi(2) / voronoi)
 }
 
+/// A hinge's two edges a (in) and b (out) with their squared lengths and
+/// the product of their lengths, for [`hinge_of`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Edges {
+    /// The incoming edge `x_i − x_{i−1}`.
+    pub a: Vec2,
+    /// The outgoing edge `x_{i+1} − x_i`.
+    pub b: Vec2,
+    /// `|a|²`.
+    pub la: f64,
+    /// `|b|²`.
+    pub lb: f64,
+    /// `|a||b|`.
+    pub ab: f64,
+}
+
+impl Edges {
+    /// The lengths of `a` and `b` worked out.
+    #[inline]
+    pub fn new(a: Vec2, b: Vec2) -> Edges {
+        let (la, lb) = (a.norm_squared(), b.norm_squared());
+        Edges {
+            a,
+            b,
+            la,
+            lb,
+            ab: (la * lb).sqrt(),
+        }
+    }
+}
+
 /// One hinge's energy, gradient and (if `with_hessian`) Hessian pieces.
 #[inline]
 pub fn hinge(
@@ -69,8 +100,13 @@ pub fn hinge(
     voronoi: f64,
     with_hessian: bool,
 ) -> Option<Hinge> {
-    let (la, lb) = (a.norm_squared(), b.norm_squared());
-    let ab = (la * lb).sqrt();
+    hinge_of(Edges::new(a, b), rest_curvature, ei / voronoi, with_hessian)
+}
+
+/// [`hinge`] for edges whose lengths are known, with `c = EI/Δl̄`.
+#[inline(always)]
+pub fn hinge_of(edges: Edges, rest_curvature: f64, c: f64, with_hessian: bool) -> Option<Hinge> {
+    let Edges { a, b, la, lb, ab } = edges;
     let denom = ab + a.dot(&b);
     if !(denom > FOLD_LIMIT * ab) {
         return None;
@@ -78,7 +114,6 @@ pub fn hinge(
     let k = 2.0 * cross(a, b) / denom;
     let dk = 1.0 + 0.25 * k * k;
     let ddk = 0.5 * k * dk;
-    let c = ei / voronoi;
     let diff = k - rest_curvature;
     let e1 = c * diff * dk; // dE/dφ
     let e2 = c * (dk * dk + diff * ddk); // d²E/dφ²
@@ -155,17 +190,26 @@ pub fn accumulate(
             hess.is_some(),
         )
         .ok_or(StepError::FoldedHinge { node: i })?;
-        for (node, g) in nodes.iter().zip(h.gradient) {
-            grad[*node] += g;
-        }
-        if let Some(sink) = hess.as_deref_mut() {
-            let blocks = h.hessian_blocks(sink.scale);
-            for (r, row) in blocks.iter().enumerate() {
-                for (s, block) in row.iter().enumerate() {
-                    sink.band.add(nodes[r], s as isize - r as isize, *block);
-                }
+        add_hinge(nodes, &h, grad, hess.as_deref_mut());
+    }
+    Ok(())
+}
+
+/// Adds a hinge's gradient (and `scale ×` its Hessian) at its `nodes`
+/// (x_{i−1}, x_i, x_{i+1}).
+#[inline(always)]
+pub(crate) fn add_hinge(nodes: [usize; 3], h: &Hinge, grad: &mut [Vec2], hess: Option<&mut MatrixSink>) {
+    for (node, g) in nodes.iter().zip(h.gradient) {
+        grad[*node] += g;
+    }
+    if let Some(sink) = hess {
+        let blocks = h.hessian_blocks(sink.scale);
+        for (r, row) in blocks.iter().enumerate() {
+            // Row node r's coupling to node s sits at offset s − r.
+            let slots = sink.band.row_mut(nodes[r]);
+            for (s, block) in row.iter().enumerate() {
+                slots[HALF_BAND + s - r] += *block;
             }
         }
     }
-    Ok(())
 }

@@ -12,6 +12,10 @@
 //! | damping | `−γ m_i (v_i − v_ref,i)` | [`damping`] |
 //! | kinetic friction | `−μk λ_i ŝ t` on sliding nodes | [`friction`] |
 //!
+//! On a closed ring the force evaluation takes stretch, bend and pressure
+//! together in one pass over the nodes ([`ring`], from the same element
+//! functions).
+//!
 //! [`Vec2`]: crate::Vec2
 //! [`MatrixSink`]: crate::linalg::MatrixSink
 
@@ -20,4 +24,5 @@ pub mod damping;
 pub mod friction;
 pub mod gravity;
 pub mod pressure;
+pub mod ring;
 pub mod stretch;

@@ -21,6 +21,23 @@ pub fn area_gradient(x: &[Vec2], i: usize) -> Vec2 {
     -0.5 * perp(x[next(i, n)] - x[prev(i, n)])
 }
 
+/// `∇_i A` from node i's incoming edge `a = x_i − x_{i−1}` and outgoing
+/// edge `b = x_{i+1} − x_i`.
+#[inline]
+pub fn area_gradient_of(a: Vec2, b: Vec2) -> Vec2 {
+    -0.5 * perp(a + b)
+}
+
+/// The enclosed area and the gas pressure at `x` (an ideal gas needs a
+/// positive area).
+pub fn area_and_pressure(gas: &Gas, x: &[Vec2]) -> Result<(f64, f64), StepError> {
+    let area = polygon_area(x);
+    if matches!(gas, Gas::IdealGas { .. }) && !(area > 0.0) {
+        return Err(StepError::InvertedArea { area });
+    }
+    Ok((area, gas.pressure_at(area)))
+}
+
 /// The pressure potential at `x`.
 pub fn energy(gas: &Gas, x: &[Vec2]) -> Result<f64, StepError> {
     let area = polygon_area(x);
@@ -43,31 +60,33 @@ pub fn accumulate(
     if *gas == Gas::None {
         return Ok(0.0);
     }
-    let n = x.len();
-    let area = polygon_area(x);
-    if matches!(gas, Gas::IdealGas { .. }) && !(area > 0.0) {
-        return Err(StepError::InvertedArea { area });
-    }
-    let p = gas.pressure_at(area);
+    let (area, p) = area_and_pressure(gas, x)?;
     for (i, g) in grad.iter_mut().enumerate() {
         *g -= p * area_gradient(x, i);
     }
     if let Some(h) = hess {
-        let j = rot90();
-        let upper = -h.scale * p * 0.5 * j.transpose();
-        let lower = -h.scale * p * 0.5 * j;
-        for i in 0..n {
-            h.band.add(i, 1, upper);
-            h.band.add(i, -1, lower);
-        }
-        if let Gas::IdealGas { .. } = gas {
-            let u = h.low_rank.push(h.scale * p / area);
-            for i in 0..n {
-                let g = area_gradient(x, i);
-                u[2 * i] = g.x;
-                u[2 * i + 1] = g.y;
-            }
-        }
+        add_hessian(gas, p, area, x, h);
     }
     Ok(p)
+}
+
+/// Adds `scale ×` the Hessian of the potential at pressure `p` and `area`:
+/// the banded `−p∇²A` and, for an ideal gas, the rank-1 `(p/A)∇A∇Aᵀ`.
+pub fn add_hessian(gas: &Gas, p: f64, area: f64, x: &[Vec2], h: &mut MatrixSink) {
+    let n = x.len();
+    let j = rot90();
+    let upper = -h.scale * p * 0.5 * j.transpose();
+    let lower = -h.scale * p * 0.5 * j;
+    for i in 0..n {
+        h.band.add(i, 1, upper);
+        h.band.add(i, -1, lower);
+    }
+    if let Gas::IdealGas { .. } = gas {
+        let u = h.low_rank.push(h.scale * p / area);
+        for i in 0..n {
+            let g = area_gradient(x, i);
+            u[2 * i] = g.x;
+            u[2 * i + 1] = g.y;
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! Stretching, per edge e = x_{i+1} − x_i: `E_s = ½ EA l̄ (|e|/l̄ − 1)²`.
 
 use crate::error::StepError;
-use crate::linalg::MatrixSink;
+use crate::linalg::{HALF_BAND, MatrixSink};
 use crate::math::{Mat2, Vec2, next};
 use crate::rod::Rod;
 
@@ -20,7 +20,12 @@ pub fn edge_gradient(e: Vec2, len: f64, rest: f64, ea: f64) -> Vec2 {
 
 /// Hessian with respect to e: `EA[(1/l̄) êêᵀ + (1/l̄ − 1/|e|)(I − êêᵀ)]`.
 pub fn edge_hessian(e: Vec2, rest: f64, ea: f64) -> Mat2 {
-    let len = e.norm();
+    edge_hessian_at(e, e.norm(), rest, ea)
+}
+
+/// [`edge_hessian`] for `len = |e|`.
+#[inline]
+fn edge_hessian_at(e: Vec2, len: f64, rest: f64, ea: f64) -> Mat2 {
     let t = e / len;
     let tt = t * t.transpose();
     ea * (tt / rest + (1.0 / rest - 1.0 / len) * (Mat2::identity() - tt))
@@ -49,20 +54,39 @@ pub fn accumulate(
     for (i, &l) in rod.rest_lengths().iter().enumerate() {
         let j = next(i, n);
         let e = x[j] - x[i];
-        let len = e.norm();
-        if !(len > 1e-12 * l) {
-            return Err(StepError::CollapsedEdge { edge: i });
-        }
-        let g = edge_gradient(e, len, l, ea);
-        grad[i] -= g;
-        grad[j] += g;
-        if let Some(h) = hess.as_deref_mut() {
-            let k = h.scale * edge_hessian(e, l, ea);
-            h.band.add(i, 0, k);
-            h.band.add(i, 1, -k);
-            h.band.add(j, -1, -k);
-            h.band.add(j, 0, k);
-        }
+        add_edge(i, j, e, e.norm(), l, ea, grad, hess.as_deref_mut())?;
+    }
+    Ok(())
+}
+
+/// Adds edge i → j's gradient (and Hessian) for `e = x_j − x_i` of length
+/// `len`, rest length `rest`; a collapsed edge is an error.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn add_edge(
+    i: usize,
+    j: usize,
+    e: Vec2,
+    len: f64,
+    rest: f64,
+    ea: f64,
+    grad: &mut [Vec2],
+    hess: Option<&mut MatrixSink>,
+) -> Result<(), StepError> {
+    if !(len > 1e-12 * rest) {
+        return Err(StepError::CollapsedEdge { edge: i });
+    }
+    let g = edge_gradient(e, len, rest, ea);
+    grad[i] -= g;
+    grad[j] += g;
+    if let Some(h) = hess {
+        let k = h.scale * edge_hessian_at(e, len, rest, ea);
+        let row = h.band.row_mut(i);
+        row[HALF_BAND] += k;
+        row[HALF_BAND + 1] -= k;
+        let row = h.band.row_mut(j);
+        row[HALF_BAND - 1] -= k;
+        row[HALF_BAND] += k;
     }
     Ok(())
 }
