@@ -95,7 +95,11 @@ pub struct Rod {
     closed: bool,
     rest_positions: Vec<Vec2>,
     rest_length: Vec<f64>,
+    /// `1/l̄` per edge (the force evaluation multiplies).
+    inverse_rest_length: Vec<f64>,
     voronoi_length: Vec<f64>,
+    /// `EI/Δl̄` per node (0 where an open rod has no hinge).
+    bend_coefficient: Vec<f64>,
     rest_curvature: Vec<f64>,
     mass: Vec<f64>,
     total_mass: f64,
@@ -219,11 +223,18 @@ impl Rod {
         let lin = material.linear_density();
         let mass: Vec<f64> = voronoi_length.iter().map(|l| lin * l).collect();
         let total_mass = mass.iter().sum();
+        let inverse_rest_length = rest_length.iter().map(|l| 1.0 / l).collect();
+        let mut bend_coefficient = vec![0.0; n];
+        for i in hinge_nodes(closed, n) {
+            bend_coefficient[i] = material.bend_stiffness() / voronoi_length[i];
+        }
         Ok(Rod {
             closed,
             rest_positions: pts,
             rest_length,
+            inverse_rest_length,
             voronoi_length,
+            bend_coefficient,
             rest_curvature,
             mass,
             total_mass,
@@ -264,6 +275,15 @@ impl Rod {
     /// Voronoi lengths `Δl̄_i`, m (half an edge at the ends of an open rod).
     pub fn voronoi_lengths(&self) -> &[f64] {
         &self.voronoi_length
+    }
+    /// `1/l̄` per edge, 1/m.
+    pub fn inverse_rest_lengths(&self) -> &[f64] {
+        &self.inverse_rest_length
+    }
+    /// `EI/Δl̄` per node (the bending energy's `½ c (κ − κ̄)²`), N·m; 0 at
+    /// the ends of an open rod.
+    pub fn bend_coefficients(&self) -> &[f64] {
+        &self.bend_coefficient
     }
     /// Natural curvatures `κ̄_i = 2 tan(φ̄_i/2)` (0 at open ends).
     pub fn rest_curvatures(&self) -> &[f64] {
@@ -310,7 +330,9 @@ impl Rod {
     pub fn heap_bytes(&self) -> usize {
         self.rest_positions.capacity() * std::mem::size_of::<Vec2>()
             + (self.rest_length.capacity()
+                + self.inverse_rest_length.capacity()
                 + self.voronoi_length.capacity()
+                + self.bend_coefficient.capacity()
                 + self.rest_curvature.capacity()
                 + self.mass.capacity())
                 * std::mem::size_of::<f64>()

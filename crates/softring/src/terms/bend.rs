@@ -73,6 +73,10 @@ pub struct Edges {
     pub lb: f64,
     /// `|a||b|`.
     pub ab: f64,
+    /// `1/|a|²`.
+    pub inv_la: f64,
+    /// `1/|b|²`.
+    pub inv_lb: f64,
 }
 
 impl Edges {
@@ -86,6 +90,8 @@ impl Edges {
             la,
             lb,
             ab: (la * lb).sqrt(),
+            inv_la: 1.0 / la,
+            inv_lb: 1.0 / lb,
         }
     }
 }
@@ -106,7 +112,14 @@ pub fn hinge(
 /// [`hinge`] for edges whose lengths are known, with `c = EI/Δl̄`.
 #[inline(always)]
 pub fn hinge_of(edges: Edges, rest_curvature: f64, c: f64, with_hessian: bool) -> Option<Hinge> {
-    let Edges { a, b, la, lb, ab } = edges;
+    let Edges {
+        a,
+        b,
+        ab,
+        inv_la,
+        inv_lb,
+        ..
+    } = edges;
     let denom = ab + a.dot(&b);
     if !(denom > FOLD_LIMIT * ab) {
         return None;
@@ -117,13 +130,13 @@ pub fn hinge_of(edges: Edges, rest_curvature: f64, c: f64, with_hessian: bool) -
     let diff = k - rest_curvature;
     let e1 = c * diff * dk; // dE/dφ
     let e2 = c * (dk * dk + diff * ddk); // d²E/dφ²
-    let ga = -perp(a) / la;
-    let gb = perp(b) / lb;
+    let ga = -perp(a) * inv_la;
+    let gb = perp(b) * inv_lb;
     let gradient = [-e1 * ga, e1 * (ga - gb), e1 * gb];
     let pieces = if with_hessian {
         // S(v) = (Jv vᵀ + v (Jv)ᵀ)/|v|⁴ = [[−2xy, x² − y²], [x² − y², 2xy]]/|v|⁴.
-        let sym = |v: Vec2, l2: f64, g: Vec2, sign: f64| {
-            let w = sign * e1 / (l2 * l2);
+        let sym = |v: Vec2, inv_l2: f64, g: Vec2, sign: f64| {
+            let w = sign * e1 * (inv_l2 * inv_l2);
             let (xx, xy, yy) = (
                 -2.0 * v.x * v.y * w,
                 (v.x * v.x - v.y * v.y) * w,
@@ -137,8 +150,8 @@ pub fn hinge_of(edges: Edges, rest_curvature: f64, c: f64, with_hessian: bool) -
             )
         };
         [
-            sym(a, la, ga, 1.0),
-            sym(b, lb, gb, -1.0),
+            sym(a, inv_la, ga, 1.0),
+            sym(b, inv_lb, gb, -1.0),
             e2 * ga * gb.transpose(),
         ]
     } else {
@@ -177,16 +190,13 @@ pub fn accumulate(
     mut hess: Option<&mut MatrixSink>,
 ) -> Result<(), StepError> {
     let n = x.len();
-    let ei = rod.bend_stiffness();
     for i in rod.hinges() {
         let nodes = [prev(i, n), i, next(i, n)];
         let (a, b) = (x[nodes[1]] - x[nodes[0]], x[nodes[2]] - x[nodes[1]]);
-        let h = hinge(
-            a,
-            b,
+        let h = hinge_of(
+            Edges::new(a, b),
             rod.rest_curvatures()[i],
-            ei,
-            rod.voronoi_lengths()[i],
+            rod.bend_coefficients()[i],
             hess.is_some(),
         )
         .ok_or(StepError::FoldedHinge { node: i })?;

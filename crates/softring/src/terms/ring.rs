@@ -52,11 +52,11 @@ fn pass<const HESSIAN: bool>(
     mut hess: Option<&mut MatrixSink>,
 ) -> Result<(), StepError> {
     let n = x.len();
-    let (ea, ei) = (rod.stretch_stiffness(), rod.bend_stiffness());
-    let (rest, kappa, voronoi) = (
-        &rod.rest_lengths()[..n],
+    let ea = rod.stretch_stiffness();
+    let (inv_rest, kappa, bend) = (
+        &rod.inverse_rest_lengths()[..n],
         &rod.rest_curvatures()[..n],
-        &rod.voronoi_lengths()[..n],
+        &rod.bend_coefficients()[..n],
     );
     let grad = &mut grad[..n];
     // The Hessian sink, in the variant that has one.
@@ -67,34 +67,71 @@ fn pass<const HESSIAN: bool>(
     }
     // Edge n−1 (x_{n−1} → x_0) closes the ring: hinge 0's incoming edge.
     let last = n - 1;
-    let closing = x[0] - x[last];
-    let closing_length2 = closing.norm_squared();
-    let closing_length = closing_length2.sqrt();
-    stretch::add_edge(last, 0, closing, closing_length, rest[last], ea, grad, sink!())?;
-    let (mut a, mut la, mut len_a) = (closing, closing_length2, closing_length);
+    let closing = Edge::new(x[0] - x[last]);
+    stretch::add_edge(
+        last,
+        0,
+        closing.e,
+        closing.lengths(),
+        inv_rest[last],
+        ea,
+        grad,
+        sink!(),
+    )?;
+    let mut a = closing;
     for i in 0..n {
         let j = next(i, n);
-        let (b, lb, len_b) = if j == 0 {
-            (closing, closing_length2, closing_length)
+        let b = if j == 0 {
+            closing
         } else {
-            let b = x[j] - x[i];
-            let lb = b.norm_squared();
-            let len_b = lb.sqrt();
-            stretch::add_edge(i, j, b, len_b, rest[i], ea, grad, sink!())?;
-            (b, lb, len_b)
+            let b = Edge::new(x[j] - x[i]);
+            stretch::add_edge(i, j, b.e, b.lengths(), inv_rest[i], ea, grad, sink!())?;
+            b
         };
         let edges = bend::Edges {
-            a,
-            b,
-            la,
-            lb,
-            ab: len_a * len_b,
+            a: a.e,
+            b: b.e,
+            la: a.length2,
+            lb: b.length2,
+            ab: a.length * b.length,
+            inv_la: a.inverse * a.inverse,
+            inv_lb: b.inverse * b.inverse,
         };
-        let hinge = bend::hinge_of(edges, kappa[i], ei / voronoi[i], HESSIAN)
-            .ok_or(StepError::FoldedHinge { node: i })?;
+        let hinge =
+            bend::hinge_of(edges, kappa[i], bend[i], HESSIAN).ok_or(StepError::FoldedHinge { node: i })?;
         bend::add_hinge([prev(i, n), i, j], &hinge, grad, sink!());
-        grad[i] -= p * pressure::area_gradient_of(a, b);
-        (a, la, len_a) = (b, lb, len_b);
+        grad[i] -= p * pressure::area_gradient_of(a.e, b.e);
+        a = b;
     }
     Ok(())
+}
+
+/// An edge vector with its squared length, length and inverse length (one
+/// square root and one division, shared by the stretch of the edge and
+/// the two hinges it belongs to).
+#[derive(Clone, Copy)]
+struct Edge {
+    e: Vec2,
+    length2: f64,
+    length: f64,
+    inverse: f64,
+}
+
+impl Edge {
+    #[inline(always)]
+    fn new(e: Vec2) -> Edge {
+        let length2 = e.norm_squared();
+        let length = length2.sqrt();
+        Edge {
+            e,
+            length2,
+            length,
+            inverse: 1.0 / length,
+        }
+    }
+
+    #[inline(always)]
+    fn lengths(&self) -> (f64, f64) {
+        (self.length, self.inverse)
+    }
 }

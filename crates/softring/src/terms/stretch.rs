@@ -12,23 +12,19 @@ pub fn edge_energy(e: Vec2, rest: f64, ea: f64) -> f64 {
 }
 
 /// Gradient of [`edge_energy`] with respect to e, `EA (|e|/l̄ − 1) ê`, for
-/// `len = |e|`.
+/// `len = |e|`, `inv_len = 1/|e|` and `inv_rest = 1/l̄`.
 #[inline]
-pub fn edge_gradient(e: Vec2, len: f64, rest: f64, ea: f64) -> Vec2 {
-    (ea * (len / rest - 1.0) / len) * e
+pub fn edge_gradient(e: Vec2, len: f64, inv_len: f64, inv_rest: f64, ea: f64) -> Vec2 {
+    (ea * (len * inv_rest - 1.0) * inv_len) * e
 }
 
-/// Hessian with respect to e: `EA[(1/l̄) êêᵀ + (1/l̄ − 1/|e|)(I − êêᵀ)]`.
-pub fn edge_hessian(e: Vec2, rest: f64, ea: f64) -> Mat2 {
-    edge_hessian_at(e, e.norm(), rest, ea)
-}
-
-/// [`edge_hessian`] for `len = |e|`.
+/// Hessian with respect to e, `EA[(1/l̄) êêᵀ + (1/l̄ − 1/|e|)(I − êêᵀ)]`,
+/// for `inv_len = 1/|e|` and `inv_rest = 1/l̄`.
 #[inline]
-fn edge_hessian_at(e: Vec2, len: f64, rest: f64, ea: f64) -> Mat2 {
-    let t = e / len;
+pub fn edge_hessian(e: Vec2, inv_len: f64, inv_rest: f64, ea: f64) -> Mat2 {
+    let t = e * inv_len;
     let tt = t * t.transpose();
-    ea * (tt / rest + (1.0 / rest - 1.0 / len) * (Mat2::identity() - tt))
+    ea * (tt * inv_rest + (inv_rest - inv_len) * (Mat2::identity() - tt))
 }
 
 /// Total stretching energy.
@@ -51,36 +47,37 @@ pub fn accumulate(
 ) -> Result<(), StepError> {
     let n = x.len();
     let ea = rod.stretch_stiffness();
-    for (i, &l) in rod.rest_lengths().iter().enumerate() {
+    for (i, &inv_rest) in rod.inverse_rest_lengths().iter().enumerate() {
         let j = next(i, n);
         let e = x[j] - x[i];
-        add_edge(i, j, e, e.norm(), l, ea, grad, hess.as_deref_mut())?;
+        let len = e.norm();
+        add_edge(i, j, e, (len, 1.0 / len), inv_rest, ea, grad, hess.as_deref_mut())?;
     }
     Ok(())
 }
 
-/// Adds edge i → j's gradient (and Hessian) for `e = x_j − x_i` of length
-/// `len`, rest length `rest`; a collapsed edge is an error.
+/// Adds edge i → j's gradient (and Hessian) for `e = x_j − x_i` with
+/// `(|e|, 1/|e|)` given, `inv_rest = 1/l̄`; a collapsed edge is an error.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn add_edge(
     i: usize,
     j: usize,
     e: Vec2,
-    len: f64,
-    rest: f64,
+    (len, inv_len): (f64, f64),
+    inv_rest: f64,
     ea: f64,
     grad: &mut [Vec2],
     hess: Option<&mut MatrixSink>,
 ) -> Result<(), StepError> {
-    if !(len > 1e-12 * rest) {
+    if !(len * inv_rest > 1e-12) {
         return Err(StepError::CollapsedEdge { edge: i });
     }
-    let g = edge_gradient(e, len, rest, ea);
+    let g = edge_gradient(e, len, inv_len, inv_rest, ea);
     grad[i] -= g;
     grad[j] += g;
     if let Some(h) = hess {
-        let k = h.scale * edge_hessian_at(e, len, rest, ea);
+        let k = h.scale * edge_hessian(e, inv_len, inv_rest, ea);
         let row = h.band.row_mut(i);
         row[HALF_BAND] += k;
         row[HALF_BAND + 1] -= k;
