@@ -239,9 +239,10 @@ pub fn evaluate_forces(
         bend::accumulate(rod, x, forces, sink_x.as_mut())?;
         0.0
     };
-    gravity::accumulate(rod.masses(), env.gravity, &state.external_forces, forces);
-    for f in forces.iter_mut() {
-        *f = -*f;
+    // Forces: the energy terms' negated gradient, plus the loads (gravity's
+    // gradient taken in the same pass).
+    for ((f, m), load) in forces.iter_mut().zip(rod.masses()).zip(&state.external_forces) {
+        *f = gravity::node_load(*m, env.gravity, *load) - *f;
     }
     let mut sink_v = match (sink_x, jac_v) {
         (Some(s), Some(sv)) => Some(MatrixSink {
@@ -344,11 +345,12 @@ fn residual(
     }
     let pressure = forces_at_iterate(rod, state, ws, env, dt, matrix)?;
     let (mut max2, mut merit): (f64, f64) = (0.0, 0.0);
+    let (inverse_mass, inverse_dt) = (rod.inverse_masses(), 1.0 / dt);
     for i in 0..rod.nodes() {
-        let r = ws.dv[i] - dt / mass[i] * (ws.filter[i] * ws.forces[i]) - ws.z[i];
+        let r = ws.dv[i] - (dt * inverse_mass[i]) * (ws.filter[i] * ws.forces[i]) - ws.z[i];
         ws.rhs[2 * i] = -r.x;
         ws.rhs[2 * i + 1] = -r.y;
-        let f2 = (mass[i] / dt).powi(2) * r.norm_squared();
+        let f2 = (mass[i] * inverse_dt).powi(2) * r.norm_squared();
         max2 = max2.max(f2);
         merit += f2;
     }

@@ -102,6 +102,7 @@ pub struct Rod {
     bend_coefficient: Vec<f64>,
     rest_curvature: Vec<f64>,
     mass: Vec<f64>,
+    inverse_mass: Vec<f64>,
     total_mass: f64,
     material: Material,
     stretch_stiffness: f64,
@@ -224,6 +225,7 @@ impl Rod {
         let mass: Vec<f64> = voronoi_length.iter().map(|l| lin * l).collect();
         let total_mass = mass.iter().sum();
         let inverse_rest_length = rest_length.iter().map(|l| 1.0 / l).collect();
+        let inverse_mass = mass.iter().map(|m| 1.0 / m).collect();
         let mut bend_coefficient = vec![0.0; n];
         for i in hinge_nodes(closed, n) {
             bend_coefficient[i] = material.bend_stiffness() / voronoi_length[i];
@@ -237,6 +239,7 @@ impl Rod {
             bend_coefficient,
             rest_curvature,
             mass,
+            inverse_mass,
             total_mass,
             material,
             stretch_stiffness: material.stretch_stiffness(),
@@ -293,6 +296,10 @@ impl Rod {
     pub fn masses(&self) -> &[f64] {
         &self.mass
     }
+    /// `1/m_i` per node, 1/kg.
+    pub fn inverse_masses(&self) -> &[f64] {
+        &self.inverse_mass
+    }
     /// Total mass, kg.
     pub fn total_mass(&self) -> f64 {
         self.total_mass
@@ -334,7 +341,8 @@ impl Rod {
                 + self.voronoi_length.capacity()
                 + self.bend_coefficient.capacity()
                 + self.rest_curvature.capacity()
-                + self.mass.capacity())
+                + self.mass.capacity()
+                + self.inverse_mass.capacity())
                 * std::mem::size_of::<f64>()
     }
 }

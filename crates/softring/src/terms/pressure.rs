@@ -10,7 +10,7 @@
 //!   (Sherman–Morrison), so Newton stays quadratic.
 
 use crate::error::StepError;
-use crate::linalg::MatrixSink;
+use crate::linalg::{HALF_BAND, MatrixSink};
 use crate::math::{Vec2, next, perp, polygon_area, prev, rot90};
 use crate::state::Gas;
 
@@ -78,8 +78,9 @@ pub fn add_hessian(gas: &Gas, p: f64, area: f64, x: &[Vec2], h: &mut MatrixSink)
     let upper = -h.scale * p * 0.5 * j.transpose();
     let lower = -h.scale * p * 0.5 * j;
     for i in 0..n {
-        h.band.add(i, 1, upper);
-        h.band.add(i, -1, lower);
+        let row = h.band.row_mut(i);
+        row[HALF_BAND + 1] += upper;
+        row[HALF_BAND - 1] += lower;
     }
     if let Gas::IdealGas { .. } = gas {
         let u = h.low_rank.push(h.scale * p / area);
