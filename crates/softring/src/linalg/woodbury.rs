@@ -17,6 +17,9 @@ pub struct Woodbury {
     z: [Vec<f64>; MAX_RANK],
     rank: usize,
     capacitance: Option<LU<f64, Const<MAX_RANK>, Const<MAX_RANK>>>,
+    /// For rank 1 (the ideal gas alone), the capacitance `1 + uᵀz` itself
+    /// (Sherman–Morrison: the same numbers as the LU, without it).
+    scalar: f64,
 }
 
 impl Woodbury {
@@ -26,6 +29,7 @@ impl Woodbury {
             z: std::array::from_fn(|_| vec![0.0; n]),
             rank: 0,
             capacitance: None,
+            scalar: 0.0,
         }
     }
 
@@ -48,6 +52,13 @@ impl Woodbury {
         solver.solve_many_in_place(b, &mut self.z[..k]);
         if k == 0 {
             return Ok(());
+        }
+        if k == 1 {
+            self.scalar = 1.0 + dot(right[0], &self.z[0]);
+            if self.scalar == 0.0 {
+                return Err(FactorError::Singular);
+            }
+            return self.correct(right, b);
         }
         // Capacitance C = I + Uᵀ Z (padded with identity to MAX_RANK).
         let mut cap = Capacitance::identity();
@@ -83,6 +94,13 @@ impl Woodbury {
 
     /// `b ← b − Z C⁻¹ Uᵀ b`.
     fn correct(&self, right: &[&[f64]], b: &mut [f64]) -> Result<(), FactorError> {
+        if self.rank == 1 {
+            let t = dot(right[0], b) / self.scalar;
+            for (bi, zi) in b.iter_mut().zip(&self.z[0]) {
+                *bi -= t * zi;
+            }
+            return Ok(());
+        }
         let cap = self.capacitance.as_ref().ok_or(FactorError::Singular)?;
         let mut rhs = SVector::<f64, MAX_RANK>::zeros();
         for (r, u) in right.iter().enumerate().take(self.rank) {
