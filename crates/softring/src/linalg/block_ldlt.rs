@@ -100,17 +100,19 @@ impl BlockLdlt {
             // halves lets that asymmetry grow along the band.
             let mut d = self.columns[k][0];
             d[(0, 1)] = d[(1, 0)];
-            // The scalar pivots of the 2×2 block: d00 and its Schur complement.
+            // The scalar pivots of the 2×2 block: d00 and its Schur complement
+            // p1 = det/d00 (tested as det > floor·|a11|·d00: one division per
+            // column, the inverse determinant, on the factorisation's
+            // sequential path).
             let p0 = d[(0, 0)];
             if !(p0 > floor * self.diag[k].x) || !p0.is_finite() {
                 return false;
             }
-            let p1 = d[(1, 1)] - d[(1, 0)] * d[(1, 0)] / p0;
-            if !(p1 > floor * self.diag[k].y) || !p1.is_finite() {
+            let det = p0 * d[(1, 1)] - d[(1, 0)] * d[(1, 0)];
+            if !(det > floor * self.diag[k].y * p0) || !det.is_finite() {
                 return false;
             }
-            let det = p0 * p1;
-            let inv = Mat2::new(d[(1, 1)], -d[(0, 1)], -d[(1, 0)], d[(0, 0)]) / det;
+            let inv = Mat2::new(d[(1, 1)], -d[(0, 1)], -d[(1, 0)], d[(0, 0)]) * det.recip();
             // The full-width columns (all but the last w) take a loop of
             // fixed length, unrolled.
             let (head, rest) = self.columns[k..].split_first_mut().expect("column k exists");
