@@ -22,15 +22,16 @@ use crate::workspace::Workspace;
 /// Shortest step length of the backtracking line search.
 const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
 
-/// A warm start whose residual is below this fraction of the weight is
+/// A warm start whose residual is below this multiple of the weight is
 /// taken without trying the cold one: in a step's first round (the last
 /// step's acceleration continued), and in later rounds (the last round's
-/// solution under the new active set). Where the cold start wins below
-/// this, Newton takes as many iterations from either: over the bundled
-/// scenes and the tick benchmark's rings, thresholds from 0.01 to 1 gave
-/// the same iteration counts, and 0.3 the fewest evaluations (a threshold
-/// of 0.01 cost 2–3 % more work).
-const WARM_ENOUGH: f64 = 0.3;
+/// solution under the new active set). Over the bundled scenes and the tick
+/// benchmark's rings, 3 takes the same steps with as many or fewer
+/// iterations as 0.3 (the value before the force evaluation got cheaper)
+/// and 1.5–3.5 % fewer instructions; 10 starts to add iterations on the
+/// sloped scene. The cold start stays for the warm starts that are far
+/// off (a landing the last acceleration did not foresee).
+const WARM_ENOUGH: f64 = 3.0;
 
 /// A chord iteration must shrink the residual's mass-weighted norm by at
 /// least this factor, or the next iteration rebuilds the matrix (and a
