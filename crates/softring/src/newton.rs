@@ -257,7 +257,8 @@ pub fn evaluate_forces(
     if let Some(kf) = friction {
         friction::accumulate(kf, x, v, forces, sink_v.as_mut());
     }
-    if forces.iter().any(|f| !(f.x.is_finite() && f.y.is_finite())) {
+    // A non-finite component makes the sum non-finite.
+    if !forces.iter().map(|f| f.x + f.y).sum::<f64>().is_finite() {
         return Err(StepError::NonFinite);
     }
     Ok(p)
@@ -558,9 +559,6 @@ fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError>
 /// `dv_base`, the direction in `delta` (for the line search). Returns the
 /// force-scaled size `max_i m_i |δ_i| / dt`.
 fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError> {
-    if !ws.rhs.iter().all(|d| d.is_finite()) {
-        return Err(StepError::NonFinite);
-    }
     let mass = rod.masses();
     let mut largest: f64 = 0.0;
     for i in 0..rod.nodes() {
@@ -569,6 +567,10 @@ fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError
         ws.delta[i] = d;
         ws.dv[i] += d;
         largest = largest.max(mass[i] * mass[i] * d.norm_squared());
+    }
+    // A non-finite component makes the sum non-finite (one vectorised pass).
+    if !ws.rhs.iter().sum::<f64>().is_finite() {
+        return Err(StepError::NonFinite);
     }
     Ok(largest.sqrt() / dt)
 }
