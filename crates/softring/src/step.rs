@@ -240,12 +240,13 @@ fn check_inputs(
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(StepError::InvalidTimeStep { dt });
     }
-    let finite = |v: &Vec2| v.x.is_finite() && v.y.is_finite();
-    if !(state.positions.iter().all(finite)
-        && state.velocities.iter().all(finite)
-        && state.accelerations.iter().all(finite)
-        && state.external_forces.iter().all(finite)
-        && state.normal_forces.iter().all(|f| f.is_finite()))
+    // A non-finite component makes its sum non-finite.
+    let finite = |v: &[Vec2]| v.iter().map(|v| v.x + v.y).sum::<f64>().is_finite();
+    if !(finite(&state.positions)
+        && finite(&state.velocities)
+        && finite(&state.accelerations)
+        && finite(&state.external_forces)
+        && state.normal_forces.iter().sum::<f64>().is_finite())
     {
         return Err(StepError::NonFinite);
     }
