@@ -294,7 +294,8 @@ pub(crate) fn refine(
             continue;
         }
         let x_new = state.positions[i] + dt * ws.v_theta[i];
-        let reaction = mass[i] * ws.dv[i] / dt - ws.forces[i];
+        // The reaction of a node in contact, `m Δv/dt − F`.
+        let reaction = || mass[i] * ws.dv[i] / dt - ws.forces[i];
         match ws.trial[i] {
             Contact::Free => {
                 if let Some(k) = deepest(surfaces, x_new) {
@@ -308,6 +309,7 @@ pub(crate) fn refine(
             }
             Contact::Sticking(k) => {
                 let n = surfaces[k].normal(x_new);
+                let reaction = reaction();
                 let lambda = reaction.dot(&n);
                 let tangential = (reaction - lambda * n).norm();
                 if lambda < 0.0 && !ws.pinned[i] {
@@ -325,7 +327,7 @@ pub(crate) fn refine(
             Contact::Sliding(k) => {
                 let s = &surfaces[k];
                 let n = s.normal(x_new);
-                let lambda = reaction.dot(&n);
+                let lambda = reaction().dot(&n);
                 let t = tangent(n);
                 let (slip_new, slip_old) = (
                     t.dot(&(state.velocities[i] + ws.dv[i])),

@@ -353,7 +353,10 @@ fn residual(
         ws.rhs[2 * i] = -r.x;
         ws.rhs[2 * i + 1] = -r.y;
         let f2 = (mass[i] * inverse_dt).powi(2) * r.norm_squared();
-        max2 = max2.max(f2);
+        // (A NaN is caught through the merit below: no NaN-aware max.)
+        if f2 > max2 {
+            max2 = f2;
+        }
         merit += f2;
     }
     if !merit.is_finite() {
@@ -457,13 +460,23 @@ fn newton_update(
     let h = crate::linalg::HALF_BAND;
     for i in 0..n {
         let si = ws.filter[i];
-        extent = extent.max(ws.x_theta[i].amax());
+        // Plain comparisons: the floor is an estimate, and a NaN here is
+        // caught by the factorisation or the residual.
+        for c in ws.x_theta[i].iter() {
+            if c.abs() > extent {
+                extent = c.abs();
+            }
+        }
         let (before, rest) = ws.band.row_mut(i).split_at_mut(h);
         let (diagonal, after) = rest.split_first_mut().expect("the diagonal slot");
         for block in before.iter_mut().chain(after) {
             *block = -*block;
         }
-        stiffness = stiffness.max(diagonal.amax());
+        for c in diagonal.iter() {
+            if c.abs() > stiffness {
+                stiffness = c.abs();
+            }
+        }
         let projected = if si == identity {
             *diagonal
         } else {
@@ -566,7 +579,10 @@ fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError
         ws.dv_base[i] = ws.dv[i];
         ws.delta[i] = d;
         ws.dv[i] += d;
-        largest = largest.max(mass[i] * mass[i] * d.norm_squared());
+        let size2 = mass[i] * mass[i] * d.norm_squared();
+        if size2 > largest {
+            largest = size2;
+        }
     }
     // A non-finite component makes the sum non-finite (one vectorised pass).
     if !ws.rhs.iter().sum::<f64>().is_finite() {

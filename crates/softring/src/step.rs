@@ -113,11 +113,11 @@ pub fn step(
     let mass = rod.masses();
     let (mut contact_impulse, mut clamp_impulse, mut contact_nodes): (f64, f64, usize) = (0.0, 0.0, 0);
     for i in 0..n {
-        let impulse = (mass[i] * ws.dv[i] - dt * ws.forces[i]).norm();
+        let impulse = || (mass[i] * ws.dv[i] - dt * ws.forces[i]).norm();
         if state.constraints[i] != NodeConstraint::Free {
-            clamp_impulse = clamp_impulse.max(impulse);
+            clamp_impulse = clamp_impulse.max(impulse());
         } else if ws.trial[i] != Contact::Free {
-            contact_impulse = contact_impulse.max(impulse);
+            contact_impulse = contact_impulse.max(impulse());
             contact_nodes += 1;
         }
     }
@@ -130,14 +130,18 @@ pub fn step(
             limit,
         });
     }
+    let inverse_dt = 1.0 / dt;
     for i in 0..n {
         let dv = ws.dv[i];
         state.positions[i] += dt * ws.v_theta[i];
         state.velocities[i] += dv;
-        state.accelerations[i] = dv / dt;
-        state.reactions[i] = mass[i] * dv / dt - ws.forces[i];
+        let acceleration = dv * inverse_dt;
+        state.accelerations[i] = acceleration;
+        state.reactions[i] = mass[i] * acceleration - ws.forces[i];
         ws.normal_force_rates[i] = match (state.contacts[i].surface(), ws.trial[i].surface()) {
-            (Some(before), Some(after)) if before == after => (ws.lambda[i] - state.normal_forces[i]) / dt,
+            (Some(before), Some(after)) if before == after => {
+                (ws.lambda[i] - state.normal_forces[i]) * inverse_dt
+            }
             _ => 0.0,
         };
         state.contacts[i] = ws.trial[i];
