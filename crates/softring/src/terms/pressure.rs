@@ -11,7 +11,7 @@
 
 use crate::error::StepError;
 use crate::linalg::{HALF_BAND, MatrixSink};
-use crate::math::{Vec2, next, perp, polygon_area, prev, rot90};
+use crate::math::{Mat2, Vec2, next, perp, polygon_area, prev, rot90};
 use crate::state::Gas;
 
 /// `∇_i A`.
@@ -74,20 +74,33 @@ pub fn accumulate(
 /// the banded `−p∇²A` and, for an ideal gas, the rank-1 `(p/A)∇A∇Aᵀ`.
 pub fn add_hessian(gas: &Gas, p: f64, area: f64, x: &[Vec2], h: &mut MatrixSink) {
     let n = x.len();
-    let j = rot90();
-    let upper = -h.scale * p * 0.5 * j.transpose();
-    let lower = -h.scale * p * 0.5 * j;
+    let (upper, lower) = constant_blocks(p, h.scale);
     for i in 0..n {
         let row = h.band.row_mut(i);
         row[HALF_BAND + 1] += upper;
         row[HALF_BAND - 1] += lower;
     }
-    if let Gas::IdealGas { .. } = gas {
-        let u = h.low_rank.push(h.scale * p / area);
+    if let Some(coeff) = rank_one_coefficient(gas, p, area, h.scale) {
+        let u = h.low_rank.push(coeff);
         for i in 0..n {
             let g = area_gradient(x, i);
             u[2 * i] = g.x;
             u[2 * i + 1] = g.y;
         }
     }
+}
+
+/// `scale ×` the blocks of `−p∇²A` that every node i has towards node i+1
+/// and towards node i−1.
+#[inline]
+pub fn constant_blocks(p: f64, scale: f64) -> (Mat2, Mat2) {
+    let j = rot90();
+    (-scale * p * 0.5 * j.transpose(), -scale * p * 0.5 * j)
+}
+
+/// `scale × p/A`, the coefficient of the ideal gas's rank-1 term
+/// `(p/A)∇A∇Aᵀ` (none for a constant pressure).
+#[inline]
+pub fn rank_one_coefficient(gas: &Gas, p: f64, area: f64, scale: f64) -> Option<f64> {
+    matches!(gas, Gas::IdealGas { .. }).then(|| scale * p / area)
 }

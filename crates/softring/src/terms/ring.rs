@@ -10,8 +10,8 @@
 
 use super::{bend, pressure, stretch};
 use crate::error::StepError;
-use crate::linalg::MatrixSink;
-use crate::math::{Vec2, next, prev};
+use crate::linalg::{HALF_BAND, MatrixSink};
+use crate::math::{Mat2, Vec2, next, prev};
 use crate::rod::Rod;
 use crate::state::Gas;
 
@@ -31,15 +31,26 @@ pub fn accumulate(
     };
     match hess {
         Some(h) => {
-            pass::<true>(rod, p, x, grad, Some(&mut *h))?;
-            if *gas != Gas::None {
-                pressure::add_hessian(gas, p, area, x, h);
-            }
+            // Pressure's Hessian joins the pass: its constant blocks and,
+            // for an ideal gas, the rank-1 term's vector ∇A (filled in the
+            // pass).
+            let gas_hessian = (*gas != Gas::None).then(|| {
+                let rank_one = pressure::rank_one_coefficient(gas, p, area, h.scale).map(|c| {
+                    h.low_rank.push(c);
+                    h.low_rank.len() - 1
+                });
+                (pressure::constant_blocks(p, h.scale), rank_one)
+            });
+            pass::<true>(rod, p, x, grad, Some(h), gas_hessian)?;
         }
-        None => pass::<false>(rod, p, x, grad, None)?,
+        None => pass::<false>(rod, p, x, grad, None, None)?,
     }
     Ok(p)
 }
+
+/// Pressure's part of the Hessian in the pass: the blocks towards node
+/// i+1 and i−1, and the index of the rank-1 term whose vector it fills.
+type GasHessian = Option<((Mat2, Mat2), Option<usize>)>;
 
 /// The pass over the nodes, with the Hessian or without (a constant, so
 /// that each variant compiles to its own loop).
@@ -50,6 +61,7 @@ fn pass<const HESSIAN: bool>(
     x: &[Vec2],
     grad: &mut [Vec2],
     mut hess: Option<&mut MatrixSink>,
+    gas_hessian: GasHessian,
 ) -> Result<(), StepError> {
     let n = x.len();
     let ea = rod.stretch_stiffness();
@@ -100,7 +112,17 @@ fn pass<const HESSIAN: bool>(
         let hinge =
             bend::hinge_of(edges, kappa[i], bend[i], HESSIAN).ok_or(StepError::FoldedHinge { node: i })?;
         bend::add_hinge([prev(i, n), i, j], &hinge, grad, sink!());
-        grad[i] -= p * pressure::area_gradient_of(a.e, b.e);
+        let area_gradient = pressure::area_gradient_of(a.e, b.e);
+        grad[i] -= p * area_gradient;
+        if HESSIAN && let (Some(h), Some(((upper, lower), rank_one))) = (hess.as_deref_mut(), gas_hessian) {
+            let row = h.band.row_mut(i);
+            row[HALF_BAND + 1] += upper;
+            row[HALF_BAND - 1] += lower;
+            if let Some(k) = rank_one {
+                let (_, u) = h.low_rank.term_mut(k);
+                (u[2 * i], u[2 * i + 1]) = (area_gradient.x, area_gradient.y);
+            }
+        }
         a = b;
     }
     Ok(())
