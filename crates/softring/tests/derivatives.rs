@@ -65,21 +65,7 @@ fn check_term(
         deriv(x, &mut g, None);
         flat(&g)
     };
-    let mut band = BlockBand::new(n, closed);
-    let mut low = LowRank::new(n);
-    let mut g = vec![Vec2::zeros(); n];
-    deriv(
-        x0,
-        &mut g,
-        Some(&mut MatrixSink {
-            band: &mut band,
-            low_rank: &mut low,
-            scale: 1.0,
-        }),
-    );
-    let g = flat(&g);
-    let mut hess = band.to_dense();
-    low.add_to_dense(&mut hess);
+    let (g, hess) = derivatives_at(x0, closed, deriv);
     let x = flat(x0);
     let mut g_fd = DVector::zeros(2 * n);
     let mut h_fd = DMatrix::zeros(2 * n, 2 * n);
@@ -211,9 +197,9 @@ fn pressure_derivatives_match_finite_differences() {
 }
 
 /// The gradient and dense Hessian (band + low rank) `deriv` gives at `x`.
-fn derivatives_at(x: &[Vec2], deriv: &Derivatives<'_>) -> (DVector<f64>, DMatrix<f64>) {
+fn derivatives_at(x: &[Vec2], closed: bool, deriv: &Derivatives<'_>) -> (DVector<f64>, DMatrix<f64>) {
     let n = x.len();
-    let (mut band, mut low) = (BlockBand::new(n, true), LowRank::new(n));
+    let (mut band, mut low) = (BlockBand::new(n, closed), LowRank::new(n));
     let mut g = vec![Vec2::zeros(); n];
     deriv(
         x,
@@ -255,7 +241,7 @@ fn ring_pass_matches_the_terms_and_finite_differences() {
                 bend::accumulate(&rod, x, g, h.as_deref_mut()).unwrap();
                 pressure::accumulate(&gas, x, g, h).unwrap();
             };
-            let ((g1, h1), (g2, h2)) = (derivatives_at(&x, &ring), derivatives_at(&x, &terms));
+            let ((g1, h1), (g2, h2)) = (derivatives_at(&x, true, &ring), derivatives_at(&x, true, &terms));
             let (eg, eh) = (rel_err_vec(&g1, &g2), rel_err_mat(&h1, &h2));
             assert!(
                 eg < 1e-12 && eh < 1e-12,
