@@ -59,18 +59,14 @@ pub fn hinge_energy(a: Vec2, b: Vec2, rest_curvature: f64, ei: f64, voronoi: f64
     curvature(a, b).map(|k| 0.5 * ei * (k - rest_curvature).powi(2) / voronoi)
 }
 
-/// A hinge's two edges a (in) and b (out) with their squared lengths and
-/// the product of their lengths, for [`hinge_of`].
+/// A hinge's two edges a (in) and b (out) with the product of their
+/// lengths and their inverse squared lengths, for [`hinge_of`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Edges {
     /// The incoming edge `x_i − x_{i−1}`.
     pub a: Vec2,
     /// The outgoing edge `x_{i+1} − x_i`.
     pub b: Vec2,
-    /// `|a|²`.
-    pub la: f64,
-    /// `|b|²`.
-    pub lb: f64,
     /// `|a||b|`.
     pub ab: f64,
     /// `1/|a|²`.
@@ -87,8 +83,6 @@ impl Edges {
         Edges {
             a,
             b,
-            la,
-            lb,
             ab: (la * lb).sqrt(),
             inv_la: 1.0 / la,
             inv_lb: 1.0 / lb,
@@ -96,20 +90,8 @@ impl Edges {
     }
 }
 
-/// One hinge's energy, gradient and (if `with_hessian`) Hessian pieces.
-#[inline]
-pub fn hinge(
-    a: Vec2,
-    b: Vec2,
-    rest_curvature: f64,
-    ei: f64,
-    voronoi: f64,
-    with_hessian: bool,
-) -> Option<Hinge> {
-    hinge_of(Edges::new(a, b), rest_curvature, ei / voronoi, with_hessian)
-}
-
-/// [`hinge`] for edges whose lengths are known, with `c = EI/Δl̄`.
+/// One hinge's energy, gradient and (if `with_hessian`) Hessian pieces,
+/// with `c = EI/Δl̄` ([`Rod::bend_coefficients`]), or `None` at a fold-back.
 #[inline(always)]
 pub fn hinge_of(edges: Edges, rest_curvature: f64, c: f64, with_hessian: bool) -> Option<Hinge> {
     let Edges {
@@ -118,7 +100,6 @@ pub fn hinge_of(edges: Edges, rest_curvature: f64, c: f64, with_hessian: bool) -
         ab,
         inv_la,
         inv_lb,
-        ..
     } = edges;
     let denom = ab + a.dot(&b);
     if !(denom > FOLD_LIMIT * ab) {

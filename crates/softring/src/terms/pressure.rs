@@ -73,19 +73,50 @@ pub fn accumulate(
 /// Adds `scale ×` the Hessian of the potential at pressure `p` and `area`:
 /// the banded `−p∇²A` and, for an ideal gas, the rank-1 `(p/A)∇A∇Aᵀ`.
 pub fn add_hessian(gas: &Gas, p: f64, area: f64, x: &[Vec2], h: &mut MatrixSink) {
-    let n = x.len();
-    let (upper, lower) = constant_blocks(p, h.scale);
-    for i in 0..n {
-        let row = h.band.row_mut(i);
-        row[HALF_BAND + 1] += upper;
-        row[HALF_BAND - 1] += lower;
+    let hessian = NodeHessian::start(gas, p, area, h);
+    for i in 0..x.len() {
+        hessian.add(h, i, area_gradient(x, i));
     }
-    if let Some(coeff) = rank_one_coefficient(gas, p, area, h.scale) {
-        let u = h.low_rank.push(coeff);
-        for i in 0..n {
-            let g = area_gradient(x, i);
-            u[2 * i] = g.x;
-            u[2 * i + 1] = g.y;
+}
+
+/// Node by node, `scale ×` the Hessian of the potential (for a pass over
+/// the nodes that works out `∇_i A` anyway): the constant blocks of
+/// `−p∇²A` towards node i+1 and i−1, and which low-rank term holds the
+/// ideal gas's vector ∇A.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct NodeHessian {
+    upper: Mat2,
+    lower: Mat2,
+    rank_one: Option<usize>,
+}
+
+impl NodeHessian {
+    /// The blocks for pressure `p` and `area`; an ideal gas's rank-1 term
+    /// `(p/A)∇A∇Aᵀ` is pushed onto `h`'s low-rank part, its vector left for
+    /// [`add`](Self::add) to fill.
+    pub(crate) fn start(gas: &Gas, p: f64, area: f64, h: &mut MatrixSink) -> NodeHessian {
+        let (upper, lower) = constant_blocks(p, h.scale);
+        let rank_one = rank_one_coefficient(gas, p, area, h.scale).map(|c| {
+            h.low_rank.push(c);
+            h.low_rank.len() - 1
+        });
+        NodeHessian {
+            upper,
+            lower,
+            rank_one,
+        }
+    }
+
+    /// Adds node i's blocks and, for an ideal gas, its entries `∇_i A` of
+    /// the rank-1 vector.
+    #[inline(always)]
+    pub(crate) fn add(&self, h: &mut MatrixSink, i: usize, area_gradient: Vec2) {
+        let row = h.band.row_mut(i);
+        row[HALF_BAND + 1] += self.upper;
+        row[HALF_BAND - 1] += self.lower;
+        if let Some(k) = self.rank_one {
+            let (_, u) = h.low_rank.term_mut(k);
+            (u[2 * i], u[2 * i + 1]) = (area_gradient.x, area_gradient.y);
         }
     }
 }
@@ -93,7 +124,7 @@ pub fn add_hessian(gas: &Gas, p: f64, area: f64, x: &[Vec2], h: &mut MatrixSink)
 /// `scale ×` the blocks of `−p∇²A` that every node i has towards node i+1
 /// and towards node i−1.
 #[inline]
-pub fn constant_blocks(p: f64, scale: f64) -> (Mat2, Mat2) {
+fn constant_blocks(p: f64, scale: f64) -> (Mat2, Mat2) {
     let j = rot90();
     (-scale * p * 0.5 * j.transpose(), -scale * p * 0.5 * j)
 }
@@ -101,6 +132,6 @@ pub fn constant_blocks(p: f64, scale: f64) -> (Mat2, Mat2) {
 /// `scale × p/A`, the coefficient of the ideal gas's rank-1 term
 /// `(p/A)∇A∇Aᵀ` (none for a constant pressure).
 #[inline]
-pub fn rank_one_coefficient(gas: &Gas, p: f64, area: f64, scale: f64) -> Option<f64> {
+fn rank_one_coefficient(gas: &Gas, p: f64, area: f64, scale: f64) -> Option<f64> {
     matches!(gas, Gas::IdealGas { .. }).then(|| scale * p / area)
 }

@@ -10,8 +10,8 @@
 
 use super::{bend, pressure, stretch};
 use crate::error::StepError;
-use crate::linalg::{HALF_BAND, MatrixSink};
-use crate::math::{Mat2, Vec2, next, prev};
+use crate::linalg::MatrixSink;
+use crate::math::{Vec2, next, prev};
 use crate::rod::Rod;
 use crate::state::Gas;
 
@@ -31,26 +31,14 @@ pub fn accumulate(
     };
     match hess {
         Some(h) => {
-            // Pressure's Hessian joins the pass: its constant blocks and,
-            // for an ideal gas, the rank-1 term's vector ∇A (filled in the
-            // pass).
-            let gas_hessian = (*gas != Gas::None).then(|| {
-                let rank_one = pressure::rank_one_coefficient(gas, p, area, h.scale).map(|c| {
-                    h.low_rank.push(c);
-                    h.low_rank.len() - 1
-                });
-                (pressure::constant_blocks(p, h.scale), rank_one)
-            });
+            // Pressure's Hessian joins the pass, node by node.
+            let gas_hessian = (*gas != Gas::None).then(|| pressure::NodeHessian::start(gas, p, area, h));
             pass::<true>(rod, p, x, grad, Some(h), gas_hessian)?;
         }
         None => pass::<false>(rod, p, x, grad, None, None)?,
     }
     Ok(p)
 }
-
-/// Pressure's part of the Hessian in the pass: the blocks towards node
-/// i+1 and i−1, and the index of the rank-1 term whose vector it fills.
-type GasHessian = Option<((Mat2, Mat2), Option<usize>)>;
 
 /// The pass over the nodes, with the Hessian or without (a constant, so
 /// that each variant compiles to its own loop).
@@ -61,7 +49,7 @@ fn pass<const HESSIAN: bool>(
     x: &[Vec2],
     grad: &mut [Vec2],
     mut hess: Option<&mut MatrixSink>,
-    gas_hessian: GasHessian,
+    gas_hessian: Option<pressure::NodeHessian>,
 ) -> Result<(), StepError> {
     let n = x.len();
     let ea = rod.stretch_stiffness();
@@ -103,8 +91,6 @@ fn pass<const HESSIAN: bool>(
         let edges = bend::Edges {
             a: a.e,
             b: b.e,
-            la: a.length2,
-            lb: b.length2,
             ab: a.length * b.length,
             inv_la: a.inverse * a.inverse,
             inv_lb: b.inverse * b.inverse,
@@ -114,27 +100,20 @@ fn pass<const HESSIAN: bool>(
         bend::add_hinge([prev(i, n), i, j], &hinge, grad, sink!());
         let area_gradient = pressure::area_gradient_of(a.e, b.e);
         grad[i] -= p * area_gradient;
-        if HESSIAN && let (Some(h), Some(((upper, lower), rank_one))) = (hess.as_deref_mut(), gas_hessian) {
-            let row = h.band.row_mut(i);
-            row[HALF_BAND + 1] += upper;
-            row[HALF_BAND - 1] += lower;
-            if let Some(k) = rank_one {
-                let (_, u) = h.low_rank.term_mut(k);
-                (u[2 * i], u[2 * i + 1]) = (area_gradient.x, area_gradient.y);
-            }
+        if HESSIAN && let (Some(h), Some(gas)) = (hess.as_deref_mut(), &gas_hessian) {
+            gas.add(h, i, area_gradient);
         }
         a = b;
     }
     Ok(())
 }
 
-/// An edge vector with its squared length, length and inverse length (one
-/// square root and one division, shared by the stretch of the edge and
-/// the two hinges it belongs to).
+/// An edge vector with its length and inverse length (one square root and
+/// one division, shared by the stretch of the edge and the two hinges it
+/// belongs to).
 #[derive(Clone, Copy)]
 struct Edge {
     e: Vec2,
-    length2: f64,
     length: f64,
     inverse: f64,
 }
@@ -142,11 +121,9 @@ struct Edge {
 impl Edge {
     #[inline(always)]
     fn new(e: Vec2) -> Edge {
-        let length2 = e.norm_squared();
-        let length = length2.sqrt();
+        let length = e.norm();
         Edge {
             e,
-            length2,
             length,
             inverse: 1.0 / length,
         }
