@@ -48,6 +48,20 @@ pub fn polygon_area(x: &[Vec2]) -> f64 {
     0.5 * twice
 }
 
+/// Whether every component of `v` is finite, by one sum (a NaN or an
+/// infinity makes it non-finite) instead of a test per component; sums past
+/// ±1.8e308 count as non-finite too.
+#[inline]
+pub fn all_finite(v: &[Vec2]) -> bool {
+    v.iter().map(|v| v.x + v.y).sum::<f64>().is_finite()
+}
+
+/// [`all_finite`] for plain values.
+#[inline]
+pub fn all_finite_values(v: &[f64]) -> bool {
+    v.iter().sum::<f64>().is_finite()
+}
+
 /// Mass-weighted mean of `values`.
 pub fn weighted_mean(mass: &[f64], values: &[Vec2]) -> Vec2 {
     let mut sum = Vec2::zeros();

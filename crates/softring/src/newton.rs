@@ -257,8 +257,7 @@ pub fn evaluate_forces(
     if let Some(kf) = friction {
         friction::accumulate(kf, x, v, forces, sink_v.as_mut());
     }
-    // A non-finite component makes the sum non-finite.
-    if !forces.iter().map(|f| f.x + f.y).sum::<f64>().is_finite() {
+    if !crate::math::all_finite(forces) {
         return Err(StepError::NonFinite);
     }
     Ok(p)
@@ -584,8 +583,7 @@ fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError
             largest = size2;
         }
     }
-    // A non-finite component makes the sum non-finite (one vectorised pass).
-    if !ws.rhs.iter().sum::<f64>().is_finite() {
+    if !crate::math::all_finite_values(&ws.rhs) {
         return Err(StepError::NonFinite);
     }
     Ok(largest.sqrt() / dt)

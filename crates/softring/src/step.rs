@@ -4,7 +4,7 @@
 
 use crate::contact::{self, Contact};
 use crate::error::StepError;
-use crate::math::Vec2;
+use crate::math::{all_finite, all_finite_values};
 use crate::newton::solve;
 use crate::rod::Rod;
 use crate::settings::{Environment, SolverSettings};
@@ -244,13 +244,11 @@ fn check_inputs(
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(StepError::InvalidTimeStep { dt });
     }
-    // A non-finite component makes its sum non-finite.
-    let finite = |v: &[Vec2]| v.iter().map(|v| v.x + v.y).sum::<f64>().is_finite();
-    if !(finite(&state.positions)
-        && finite(&state.velocities)
-        && finite(&state.accelerations)
-        && finite(&state.external_forces)
-        && state.normal_forces.iter().sum::<f64>().is_finite())
+    if !(all_finite(&state.positions)
+        && all_finite(&state.velocities)
+        && all_finite(&state.accelerations)
+        && all_finite(&state.external_forces)
+        && all_finite_values(&state.normal_forces))
     {
         return Err(StepError::NonFinite);
     }
