@@ -296,22 +296,12 @@ fn damping_velocity_jacobians_match_finite_differences() {
                 damping::accumulate(&rod, &x, v, &mut f, None);
                 flat(&f)
             };
-            let mut band = BlockBand::new(n, rod.is_closed());
-            let mut low = LowRank::new(n);
-            let mut f = vec![Vec2::zeros(); n];
-            damping::accumulate(
-                &rod,
-                &x,
-                &v,
-                &mut f,
-                Some(&mut MatrixSink {
-                    band: &mut band,
-                    low_rank: &mut low,
-                    scale: 1.0,
-                }),
-            );
-            let mut jac = band.to_dense();
-            low.add_to_dense(&mut jac);
+            // The force and its velocity Jacobian, assembled as a term's
+            // gradient and Hessian are (over v instead of x).
+            let (f, jac) = derivatives_at(&v, rod.is_closed(), &|v, f, h| {
+                damping::accumulate(&rod, &x, v, f, h);
+            });
+            let f = unflat(&f);
             let v0 = flat(&v);
             let mut fd = DMatrix::zeros(2 * n, 2 * n);
             for k in 0..2 * n {
