@@ -255,6 +255,44 @@ pub struct RingBody {
     pub(crate) failure: Option<(f64, String)>,
     #[reflect(ignore)]
     pub(crate) reset_requested: bool,
+    /// The surface list generation the simulation's surfaces were taken
+    /// from, and whether through a [`RingSurfaces`] filter (`None`: not yet).
+    #[reflect(ignore)]
+    pub(crate) synced: Option<(u64, bool)>,
+    /// Contact messages of this tick, found by the step (rings in
+    /// parallel) and written in order by Writeback.
+    #[reflect(ignore)]
+    pub(crate) events: Vec<ContactEvent>,
+    /// Counts the changes made through this component's methods: a pose
+    /// the step staged is used by Writeback only if none came after it.
+    #[reflect(ignore)]
+    pub(crate) revision: u64,
+    /// The pose and node positions the step left for Writeback.
+    #[reflect(ignore)]
+    pub(crate) staged: Staged,
+}
+
+/// A ring's pose at the end of its step, worked out while its data is
+/// still in the stepping thread's cache.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Staged {
+    /// The [`RingBody::revision`] it was made at (`None`: nothing staged).
+    pub(crate) revision: Option<u64>,
+    /// Centre of mass, m.
+    pub(crate) center: DVec2,
+    /// Best-fit rotation from the rest shape, rad.
+    pub(crate) angle: f64,
+    /// Node positions, m.
+    pub(crate) positions: Vec<DVec2>,
+}
+
+/// A contact message waiting to be written.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum ContactEvent {
+    /// Started touching the surface, with this tick's impulse.
+    Started(Entity, f64),
+    /// Stopped touching the surface, with the impulse over the contact.
+    Ended(Entity, f64),
 }
 
 impl RingBody {
@@ -266,6 +304,7 @@ impl RingBody {
     /// Adds `impulse` (N·s) to the whole ring: every node's velocity
     /// changes by impulse / M. False if the ring is not built.
     pub fn apply_impulse(&mut self, impulse: DVec2) -> bool {
+        self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
         };
@@ -276,6 +315,7 @@ impl RingBody {
 
     /// Adds `impulse` (N·s) to node `node`. False if not built or out of range.
     pub fn apply_node_impulse(&mut self, node: usize, impulse: DVec2) -> bool {
+        self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
         };
@@ -289,6 +329,7 @@ impl RingBody {
     /// Sets a constant force (N) on node `node`, until changed. False if not
     /// built or out of range.
     pub fn set_node_force(&mut self, node: usize, force: DVec2) -> bool {
+        self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
         };
@@ -302,6 +343,7 @@ impl RingBody {
     /// Sets a constant total force (N) on the ring, spread over the nodes
     /// by mass (like gravity), until changed. False if not built.
     pub fn set_force(&mut self, force: DVec2) -> bool {
+        self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
         };
@@ -316,6 +358,7 @@ impl RingBody {
     /// Moves the whole ring by `offset` (m), keeping its shape and motion;
     /// its contacts end (they are found again in the next step).
     pub fn translate(&mut self, offset: DVec2) -> bool {
+        self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
         };
@@ -328,6 +371,7 @@ impl RingBody {
 
     /// Puts the ring back into its spawn state in the next `Prepare`.
     pub fn reset(&mut self) {
+        self.revision += 1;
         self.built_from = None;
         self.reset_requested = true;
     }
@@ -336,6 +380,7 @@ impl RingBody {
     /// (`state.external_forces`), impulses (add to `state.velocities`),
     /// teleporting (shift `state.positions`), constraints.
     pub fn simulation_mut(&mut self) -> Option<&mut Simulation> {
+        self.revision += 1;
         self.sim.as_deref_mut()
     }
 }

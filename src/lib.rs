@@ -69,7 +69,10 @@ pub enum SoftRingSystems {
     Contacts,
     /// Advance every ring over the schedule's delta (rings in parallel).
     Step,
-    /// Write Transform, node positions and messages.
+    /// Write Transform, node positions and messages. (The step works out
+    /// each stepped ring's figures while its data is in cache; a ring
+    /// changed through its [`RingBody`] after the step has them worked out
+    /// again here.)
     Writeback,
 }
 

@@ -1,6 +1,8 @@
 //! The plugin's systems, one per set of [`SoftRingSystems`](crate::SoftRingSystems).
 
-use crate::components::{GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface};
+use crate::components::{
+    ContactEvent, GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface, Staged,
+};
 use crate::messages::{ContactEnded, ContactStarted, RingInvalid, StepFailed};
 use crate::{SoftRingGravity, SoftRingSolver};
 use bevy::ecs::entity::Entity;
@@ -58,6 +60,8 @@ pub(crate) fn prepare(
                 }
             }
             body.built_from = Some(SoftRing::clone(&ring));
+            body.synced = None;
+            body.revision += 1;
         } else if settings_changed && let Some(sim) = body.sim.as_deref_mut() {
             sim.env.gravity = g;
             if let Err(e) = sim.set_settings(settings) {
@@ -94,11 +98,14 @@ pub(crate) fn pressure(mut rings: Query<(Ref<SoftRing>, &mut RingBody)>) {
 /// `Contacts`: every ring may touch every surface (half-planes are
 /// unbounded) or those its [`RingSurfaces`] names; the list is ordered by
 /// entity, and each node's contact state is carried over to the new list
-/// (contacts with a removed surface end).
+/// (contacts with a removed surface end). The list is rebuilt every tick
+/// but handed to the rings only when it changed (a surface spawned,
+/// despawned or edited) or a ring's own filter or simulation did.
 pub(crate) fn contacts(
     surfaces: Query<(Entity, &SoftSurface)>,
-    mut rings: Query<(&mut RingBody, Option<&RingSurfaces>)>,
+    mut rings: Query<(&mut RingBody, Option<Ref<RingSurfaces>>)>,
     mut all: Local<Vec<(Entity, softring::Surface)>>,
+    mut current: Local<(u64, Vec<(Entity, softring::Surface)>)>,
     mut filtered: Local<Vec<(Entity, softring::Surface)>>,
 ) {
     let list = &mut *all;
@@ -110,18 +117,29 @@ pub(crate) fn contacts(
         }
     }
     list.sort_by_key(|(e, _)| *e);
+    let (generation, list) = &mut *current;
+    if *list != *all {
+        list.clone_from(&all);
+        *generation += 1;
+    }
     for (mut body, only) in &mut rings {
+        let wanted = (*generation, only.is_some());
+        if body.sim.is_none()
+            || (body.synced == Some(wanted) && !only.as_ref().is_some_and(|r| r.is_changed()))
+        {
+            continue;
+        }
         let body = &mut *body;
         let Some(sim) = body.sim.as_deref_mut() else {
             continue;
         };
         let list: &[(Entity, softring::Surface)] = match only {
-            Some(RingSurfaces(keep)) => {
+            Some(keep) => {
                 filtered.clear();
-                filtered.extend(all.iter().filter(|(e, _)| keep.contains(e)).copied());
+                filtered.extend(list.iter().filter(|(e, _)| keep.0.contains(e)).copied());
                 &filtered
             }
-            None => &all,
+            None => list,
         };
         for contact in &mut sim.state.contacts {
             let Some(k) = contact.surface() else { continue };
@@ -141,6 +159,7 @@ pub(crate) fn contacts(
         sim.env.surfaces.extend(list.iter().map(|(_, s)| *s));
         body.tick_impulse.clear();
         body.tick_impulse.resize(list.len(), 0.0);
+        body.synced = Some(wanted);
     }
 }
 
@@ -197,12 +216,25 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
         } else {
             1.0
         };
+        // Writeback's figures, while the ring's data is in this thread's
+        // cache (Writeback itself then only copies them).
+        stage(&mut body.staged, sim);
+        body.staged.revision = Some(body.revision);
+        contact_events(
+            sim,
+            &body.surfaces,
+            &mut body.touching,
+            &mut body.tick_impulse,
+            &mut body.events,
+        );
     });
 }
 
 /// `Writeback`: Transform at the centre of mass with the best-fit rotation
 /// from the rest shape; node positions for interpolation; contact and
-/// failure messages.
+/// failure messages. The step leaves the figures of each ring it stepped
+/// (see [`stage`], [`contact_events`]); a ring not stepped in this tick, or
+/// changed through its `RingBody` since, has them worked out here.
 pub(crate) fn writeback(
     mut rings: Query<(Entity, &mut RingBody, &mut RingNodes, &mut Transform)>,
     mut started: MessageWriter<ContactStarted>,
@@ -220,58 +252,98 @@ pub(crate) fn writeback(
             });
         }
         let Some(sim) = body.sim.as_deref() else { continue };
-        let c = sim.center_of_mass();
+        if body.staged.revision != Some(body.revision) {
+            stage(&mut body.staged, sim);
+            contact_events(
+                sim,
+                &body.surfaces,
+                &mut body.touching,
+                &mut body.tick_impulse,
+                &mut body.events,
+            );
+        }
+        let staged = &mut body.staged;
+        staged.revision = None;
+        let c = staged.center;
         transform.translation = Vec3::new(c.x as f32, c.y as f32, transform.translation.z);
-        transform.rotation = Quat::from_rotation_z(rotation(sim) as f32);
+        transform.rotation = Quat::from_rotation_z(staged.angle as f32);
+        // The staged positions become the current ones; the buffer of the
+        // previous ones is staged into next time.
         let nodes = &mut *nodes;
         std::mem::swap(&mut nodes.previous, &mut nodes.current);
-        nodes.current.clear();
-        nodes
-            .current
-            .extend(sim.state.positions.iter().map(|p| DVec2::new(p.x, p.y)));
+        std::mem::swap(&mut nodes.current, &mut staged.positions);
         nodes.previous_center = nodes.current_center;
-        nodes.current_center = DVec2::new(c.x, c.y);
+        nodes.current_center = c;
         if nodes.previous.len() != nodes.current.len() {
             nodes.previous.clone_from(&nodes.current);
             nodes.previous_center = nodes.current_center;
         }
-        // Contacts: which surfaces are touched now, against the last tick.
-        let mut touching = std::mem::take(&mut body.touching);
-        touching.retain(|&(surface, total)| {
-            let k = body.surfaces.iter().position(|e| *e == surface);
-            let still = k.is_some_and(|k| sim.state.contacts.iter().any(|c| c.surface() == Some(k)));
-            if !still {
-                ended.write(ContactEnded {
-                    ring: entity,
-                    surface,
-                    impulse: total,
-                });
-            }
-            still
-        });
-        for (k, &surface) in body.surfaces.iter().enumerate() {
-            let impulse = body.tick_impulse.get(k).copied().unwrap_or(0.0);
-            if let Some(entry) = touching.iter_mut().find(|(e, _)| *e == surface) {
-                entry.1 += impulse;
-            } else if sim.state.contacts.iter().any(|c| c.surface() == Some(k)) {
-                started.write(ContactStarted {
-                    ring: entity,
-                    surface,
-                    impulse,
-                });
-                touching.push((surface, impulse));
+        for event in body.events.drain(..) {
+            match event {
+                ContactEvent::Started(surface, impulse) => {
+                    started.write(ContactStarted {
+                        ring: entity,
+                        surface,
+                        impulse,
+                    });
+                }
+                ContactEvent::Ended(surface, impulse) => {
+                    ended.write(ContactEnded {
+                        ring: entity,
+                        surface,
+                        impulse,
+                    });
+                }
             }
         }
-        body.touching = touching;
+    }
+}
+
+/// The ring's centre of mass, rotation and node positions into `staged`.
+fn stage(staged: &mut Staged, sim: &Simulation) {
+    let c = sim.center_of_mass();
+    staged.center = DVec2::new(c.x, c.y);
+    staged.angle = rotation(sim, c);
+    staged.positions.clear();
+    staged
+        .positions
+        .extend(sim.state.positions.iter().map(|p| DVec2::new(p.x, p.y)));
+}
+
+/// Which surfaces are touched now, against the last tick: a contact that
+/// ended or started becomes an event; the tick's impulses (taken out of
+/// `tick_impulse`) add to the contacts that go on.
+fn contact_events(
+    sim: &Simulation,
+    surfaces: &[Entity],
+    touching: &mut Vec<(Entity, f64)>,
+    tick_impulse: &mut [f64],
+    events: &mut Vec<ContactEvent>,
+) {
+    let touches = |k: usize| sim.state.contacts.iter().any(|c| c.surface() == Some(k));
+    touching.retain(|&(surface, total)| {
+        let still = surfaces.iter().position(|e| *e == surface).is_some_and(touches);
+        if !still {
+            events.push(ContactEvent::Ended(surface, total));
+        }
+        still
+    });
+    for (k, &surface) in surfaces.iter().enumerate() {
+        let impulse = tick_impulse.get_mut(k).map_or(0.0, std::mem::take);
+        if let Some(entry) = touching.iter_mut().find(|(e, _)| *e == surface) {
+            entry.1 += impulse;
+        } else if touches(k) {
+            events.push(ContactEvent::Started(surface, impulse));
+            touching.push((surface, impulse));
+        }
     }
 }
 
 /// The best-fit rotation angle of the ring from its rest shape, about the
-/// centres of mass: `atan2(Σ m r̄ × r, Σ m r̄ · r)`.
-fn rotation(sim: &Simulation) -> f64 {
+/// centres of mass (`c`, the current one): `atan2(Σ m r̄ × r, Σ m r̄ · r)`.
+fn rotation(sim: &Simulation, c: Vec2) -> f64 {
     let rod = &sim.rod;
     let rest_c = softring::math::weighted_mean(rod.masses(), rod.rest_positions());
-    let c = sim.center_of_mass();
     let (mut s, mut k) = (0.0, 0.0);
     for ((m, r0), x) in rod
         .masses()

@@ -183,6 +183,41 @@ fn a_user_system_after_the_step_set_sees_this_ticks_state() {
     }
 }
 
+/// A user system between the step and writeback sets that moves a ring
+/// has the move show in this tick's Transform and interpolation nodes
+/// (writeback does not take the pose the step left for it then).
+#[test]
+fn a_ring_moved_between_step_and_writeback_is_written_where_it_was_moved() {
+    let mut app = app();
+    app.add_systems(
+        FixedUpdate,
+        (|mut rings: Query<&mut RingBody>, mut runs: Local<usize>| {
+            *runs += 1;
+            if *runs == 3 {
+                for mut body in &mut rings {
+                    assert!(body.translate(DVec2::new(10.0, 0.0)));
+                }
+            }
+        })
+        .after(SoftRingSystems::Step)
+        .before(SoftRingSystems::Writeback),
+    );
+    let ring = app.world_mut().spawn(seed_ring()).id();
+    run_ticks(&mut app, 2);
+    let x = |app: &App| app.world().get::<Transform>(ring).unwrap().translation.x;
+    assert!(x(&app).abs() < 1e-6, "x = {}", x(&app));
+    run_ticks(&mut app, 1);
+    assert!(
+        (x(&app) - 10.0).abs() < 1e-5,
+        "moved in this tick: x = {}",
+        x(&app)
+    );
+    let nodes = app.world().get::<RingNodes>(ring).unwrap();
+    assert!((nodes.current_center.x - 10.0).abs() < 1e-9 && nodes.previous_center.x.abs() < 1e-9);
+    let moved = nodes.current[0] - nodes.previous[0];
+    assert!((moved.x - 10.0).abs() < 1e-5, "node 0 moved by {moved}");
+}
+
 #[test]
 fn despawning_a_ring_or_its_surface_mid_run_is_safe() {
     let mut app = app();

@@ -64,6 +64,60 @@ fn each_ring_touches_only_the_surfaces_it_lists() {
     );
 }
 
+/// Surfaces edited while the app runs reach the rings: a ring thrown
+/// along frictionless ground keeps its horizontal velocity exactly; with
+/// the ground's friction raised to 0.5 it is braked towards rolling at
+/// half its speed (DESIGN §7.6); when its `RingSurfaces` is edited to name
+/// no surface, it falls through the ground; with that ground despawned and
+/// the filter removed, a new ground below catches it.
+#[test]
+fn surface_edits_and_filters_reach_the_rings_at_runtime() {
+    let mut app = app(1.0 / HZ);
+    let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.0)).id();
+    let ring = SoftRing::circle(DVec2::new(0.0, 0.15), 0.15, 32)
+        .with_pressure(10.0)
+        .with_velocity(DVec2::new(2.0, 0.0));
+    let ring = app.world_mut().spawn(ring).id();
+    let run = |app: &mut App, ticks: usize| (0..ticks).for_each(|_| app.update());
+    run(&mut app, 32);
+    let v = momentum_x(&app, ring);
+    assert!((v - 2.0).abs() < 1e-9, "frictionless: v_x = {v}");
+    let mut surface = app.world_mut().get_mut::<SoftSurface>(ground).unwrap();
+    surface.static_friction = 0.5;
+    surface.dynamic_friction = 0.5;
+    run(&mut app, 32);
+    let v = momentum_x(&app, ring);
+    assert!(v < 1.2 && v > 0.8, "braked towards rolling at 1 m/s: v_x = {v}");
+    app.world_mut()
+        .entity_mut(ring)
+        .insert(RingSurfaces(vec![ground]));
+    run(&mut app, 4);
+    app.world_mut().get_mut::<RingSurfaces>(ring).unwrap().0.clear();
+    run(&mut app, 16);
+    let y = |app: &App| app.world().get::<Transform>(ring).unwrap().translation.y;
+    assert!(
+        y(&app) < -0.1,
+        "fell through the ground it no longer lists: y = {}",
+        y(&app)
+    );
+    app.world_mut().spawn(SoftSurface {
+        point: DVec2::new(0.0, -3.0),
+        ..SoftSurface::ground(0.0, 0.5)
+    });
+    app.world_mut().despawn(ground);
+    app.world_mut().entity_mut(ring).remove::<RingSurfaces>();
+    let (mut lowest, mut touched) = (f32::INFINITY, false);
+    for _ in 0..96 {
+        app.update();
+        lowest = lowest.min(y(&app));
+        touched |= app.world().get::<RingStats>(ring).unwrap().last_max_impulse > 0.0;
+    }
+    assert!(
+        touched && lowest > -3.0,
+        "caught by the new ground at y = −3 m: lowest centre {lowest}"
+    );
+}
+
 /// The mesh holds the body (centre of mass, then the nodes) and the
 /// outline band, at the nodes interpolated `overstep` of the way between
 /// the last two ticks; a camera with an infinite rate sits on the ring.
