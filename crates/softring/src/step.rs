@@ -4,7 +4,7 @@
 
 use crate::contact::{self, Contact};
 use crate::error::StepError;
-use crate::math::{all_finite, all_finite_values};
+use crate::math::{Vec2, all_finite, all_finite_values};
 use crate::newton::solve;
 use crate::rod::Rod;
 use crate::settings::{Environment, SolverSettings};
@@ -35,6 +35,11 @@ pub struct StepReport {
     pub max_constraint_impulse: f64,
     /// Nodes in contact at the end of the step.
     pub contact_nodes: usize,
+    /// Centre of mass at the end of the step, m.
+    pub center_of_mass: Vec2,
+    /// Enclosed area at the end of the step, m² (closed rods; 0 for open
+    /// ones).
+    pub area: f64,
 }
 
 /// Advances `state` by one step of size `dt`. On error the state is
@@ -131,9 +136,11 @@ pub fn step(
         });
     }
     let inverse_dt = 1.0 / dt;
+    let mut moment = Vec2::zeros();
     for i in 0..n {
         let dv = ws.dv[i];
         state.positions[i] += dt * ws.v_theta[i];
+        moment += mass[i] * state.positions[i];
         state.velocities[i] += dv;
         let acceleration = dv * inverse_dt;
         state.accelerations[i] = acceleration;
@@ -148,10 +155,11 @@ pub fn step(
         state.normal_forces[i] = ws.lambda[i];
     }
     state.time += dt;
-    let pressure = if rod.is_closed() {
-        state.gas.pressure_at(state.area())
+    let (area, pressure) = if rod.is_closed() {
+        let area = state.area();
+        (area, state.gas.pressure_at(area))
     } else {
-        solved.pressure
+        (0.0, solved.pressure)
     };
     Ok(StepReport {
         dt,
@@ -163,6 +171,8 @@ pub fn step(
         max_contact_impulse: contact_impulse,
         max_constraint_impulse: clamp_impulse,
         contact_nodes,
+        center_of_mass: moment / rod.total_mass(),
+        area,
     })
 }
 

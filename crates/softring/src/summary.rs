@@ -22,18 +22,19 @@ pub struct RingSummary {
 }
 
 impl RingSummary {
-    /// Takes in one accepted step's result.
+    /// Takes in one accepted step's result (`state` after the step, and its
+    /// report: the centre of mass and area come from the report).
     pub fn observe(&mut self, rod: &Rod, state: &RodState, report: &StepReport) {
         if self.first_contact_time.is_none() && report.contact_nodes > 0 {
             self.first_contact_time = Some(state.time);
         }
         if self.first_contact_time.is_some() {
-            let y = state.center_of_mass(rod).y;
+            let y = report.center_of_mass.y;
             self.max_com_height_after_contact =
                 Some(self.max_com_height_after_contact.map_or(y, |h| h.max(y)));
         }
         if rod.is_closed() {
-            let ratio = state.area() / rod.rest_area();
+            let ratio = report.area / rod.rest_area();
             self.min_area_ratio = Some(self.min_area_ratio.map_or(ratio, |r| r.min(ratio)));
         }
         self.max_impulse = self.max_impulse.max(report.max_contact_impulse);

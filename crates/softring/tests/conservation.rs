@@ -28,7 +28,14 @@ fn free_flight_center_of_mass_follows_the_discrete_ballistic_recursion() {
         let dt = 5e-3;
         let mut worst: f64 = 0.0;
         for _ in 0..200 {
-            sim.step(dt).unwrap();
+            let report = sim.step(dt).unwrap();
+            // The report's centre of mass and area are the state's.
+            let c = sim.center_of_mass();
+            assert!(
+                (report.center_of_mass - c).norm() <= 1e-15 * c.norm(),
+                "{report:?}"
+            );
+            assert_eq!(report.area, sim.state.area());
             let v_new = v + env.gravity * dt;
             x += dt * ((1.0 - theta) * v + theta * v_new);
             v = v_new;
