@@ -5,6 +5,7 @@ use crate::components::{
 };
 use crate::messages::{ContactEnded, ContactStarted, RingInvalid, StepFailed};
 use crate::{SoftRingGravity, SoftRingSolver};
+use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::entity::Entity;
 use bevy::log::error;
 use bevy::math::{DVec2, Quat, Vec3};
@@ -172,62 +173,71 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
     if dt.is_nan() || dt <= 0.0 {
         return;
     }
-    rings.par_iter_mut().for_each(|(mut body, mut stats)| {
-        let body = &mut *body;
-        if body.failed {
-            return;
-        }
-        let Some(sim) = body.sim.as_deref_mut() else {
-            return;
-        };
-        let impulses = &mut body.tick_impulse;
-        let summary = &mut stats.summary;
-        let mut force: f64 = 0.0;
-        let result = sim.advance_observing(dt, |rod, state, report| {
-            force = force.max(report.max_contact_impulse / report.dt);
-            for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
-                if let Some(k) = c.surface() {
-                    impulses[k] += f * report.dt;
+    // Many small batches: rings cost from one to several Newton solves a
+    // substep (flight, landing, rolling), and with one batch per thread the
+    // thread with the harder half keeps the others waiting (512 rings on 2
+    // threads: 93 % of the threads' time busy in the step, 97–98 % with 32
+    // batches per thread).
+    let batches = BatchingStrategy::new().batches_per_thread(32);
+    rings
+        .par_iter_mut()
+        .batching_strategy(batches)
+        .for_each(|(mut body, mut stats)| {
+            let body = &mut *body;
+            if body.failed {
+                return;
+            }
+            let Some(sim) = body.sim.as_deref_mut() else {
+                return;
+            };
+            let impulses = &mut body.tick_impulse;
+            let summary = &mut stats.summary;
+            let mut force: f64 = 0.0;
+            let result = sim.advance_observing(dt, |rod, state, report| {
+                force = force.max(report.max_contact_impulse / report.dt);
+                for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
+                    if let Some(k) = c.surface() {
+                        impulses[k] += f * report.dt;
+                    }
+                }
+                summary.observe(rod, state, report);
+            });
+            match result {
+                Ok(s) => {
+                    stats.steps_accepted += s.accepted;
+                    stats.steps_rejected += s.rejected;
+                    stats.newton_iterations += s.newton_iterations;
+                    stats.factorizations += s.factorizations;
+                    stats.rounds += s.rounds;
+                    stats.last_dt_min = s.dt_smallest;
+                    stats.last_dt_max = s.dt_largest;
+                    stats.last_max_impulse = s.max_impulse;
+                    stats.last_max_force = force;
+                }
+                Err(e) => {
+                    body.failed = true;
+                    body.failure = Some((e.time, e.source.to_string()));
                 }
             }
-            summary.observe(rod, state, report);
+            stats.time = sim.state.time;
+            stats.pressure = sim.state.pressure();
+            stats.area_ratio = if sim.rod.is_closed() {
+                sim.state.area() / sim.rod.rest_area()
+            } else {
+                1.0
+            };
+            // Writeback's figures, while the ring's data is in this thread's
+            // cache (Writeback itself then only copies them).
+            stage(&mut body.staged, sim);
+            body.staged.revision = Some(body.revision);
+            contact_events(
+                sim,
+                &body.surfaces,
+                &mut body.touching,
+                &mut body.tick_impulse,
+                &mut body.events,
+            );
         });
-        match result {
-            Ok(s) => {
-                stats.steps_accepted += s.accepted;
-                stats.steps_rejected += s.rejected;
-                stats.newton_iterations += s.newton_iterations;
-                stats.factorizations += s.factorizations;
-                stats.rounds += s.rounds;
-                stats.last_dt_min = s.dt_smallest;
-                stats.last_dt_max = s.dt_largest;
-                stats.last_max_impulse = s.max_impulse;
-                stats.last_max_force = force;
-            }
-            Err(e) => {
-                body.failed = true;
-                body.failure = Some((e.time, e.source.to_string()));
-            }
-        }
-        stats.time = sim.state.time;
-        stats.pressure = sim.state.pressure();
-        stats.area_ratio = if sim.rod.is_closed() {
-            sim.state.area() / sim.rod.rest_area()
-        } else {
-            1.0
-        };
-        // Writeback's figures, while the ring's data is in this thread's
-        // cache (Writeback itself then only copies them).
-        stage(&mut body.staged, sim);
-        body.staged.revision = Some(body.revision);
-        contact_events(
-            sim,
-            &body.surfaces,
-            &mut body.touching,
-            &mut body.tick_impulse,
-            &mut body.events,
-        );
-    });
 }
 
 /// `Writeback`: Transform at the centre of mass with the best-fit rotation
