@@ -216,6 +216,38 @@ fn sticking_force(s: &Surface, lagged: f64, t: Vec2, v_theta: Vec2, slip_new: f6
     f.dot(&t) - m * slip_new / dt
 }
 
+/// The slip speed u of a node that breaks loose, from its own tangential
+/// balance with the rest of the rod held where the round left it: the
+/// round's tangential reaction `r_t` (at slip `slip`, ≈ 0 while it stuck)
+/// gives way to kinetic friction, `m (u − slip)/dt + μk λ ŝ(u) = −r_t`
+/// (ŝ the smoothed sign of [`crate::terms::friction`]). Starting the next
+/// round there, instead of at zero slip where the smoothed friction is
+/// zero, spares its Newton solve the kink of the Coulomb law. The left side
+/// grows with u, so bisection on the bracket
+/// `slip − (r_t ± μk λ) dt/m` finds it.
+fn breakaway_slip(s: &Surface, lambda: f64, r_t: f64, slip: f64, resistance: f64, m: f64, dt: f64) -> f64 {
+    use crate::terms::friction::smoothing_speed;
+    let (mu, lambda) = (s.dynamic_friction, lambda.max(0.0));
+    let eps = smoothing_speed(mu, lambda, dt, m);
+    let h = |u: f64| resistance * (u - slip) + mu * lambda * u / (u * u + eps * eps).sqrt() + r_t;
+    let reach = mu * lambda / resistance;
+    let centre = slip - r_t / resistance;
+    let (mut lo, mut hi) = (centre - reach, centre + reach);
+    for _ in 0..BREAKAWAY_BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if h(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Bisections of [`breakaway_slip`]: the bracket, 2μk λ dt/m wide, shrinks
+/// a millionfold (the Newton solve that follows takes it from there).
+const BREAKAWAY_BISECTIONS: usize = 20;
+
 /// The first round's active set: the contacts carried in `ws.trial`, with
 /// the changes [`refine`] would make after a solve that ended where the
 /// warm start (each node's last acceleration continued) goes, so that a
@@ -283,6 +315,7 @@ pub(crate) fn refine(
     ws: &mut crate::workspace::Workspace,
     surfaces: &[Surface],
     dt: f64,
+    theta: f64,
 ) -> Change {
     let mass = rod.masses();
     let force_floor = 1e-9 * rod.total_mass() * crate::settings::STANDARD_GRAVITY;
@@ -319,6 +352,22 @@ pub(crate) fn refine(
                 } else if tangential > surfaces[k].static_friction * lambda.max(0.0) {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Sliding(k), lambda);
                     ws.released[i] = true;
+                    // The next round starts from this one's solution: the
+                    // node then slips at the speed its own balance gives.
+                    let t = tangent(n);
+                    let slip = t.dot(&(state.velocities[i] + ws.dv[i]));
+                    let stiffness = t.dot(&(crate::terms::stretch::node_stiffness(rod, &ws.x_theta, i) * t));
+                    let resistance = mass[i] / dt + theta * theta * dt * stiffness.max(0.0);
+                    let u = breakaway_slip(
+                        &surfaces[k],
+                        lambda,
+                        reaction.dot(&t),
+                        slip,
+                        resistance,
+                        mass[i],
+                        dt,
+                    );
+                    ws.dv[i] += (u - slip) * t;
                     change = Change::States;
                 } else {
                     ws.lambda[i] = lambda;
@@ -369,6 +418,34 @@ mod tests {
     use crate::state::RodState;
     use crate::workspace::Workspace;
 
+    /// A node that breaks loose starts the next round at the root of its
+    /// own tangential balance `a (u − slip) + μk λ ŝ(u) + r_t = 0`: past
+    /// the kink (|r_t| well above μk λ) it slips against r_t at about
+    /// (|r_t| − μk λ)/a; a reaction within μk λ leaves it inside the
+    /// smoothing band.
+    #[test]
+    fn a_node_breaking_loose_starts_at_its_own_balance() {
+        use crate::terms::friction::smoothing_speed;
+        let ground = Surface::ground(Vec2::zeros(), 0.0, 0.3, 0.25).unwrap();
+        let (lambda, m, dt, a) = (0.02, 1e-3, 2e-3, 20.0);
+        let eps = smoothing_speed(0.25, lambda, dt, m);
+        for (r_t, slip) in [(0.03, 0.0), (-0.03, 1e-5), (0.004, 0.0), (-0.2, 0.0)] {
+            let u = breakaway_slip(&ground, lambda, r_t, slip, a, m, dt);
+            let balance = a * (u - slip) + 0.25 * lambda * u / (u * u + eps * eps).sqrt() + r_t;
+            assert!(
+                balance.abs() < 1e-5 * r_t.abs(),
+                "r_t {r_t}: u = {u}, balance {balance:e}"
+            );
+            assert!(u * r_t < 0.0, "slips against the reaction: r_t {r_t}, u {u}");
+            if r_t.abs() > 2.0 * 0.25 * lambda {
+                let past_kink = (r_t.abs() - 0.25 * lambda) / a;
+                assert!((u.abs() - past_kink).abs() < 0.1 * past_kink, "r_t {r_t}: u {u}");
+            } else {
+                assert!(u.abs() < eps, "r_t {r_t}: u {u} beyond ε = {eps}");
+            }
+        }
+    }
+
     /// Node 0 of a ring slides on the ground (μs = μk = 0.3) at 10 mm/s
     /// and the solve reverses its slip to −5 mm/s, under a normal force of
     /// 1 N now but a lagged 3 N in its friction: it would take about
@@ -392,7 +469,7 @@ mod tests {
             ws.v_theta[0] = state.velocities[0] + ws.dv[0];
             // Reaction (m Δv/dt − F)·n = 1 N.
             ws.forces[0] = Vec2::new(m * ws.dv[0].x / dt, -1.0);
-            refine(&rod, &state, &mut ws, &ground, dt);
+            refine(&rod, &state, &mut ws, &ground, dt, 1.0);
             let expected = if sticks {
                 Contact::Sticking(0)
             } else {

@@ -105,7 +105,7 @@ pub fn step(
         iterations += solved.iterations;
         factorizations += solved.factorizations;
         rounds += 1;
-        let change = contact::refine(rod, state, ws, surfaces, dt);
+        let change = contact::refine(rod, state, ws, surfaces, dt, settings.theta);
         if change == contact::Change::None
             || (change == contact::Change::Lag && rounds > settings.max_contact_rounds)
         {

@@ -120,6 +120,18 @@ fn stretch_derivatives_match_finite_differences() {
             &|x| stretch::energy(&rod, x),
             &|x, g, h| stretch::accumulate(&rod, x, g, h).unwrap(),
         );
+        // A node's own block, as the contact rules take it, is the
+        // diagonal block of the (finite-difference-checked) Hessian.
+        let stretch = |x: &[Vec2], g: &mut [Vec2], h: Option<&mut MatrixSink>| {
+            stretch::accumulate(&rod, x, g, h).unwrap();
+        };
+        let (_, h) = derivatives_at(&x, rod.is_closed(), &stretch);
+        for i in 0..x.len() {
+            let k = stretch::node_stiffness(&rod, &x, i);
+            let block = h.view((2 * i, 2 * i), (2, 2));
+            let err = (block - DMatrix::from_iterator(2, 2, k.iter().copied())).amax();
+            assert!(err <= 1e-12 * h.amax(), "node {i} of {}: {err:e}", x.len());
+        }
     }
 }
 

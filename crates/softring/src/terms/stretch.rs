@@ -56,6 +56,25 @@ pub fn accumulate(
     Ok(())
 }
 
+/// The diagonal Hessian block of node i, `∂²E_s/∂x_i²`: the sum of
+/// [`edge_hessian`] over the (one or two) edges at the node.
+pub fn node_stiffness(rod: &Rod, x: &[Vec2], i: usize) -> Mat2 {
+    let n = x.len();
+    let ea = rod.stretch_stiffness();
+    let inv_rest = rod.inverse_rest_lengths();
+    let mut k = Mat2::zeros();
+    let incoming = if i > 0 {
+        Some(i - 1)
+    } else {
+        rod.is_closed().then_some(n - 1)
+    };
+    for edge in incoming.into_iter().chain((i < rod.edges()).then_some(i)) {
+        let e = x[next(edge, n)] - x[edge];
+        k += edge_hessian(e, 1.0 / e.norm(), inv_rest[edge], ea);
+    }
+    k
+}
+
 /// Adds edge i → j's gradient (and Hessian) for `e = x_j − x_i` with
 /// `(|e|, 1/|e|)` given, `inv_rest = 1/l̄`; a collapsed edge is an error.
 #[inline(always)]
