@@ -148,11 +148,12 @@ impl BlockLdlt {
         let n = self.pos.len();
         let w = self.width;
         let (x, _) = self.scratch[..n * M].as_chunks_mut::<M>();
-        let load = |v: &[f64], node: usize| Vec2::new(v[2 * node], v[2 * node + 1]);
-        for (node, &p) in self.pos.iter().enumerate() {
-            x[p][0] = load(b, node);
-            for (c, v) in more.iter().enumerate() {
-                x[p][1 + c] = load(v, node);
+        for (&[u, v], &p) in b.as_chunks::<2>().0.iter().zip(&self.pos) {
+            x[p][0] = Vec2::new(u, v);
+        }
+        for (c, extra) in more.iter().enumerate() {
+            for (&[u, v], &p) in extra.as_chunks::<2>().0.iter().zip(&self.pos) {
+                x[p][1 + c] = Vec2::new(u, v);
             }
         }
         for (k, col) in self.columns.iter().enumerate() {
@@ -169,12 +170,12 @@ impl BlockLdlt {
                 m => backward::<M, 0>(col, xk, &below[..m]),
             };
         }
-        let store =
-            |v: &mut [f64], node: usize, value: Vec2| (v[2 * node], v[2 * node + 1]) = (value.x, value.y);
-        for (node, &p) in self.pos.iter().enumerate() {
-            store(b, node, x[p][0]);
-            for (c, v) in more.iter_mut().enumerate() {
-                store(v, node, x[p][1 + c]);
+        for (pair, &p) in b.as_chunks_mut::<2>().0.iter_mut().zip(&self.pos) {
+            *pair = [x[p][0].x, x[p][0].y];
+        }
+        for (c, v) in more.iter_mut().enumerate() {
+            for (pair, &p) in v.as_chunks_mut::<2>().0.iter_mut().zip(&self.pos) {
+                *pair = [x[p][1 + c].x, x[p][1 + c].y];
             }
         }
     }
