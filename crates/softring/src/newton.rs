@@ -334,24 +334,34 @@ fn residual(
     // the world origin then keep their precision (the rounding of x_θ sets
     // the floor of the residual).
     let origin = state.positions[0];
-    for i in 0..rod.nodes() {
-        let dv = ws.dv[i];
-        let mut v_theta = state.velocities[i] + dv;
+    let nodes = ws
+        .dv
+        .iter()
+        .zip(&ws.filter)
+        .zip(state.velocities.iter().zip(&state.positions))
+        .zip(ws.v_theta.iter_mut().zip(ws.x_theta.iter_mut()));
+    for (((&dv, s), (&v, &x)), (v_theta, x_theta)) in nodes {
+        *v_theta = v + dv;
         // Backward Euler (θ = 1) mixes nothing: v_θ = v⁺ throughout.
         if theta != 1.0 {
-            v_theta -= (1.0 - theta) * (ws.filter[i] * dv);
+            *v_theta -= (1.0 - theta) * (s * dv);
         }
-        ws.v_theta[i] = v_theta;
-        ws.x_theta[i] = (state.positions[i] - origin) + theta * dt * v_theta;
+        *x_theta = (x - origin) + theta * dt * *v_theta;
     }
     let pressure = forces_at_iterate(rod, state, ws, env, dt, matrix)?;
     let (mut max2, mut merit): (f64, f64) = (0.0, 0.0);
     let (inverse_mass, inverse_dt) = (rod.inverse_masses(), 1.0 / dt);
-    for i in 0..rod.nodes() {
-        let r = ws.dv[i] - (dt * inverse_mass[i]) * (ws.filter[i] * ws.forces[i]) - ws.z[i];
-        ws.rhs[2 * i] = -r.x;
-        ws.rhs[2 * i + 1] = -r.y;
-        let f2 = (mass[i] * inverse_dt).powi(2) * r.norm_squared();
+    let nodes = ws
+        .dv
+        .iter()
+        .zip(&ws.filter)
+        .zip(ws.forces.iter().zip(&ws.z))
+        .zip(mass.iter().zip(inverse_mass))
+        .zip(ws.rhs.as_chunks_mut::<2>().0);
+    for ((((&dv, s), (&f, &z)), (&m, &inv_m)), rhs) in nodes {
+        let r = dv - (dt * inv_m) * (s * f) - z;
+        *rhs = [-r.x, -r.y];
+        let f2 = (m * inverse_dt).powi(2) * r.norm_squared();
         // (A NaN is caught through the merit below: no NaN-aware max.)
         if f2 > max2 {
             max2 = f2;
