@@ -559,11 +559,10 @@ fn newton_update(
 /// matrix at this iterate.
 fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError> {
     ws.dv_base.copy_from_slice(&ws.dv);
-    let mass = rod.masses();
-    for i in 0..rod.nodes() {
-        let r = ws.filter[i] * Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]) * mass[i];
-        ws.rhs[2 * i] = r.x;
-        ws.rhs[2 * i + 1] = r.y;
+    let nodes = ws.rhs.as_chunks_mut::<2>().0.iter_mut().zip(&ws.filter).zip(rod.masses());
+    for ((rhs, s), &m) in nodes {
+        let r = s * Vec2::new(rhs[0], rhs[1]) * m;
+        *rhs = [r.x, r.y];
     }
     let rank = ws.low_rank.len();
     let right: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.low_rank.term(k).1);
@@ -581,14 +580,20 @@ fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError>
 /// `dv_base`, the direction in `delta` (for the line search). Returns the
 /// force-scaled size `max_i m_i |δ_i| / dt`.
 fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError> {
-    let mass = rod.masses();
     let mut largest: f64 = 0.0;
-    for i in 0..rod.nodes() {
-        let d = Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]);
-        ws.dv_base[i] = ws.dv[i];
-        ws.delta[i] = d;
-        ws.dv[i] += d;
-        let size2 = mass[i] * mass[i] * d.norm_squared();
+    let nodes = ws
+        .rhs
+        .as_chunks::<2>()
+        .0
+        .iter()
+        .zip(rod.masses())
+        .zip(ws.dv.iter_mut().zip(&mut ws.dv_base).zip(&mut ws.delta));
+    for ((&[x, y], &m), ((dv, base), delta)) in nodes {
+        let d = Vec2::new(x, y);
+        *base = *dv;
+        *delta = d;
+        *dv += d;
+        let size2 = m * m * d.norm_squared();
         if size2 > largest {
             largest = size2;
         }
