@@ -467,16 +467,21 @@ fn newton_update(
     // to the columns of the few constrained nodes: −S_i A_ij S_j in all.
     let identity = Mat2::identity();
     let h = crate::linalg::HALF_BAND;
-    for i in 0..n {
-        let si = ws.filter[i];
+    let nodes = ws
+        .band
+        .rows_mut()
+        .iter_mut()
+        .zip(ws.rhs.as_chunks_mut::<2>().0)
+        .zip(ws.filter.iter().zip(&ws.x_theta).zip(mass));
+    for ((row, rhs), ((&si, x), &m)) in nodes {
         // Plain comparisons: the floor is an estimate, and a NaN here is
         // caught by the factorisation or the residual.
-        for c in ws.x_theta[i].iter() {
+        for c in x.iter() {
             if c.abs() > extent {
                 extent = c.abs();
             }
         }
-        let (before, rest) = ws.band.row_mut(i).split_at_mut(h);
+        let (before, rest) = row.split_at_mut(h);
         let (diagonal, after) = rest.split_first_mut().expect("the diagonal slot");
         for block in before.iter_mut().chain(after) {
             *block = -*block;
@@ -491,11 +496,10 @@ fn newton_update(
         } else {
             si * *diagonal * si
         };
-        *diagonal = mass[i] * identity - projected;
-        let r = Vec2::new(ws.rhs[2 * i], ws.rhs[2 * i + 1]);
-        let r = if si == identity { r } else { si * r } * mass[i];
-        ws.rhs[2 * i] = r.x;
-        ws.rhs[2 * i + 1] = r.y;
+        *diagonal = m * identity - projected;
+        let r = Vec2::new(rhs[0], rhs[1]);
+        let r = if si == identity { r } else { si * r } * m;
+        *rhs = [r.x, r.y];
     }
     let constrained = |s: &Mat2| *s != identity;
     if ws.filter.iter().any(constrained) {
@@ -523,14 +527,14 @@ fn newton_update(
     for k in 0..rank {
         let (c, u) = ws.low_rank.term_mut(k);
         let c = *c;
-        let left = &mut ws.left[k];
-        for i in 0..n {
-            let mut su = Vec2::new(u[2 * i], u[2 * i + 1]);
-            if ws.filter[i] != identity {
-                su = ws.filter[i] * su;
-                (u[2 * i], u[2 * i + 1]) = (su.x, su.y);
+        let left = ws.left[k].as_chunks_mut::<2>().0;
+        for ((u, left), s) in u.as_chunks_mut::<2>().0.iter_mut().zip(left).zip(&ws.filter) {
+            let mut su = Vec2::new(u[0], u[1]);
+            if *s != identity {
+                su = s * su;
+                *u = [su.x, su.y];
             }
-            (left[2 * i], left[2 * i + 1]) = (-c * su.x, -c * su.y);
+            *left = [-c * su.x, -c * su.y];
         }
     }
     ws.factored.valid = false;

@@ -77,6 +77,12 @@ impl BlockBand {
         self.blocks[i * SLOTS + (d + HALF_BAND as isize) as usize]
     }
 
+    /// Every row node's blocks, slots d = −2..=2, in node order.
+    #[inline]
+    pub fn rows_mut(&mut self) -> &mut [[Mat2; SLOTS]] {
+        self.blocks.as_chunks_mut::<SLOTS>().0
+    }
+
     /// Mutable access to the blocks of row node `i`, slots d = −2..=2.
     #[inline]
     pub fn row_mut(&mut self, i: usize) -> &mut [Mat2] {
