@@ -72,15 +72,15 @@ pub(crate) fn solve(
     // Starts: in a step's first round, Δv = z (the free parts zero) and the
     // last step's acceleration continued; in later rounds (the active set
     // changed), the last round's solution under the new filter as well.
-    for i in 0..n {
-        let (s, z) = (ws.filter[i], ws.z[i]);
-        let previous = if first_round {
-            state.accelerations[i] * dt
-        } else {
-            ws.dv[i]
-        };
-        ws.dv[i] = z;
-        ws.dv_base[i] = s * previous + z;
+    let starts = ws
+        .dv
+        .iter_mut()
+        .zip(&mut ws.dv_base)
+        .zip(ws.filter.iter().zip(&ws.z).zip(&state.accelerations));
+    for ((dv, base), ((s, &z), &a)) in starts {
+        let previous = if first_round { a * dt } else { *dv };
+        *dv = z;
+        *base = s * previous + z;
     }
     let force_scale = rod.total_mass() * env.gravity.norm().max(STANDARD_GRAVITY);
     let tol = settings.newton_tol * force_scale;

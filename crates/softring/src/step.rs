@@ -57,41 +57,37 @@ pub fn step(
 ) -> Result<StepReport, StepError> {
     check_inputs(rod, state, ws, settings, dt)?;
     ws.residuals.clear();
-    let n = rod.nodes();
     let surfaces = env.surfaces.as_slice();
     // The contacts carried over from the last step start the active set
     // (contacts on a surface that no longer exists are dropped).
-    for i in 0..n {
-        let carried = state.contacts[i];
+    let nodes = ws
+        .trial
+        .iter_mut()
+        .zip(&mut ws.lambda)
+        .zip(state.contacts.iter().zip(&state.normal_forces).zip(&ws.normal_force_rates));
+    for ((trial, lambda), ((&carried, &force), &rate)) in nodes {
         let valid = carried.surface().is_none_or(|k| k < surfaces.len());
-        ws.trial[i] = if valid { carried } else { Contact::Free };
+        *trial = if valid { carried } else { Contact::Free };
         // The lagged normal force (kinetic friction's) starts from the last
         // step's, grown on at its last rate.
-        ws.lambda[i] = if valid {
-            (state.normal_forces[i] + dt * ws.normal_force_rates[i]).max(0.0)
-        } else {
-            0.0
-        };
-        ws.released[i] = false;
-        ws.detached[i] = false;
-        ws.pinned[i] = false;
+        *lambda = if valid { (force + dt * rate).max(0.0) } else { 0.0 };
     }
+    ws.released.fill(false);
+    ws.detached.fill(false);
+    ws.pinned.fill(false);
     // The first round starts from the active set the warm start predicts.
     contact::predict(rod, state, ws, surfaces, dt);
     let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;
     let solved = loop {
-        for i in 0..n {
-            let (s, z) = contact::filter(
-                state.constraints[i],
-                ws.trial[i],
-                surfaces,
-                state.positions[i],
-                state.velocities[i],
-                dt,
-            );
-            ws.filter[i] = s;
-            ws.z[i] = z;
+        let nodes = ws
+            .filter
+            .iter_mut()
+            .zip(&mut ws.z)
+            .zip(ws.trial.iter().zip(&state.constraints))
+            .zip(state.positions.iter().zip(&state.velocities));
+        for (((s, z), (&trial, &constraint)), (&x, &v)) in nodes {
+            (*s, *z) = contact::filter(constraint, trial, surfaces, x, v, dt);
         }
         if let Some(limit) = settings.impulse_limit
             && dt > settings.dt_min
@@ -117,11 +113,16 @@ pub fn step(
     };
     let mass = rod.masses();
     let (mut contact_impulse, mut clamp_impulse, mut contact_nodes): (f64, f64, usize) = (0.0, 0.0, 0);
-    for i in 0..n {
-        let impulse = || (mass[i] * ws.dv[i] - dt * ws.forces[i]).norm();
-        if state.constraints[i] != NodeConstraint::Free {
+    let nodes = state
+        .constraints
+        .iter()
+        .zip(&ws.trial)
+        .zip(ws.dv.iter().zip(&ws.forces).zip(mass));
+    for ((constraint, trial), ((&dv, &force), &m)) in nodes {
+        let impulse = || (m * dv - dt * force).norm();
+        if *constraint != NodeConstraint::Free {
             clamp_impulse = clamp_impulse.max(impulse());
-        } else if ws.trial[i] != Contact::Free {
+        } else if *trial != Contact::Free {
             contact_impulse = contact_impulse.max(impulse());
             contact_nodes += 1;
         }
@@ -137,22 +138,31 @@ pub fn step(
     }
     let inverse_dt = 1.0 / dt;
     let mut moment = Vec2::zeros();
-    for i in 0..n {
-        let dv = ws.dv[i];
-        state.positions[i] += dt * ws.v_theta[i];
-        moment += mass[i] * state.positions[i];
-        state.velocities[i] += dv;
-        let acceleration = dv * inverse_dt;
-        state.accelerations[i] = acceleration;
-        state.reactions[i] = mass[i] * acceleration - ws.forces[i];
-        ws.normal_force_rates[i] = match (state.contacts[i].surface(), ws.trial[i].surface()) {
-            (Some(before), Some(after)) if before == after => {
-                (ws.lambda[i] - state.normal_forces[i]) * inverse_dt
-            }
+    let motion = state
+        .positions
+        .iter_mut()
+        .zip(&mut state.velocities)
+        .zip(state.accelerations.iter_mut().zip(&mut state.reactions))
+        .zip(ws.dv.iter().zip(&ws.v_theta).zip(&ws.forces).zip(mass));
+    for (((x, v), (a, reaction)), (((&dv, &v_theta), &force), &m)) in motion {
+        *x += dt * v_theta;
+        moment += m * *x;
+        *v += dv;
+        *a = dv * inverse_dt;
+        *reaction = m * *a - force;
+    }
+    let contacts = state
+        .contacts
+        .iter_mut()
+        .zip(&mut state.normal_forces)
+        .zip(ws.trial.iter().zip(&ws.lambda).zip(&mut ws.normal_force_rates));
+    for ((contact, normal_force), ((&trial, &lambda), rate)) in contacts {
+        *rate = match (contact.surface(), trial.surface()) {
+            (Some(before), Some(after)) if before == after => (lambda - *normal_force) * inverse_dt,
             _ => 0.0,
         };
-        state.contacts[i] = ws.trial[i];
-        state.normal_forces[i] = ws.lambda[i];
+        *contact = trial;
+        *normal_force = lambda;
     }
     state.time += dt;
     let (area, pressure) = if rod.is_closed() {
