@@ -40,11 +40,11 @@ pub fn prev(i: usize, n: usize) -> usize {
 /// Signed polygon area by the shoelace formula, `A = ½ Σ x_i × x_{i+1}`
 /// (DESIGN §2): positive for counter-clockwise nodes.
 pub fn polygon_area(x: &[Vec2]) -> f64 {
-    let n = x.len();
-    let mut twice = 0.0;
-    for i in 0..n {
-        twice += cross(x[i], x[next(i, n)]);
-    }
+    let (Some(&first), Some(&last)) = (x.first(), x.last()) else {
+        return 0.0;
+    };
+    // Edges in node order, the closing one last.
+    let twice = x.windows(2).fold(0.0, |sum, w| sum + cross(w[0], w[1])) + cross(last, first);
     0.5 * twice
 }
 
