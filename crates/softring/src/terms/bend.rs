@@ -193,6 +193,12 @@ pub(crate) fn add_hinge(nodes: [usize; 3], h: &Hinge, grad: &mut [Vec2], hess: O
     for (node, g) in nodes.iter().zip(h.gradient) {
         grad[*node] += g;
     }
+    add_hinge_hessian(nodes, h, hess);
+}
+
+/// [`add_hinge`]'s Hessian part alone.
+#[inline(always)]
+pub(crate) fn add_hinge_hessian(nodes: [usize; 3], h: &Hinge, hess: Option<&mut MatrixSink>) {
     if let Some(sink) = hess {
         let blocks = h.hessian_blocks(sink.scale);
         for (r, row) in blocks.iter().enumerate() {

@@ -78,14 +78,22 @@ fn pass<const HESSIAN: bool>(
         grad,
         sink!(),
     )?;
+    // The gradient on nodes i − 1 and i gathered so far (node i + 1's is
+    // begun in iteration i): node i − 1 has all of its own after iteration
+    // i, which adds it to `grad` in one go; the closing nodes n − 1 and 0
+    // take the rest of theirs after the loop.
+    let (mut g_prev, mut g_cur) = (Vec2::zeros(), Vec2::zeros());
     let mut a = closing;
     for i in 0..n {
         let j = next(i, n);
+        let mut g_next = Vec2::zeros();
         let b = if j == 0 {
             closing
         } else {
             let b = Edge::new(x[j] - x[i]);
-            stretch::add_edge(i, j, b.e, b.lengths(), inv_rest[i], ea, grad, sink!())?;
+            let g = stretch::edge_term(i, j, b.e, b.lengths(), inv_rest[i], ea, sink!())?;
+            g_cur -= g;
+            g_next += g;
             b
         };
         let edges = bend::Edges {
@@ -97,14 +105,22 @@ fn pass<const HESSIAN: bool>(
         };
         let hinge =
             bend::hinge_of(edges, kappa[i], bend[i], HESSIAN).ok_or(StepError::FoldedHinge { node: i })?;
-        bend::add_hinge([prev(i, n), i, j], &hinge, grad, sink!());
+        let before = prev(i, n);
+        bend::add_hinge_hessian([before, i, j], &hinge, sink!());
+        let [h_prev, h_cur, h_next] = hinge.gradient;
         let area_gradient = pressure::area_gradient_of(a.e, b.e);
-        grad[i] -= p * area_gradient;
+        g_prev += h_prev;
+        g_cur += h_cur - p * area_gradient;
+        g_next += h_next;
         if HESSIAN && let (Some(h), Some(gas)) = (hess.as_deref_mut(), &gas_hessian) {
             gas.add(h, i, area_gradient);
         }
+        grad[before] += g_prev;
+        (g_prev, g_cur) = (g_cur, g_next);
         a = b;
     }
+    grad[last] += g_prev;
+    grad[0] += g_cur;
     Ok(())
 }
 

@@ -83,18 +83,33 @@ pub(crate) fn add_edge(
     i: usize,
     j: usize,
     e: Vec2,
-    (len, inv_len): (f64, f64),
+    lengths: (f64, f64),
     inv_rest: f64,
     ea: f64,
     grad: &mut [Vec2],
     hess: Option<&mut MatrixSink>,
 ) -> Result<(), StepError> {
+    let g = edge_term(i, j, e, lengths, inv_rest, ea, hess)?;
+    grad[i] -= g;
+    grad[j] += g;
+    Ok(())
+}
+
+/// [`add_edge`]'s Hessian into `hess` (if given), its gradient with
+/// respect to e returned (node i takes −g, node j +g).
+#[inline(always)]
+pub(crate) fn edge_term(
+    i: usize,
+    j: usize,
+    e: Vec2,
+    (len, inv_len): (f64, f64),
+    inv_rest: f64,
+    ea: f64,
+    hess: Option<&mut MatrixSink>,
+) -> Result<Vec2, StepError> {
     if !(len * inv_rest > 1e-12) {
         return Err(StepError::CollapsedEdge { edge: i });
     }
-    let g = edge_gradient(e, len, inv_len, inv_rest, ea);
-    grad[i] -= g;
-    grad[j] += g;
     if let Some(h) = hess {
         let k = h.scale * edge_hessian(e, inv_len, inv_rest, ea);
         let row = h.band.row_mut(i);
@@ -104,5 +119,5 @@ pub(crate) fn add_edge(
         row[HALF_BAND - 1] -= k;
         row[HALF_BAND] += k;
     }
-    Ok(())
+    Ok(edge_gradient(e, len, inv_len, inv_rest, ea))
 }
