@@ -563,7 +563,13 @@ fn newton_update(
 /// matrix at this iterate.
 fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError> {
     ws.dv_base.copy_from_slice(&ws.dv);
-    let nodes = ws.rhs.as_chunks_mut::<2>().0.iter_mut().zip(&ws.filter).zip(rod.masses());
+    let nodes = ws
+        .rhs
+        .as_chunks_mut::<2>()
+        .0
+        .iter_mut()
+        .zip(&ws.filter)
+        .zip(rod.masses());
     for ((rhs, s), &m) in nodes {
         let r = s * Vec2::new(rhs[0], rhs[1]) * m;
         *rhs = [r.x, r.y];

@@ -60,11 +60,13 @@ pub fn step(
     let surfaces = env.surfaces.as_slice();
     // The contacts carried over from the last step start the active set
     // (contacts on a surface that no longer exists are dropped).
-    let nodes = ws
-        .trial
-        .iter_mut()
-        .zip(&mut ws.lambda)
-        .zip(state.contacts.iter().zip(&state.normal_forces).zip(&ws.normal_force_rates));
+    let nodes = ws.trial.iter_mut().zip(&mut ws.lambda).zip(
+        state
+            .contacts
+            .iter()
+            .zip(&state.normal_forces)
+            .zip(&ws.normal_force_rates),
+    );
     for ((trial, lambda), ((&carried, &force), &rate)) in nodes {
         let valid = carried.surface().is_none_or(|k| k < surfaces.len());
         *trial = if valid { carried } else { Contact::Free };
