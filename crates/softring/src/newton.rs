@@ -220,7 +220,10 @@ pub fn evaluate_forces(
     // Energy terms add their gradients (−F) and `−scale_x ×` their Hessians.
     let (mut sink_x, jac_v) = match jacobian {
         Some((band, low_rank, sx, sv)) => {
-            band.clear();
+            // A closed ring's pass sets every row of the band itself.
+            if !rod.is_closed() {
+                band.clear();
+            }
             low_rank.clear();
             (
                 Some(MatrixSink {

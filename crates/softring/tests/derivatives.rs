@@ -259,6 +259,29 @@ fn ring_pass_matches_the_terms_and_finite_differences() {
                 eg < 1e-12 && eh < 1e-12,
                 "{gas:?}: ring vs terms: gradient {eg:e}, Hessian {eh:e}"
             );
+            // The pass sets every block of the band (the force evaluation
+            // does not clear it for a ring): a band full of an earlier
+            // matrix gives the same one.
+            let n = x.len();
+            let (mut band, mut low) = (BlockBand::new(n, true), LowRank::new(n));
+            for i in 0..n {
+                for d in -2..=2 {
+                    band.add(i, d, softring::math::Mat2::new(1e3, -2.0, 3.0, f64::NAN));
+                }
+            }
+            let mut g = vec![Vec2::zeros(); n];
+            ring(
+                &x,
+                &mut g,
+                Some(&mut MatrixSink {
+                    band: &mut band,
+                    low_rank: &mut low,
+                    scale: 1.0,
+                }),
+            );
+            let mut h = band.to_dense();
+            low.add_to_dense(&mut h);
+            assert_eq!(h, h1, "{gas:?}: an earlier band's blocks left in the Hessian");
         }
     }
 }

@@ -111,9 +111,20 @@ impl NodeHessian {
     /// the rank-1 vector.
     #[inline(always)]
     pub(crate) fn add(&self, h: &mut MatrixSink, i: usize, area_gradient: Vec2) {
-        let row = h.band.row_mut(i);
+        self.add_blocks(h.band.row_mut(i));
+        self.set_vector(h, i, area_gradient);
+    }
+
+    /// Node i's blocks into its band row (slots d = −2..=2).
+    #[inline(always)]
+    pub(crate) fn add_blocks(&self, row: &mut [Mat2]) {
         row[HALF_BAND + 1] += self.upper;
         row[HALF_BAND - 1] += self.lower;
+    }
+
+    /// For an ideal gas, node i's entries `∇_i A` of the rank-1 vector.
+    #[inline(always)]
+    pub(crate) fn set_vector(&self, h: &mut MatrixSink, i: usize, area_gradient: Vec2) {
         if let Some(k) = self.rank_one {
             let (_, u) = h.low_rank.term_mut(k);
             (u[2 * i], u[2 * i + 1]) = (area_gradient.x, area_gradient.y);

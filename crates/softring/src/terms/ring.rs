@@ -10,8 +10,8 @@
 
 use super::{bend, pressure, stretch};
 use crate::error::StepError;
-use crate::linalg::MatrixSink;
-use crate::math::{Vec2, next, prev};
+use crate::linalg::{HALF_BAND, MatrixSink, SLOTS};
+use crate::math::{Mat2, Vec2, next, prev};
 use crate::rod::Rod;
 use crate::state::Gas;
 
@@ -59,41 +59,47 @@ fn pass<const HESSIAN: bool>(
         &rod.bend_coefficients()[..n],
     );
     let grad = &mut grad[..n];
-    // The Hessian sink, in the variant that has one.
-    macro_rules! sink {
-        () => {
-            if HESSIAN { hess.as_deref_mut() } else { None }
-        };
-    }
     // Edge n−1 (x_{n−1} → x_0) closes the ring: hinge 0's incoming edge.
     let last = n - 1;
     let closing = Edge::new(x[0] - x[last]);
-    stretch::add_edge(
-        last,
-        0,
-        closing.e,
-        closing.lengths(),
-        inv_rest[last],
-        ea,
-        grad,
-        sink!(),
-    )?;
-    // The gradient on nodes i − 1 and i gathered so far (node i + 1's is
-    // begun in iteration i): node i − 1 has all of its own after iteration
-    // i, which adds it to `grad` in one go; the closing nodes n − 1 and 0
-    // take the rest of theirs after the loop.
+    let g = stretch::edge_term(last, 0, closing.e, closing.lengths(), inv_rest[last], ea, None)?;
+    grad[last] -= g;
+    grad[0] += g;
+    // The gradient and (with the Hessian) the band rows of nodes i − 1 and
+    // i gathered so far (node i + 1's are begun in iteration i): node i − 1
+    // has all of its own after iteration i, which writes it in one go (its
+    // band row whole: the pass sets every row, the band need not be
+    // cleared first). Node n − 1's row is begun before the loop and in
+    // iteration 0 (`closing_row`), node 0's finished after it.
     let (mut g_prev, mut g_cur) = (Vec2::zeros(), Vec2::zeros());
+    let zero_row = [Mat2::zeros(); SLOTS];
+    let (mut r_prev, mut r_cur, mut closing_row) = (zero_row, zero_row, zero_row);
+    let scale = hess.as_deref().map_or(0.0, |h| h.scale);
+    if HESSIAN {
+        let k = scale * stretch::edge_hessian(closing.e, closing.inverse, inv_rest[last], ea);
+        closing_row[H] += k;
+        closing_row[H + 1] -= k;
+        r_cur[H - 1] -= k;
+        r_cur[H] += k;
+    }
     let mut a = closing;
     for i in 0..n {
         let j = next(i, n);
-        let mut g_next = Vec2::zeros();
+        let (mut g_next, mut r_next) = (Vec2::zeros(), zero_row);
         let b = if j == 0 {
             closing
         } else {
             let b = Edge::new(x[j] - x[i]);
-            let g = stretch::edge_term(i, j, b.e, b.lengths(), inv_rest[i], ea, sink!())?;
+            let g = stretch::edge_term(i, j, b.e, b.lengths(), inv_rest[i], ea, None)?;
             g_cur -= g;
             g_next += g;
+            if HESSIAN {
+                let k = scale * stretch::edge_hessian(b.e, b.inverse, inv_rest[i], ea);
+                r_cur[H] += k;
+                r_cur[H + 1] -= k;
+                r_next[H - 1] -= k;
+                r_next[H] += k;
+            }
             b
         };
         let edges = bend::Edges {
@@ -105,24 +111,68 @@ fn pass<const HESSIAN: bool>(
         };
         let hinge =
             bend::hinge_of(edges, kappa[i], bend[i], HESSIAN).ok_or(StepError::FoldedHinge { node: i })?;
-        let before = prev(i, n);
-        bend::add_hinge_hessian([before, i, j], &hinge, sink!());
         let [h_prev, h_cur, h_next] = hinge.gradient;
         let area_gradient = pressure::area_gradient_of(a.e, b.e);
         g_prev += h_prev;
         g_cur += h_cur - p * area_gradient;
         g_next += h_next;
-        if HESSIAN && let (Some(h), Some(gas)) = (hess.as_deref_mut(), &gas_hessian) {
-            gas.add(h, i, area_gradient);
-        }
+        let before = prev(i, n);
         grad[before] += g_prev;
         (g_prev, g_cur) = (g_cur, g_next);
+        if HESSIAN && let Some(h) = hess.as_deref_mut() {
+            // Row r of the hinge's blocks (node before, i, j) couples to
+            // node s at offset s − r.
+            let blocks = hinge.hessian_blocks(scale);
+            add_hinge_rows(&blocks, &mut r_prev, &mut r_cur, &mut r_next);
+            if let Some(gas) = &gas_hessian {
+                gas.add_blocks(&mut r_cur);
+                gas.set_vector(h, i, area_gradient);
+            }
+            if i == 0 {
+                add_rows(&mut closing_row, &r_prev);
+            } else {
+                h.band.rows_mut()[before] = r_prev;
+            }
+            (r_prev, r_cur) = (r_cur, r_next);
+        }
         a = b;
     }
     grad[last] += g_prev;
     grad[0] += g_cur;
+    if HESSIAN && let Some(h) = hess {
+        add_rows(&mut r_prev, &closing_row);
+        h.band.rows_mut()[last] = r_prev;
+        add_rows(&mut h.band.rows_mut()[0], &r_cur);
+    }
     Ok(())
 }
+
+/// Adds a hinge's blocks (rows: nodes i − 1, i, i + 1; block s of row r
+/// couples to node s, at slot offset s − r) to the three band rows.
+#[inline(always)]
+fn add_hinge_rows(
+    blocks: &[[Mat2; 3]; 3],
+    r0: &mut [Mat2; SLOTS],
+    r1: &mut [Mat2; SLOTS],
+    r2: &mut [Mat2; SLOTS],
+) {
+    for s in 0..3 {
+        r0[H + s] += blocks[0][s];
+        r1[H + s - 1] += blocks[1][s];
+        r2[H + s - 2] += blocks[2][s];
+    }
+}
+
+/// `row += more`, slot by slot.
+#[inline(always)]
+fn add_rows(row: &mut [Mat2; SLOTS], more: &[Mat2; SLOTS]) {
+    for (a, b) in row.iter_mut().zip(more) {
+        *a += *b;
+    }
+}
+
+/// The diagonal slot of a band row.
+const H: usize = HALF_BAND;
 
 /// An edge vector with its length and inverse length (one square root and
 /// one division, shared by the stretch of the edge and the two hinges it
