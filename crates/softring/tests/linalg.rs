@@ -117,6 +117,17 @@ fn banded_ldlt_factors_positive_definite_matrices_and_falls_back_otherwise() {
                 r.amax() < 1e-10 * dense.amax() * DVector::from_column_slice(&x).amax(),
                 "N = {nodes}: residual {r}"
             );
+            // The portable path (where the CPU has AVX2 + FMA, the factors
+            // above came from the four-lane kernel) gives the same solution
+            // to rounding, and the same decision.
+            let mut portable = BandedLu::new(nodes, closed).without_simd();
+            portable.factor_symmetric(&band).unwrap();
+            assert_eq!(portable.was_ldlt(), positive_definite);
+            let mut z = b.clone();
+            portable.solve_in_place(&mut z);
+            let xmax = x.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            let diff = z.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(diff < 1e-12 * xmax, "N = {nodes}: portable vs SIMD {diff:e}");
             // The fused multi-right-hand-side solve agrees.
             let mut y = b.clone();
             let mut more = vec![b.clone(), b.iter().map(|v| 2.0 * v).collect::<Vec<f64>>()];

@@ -108,6 +108,13 @@ impl BandedLu {
         }
     }
 
+    /// The same solver with the block LDLᵀ on its portable path (no AVX2
+    /// kernel even where the CPU has one), for comparing the two.
+    pub fn without_simd(mut self) -> BandedLu {
+        self.block = self.block.without_simd();
+        self
+    }
+
     /// The same solver, but `factor_symmetric` does a plain LU (the
     /// benchmark's "BandedLu" candidate).
     pub fn general(nodes: usize, closed: bool) -> BandedLu {

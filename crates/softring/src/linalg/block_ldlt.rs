@@ -40,6 +40,9 @@ pub struct BlockLdlt {
     gather: Vec<(usize, usize)>,
     /// The (nodes, closed) shape `gather` was made for.
     gathered_for: Option<(usize, bool)>,
+    /// Whether the CPU has AVX2 and FMA (the elimination then takes the
+    /// four-lane kernel).
+    avx2_fma: bool,
 }
 
 impl BlockLdlt {
@@ -56,15 +59,21 @@ impl BlockLdlt {
             scratch: vec![Vec2::zeros(); n * (MAX_RANK + 1)],
             gather: Vec::new(),
             gathered_for: None,
+            avx2_fma: avx2_fma(),
         }
+    }
+
+    /// The same factors, computed without the AVX2 kernel (for comparing
+    /// the two).
+    pub fn without_simd(mut self) -> BlockLdlt {
+        self.avx2_fma = false;
+        self
     }
 
     /// Factors the symmetric `a`. Returns `false` (factors unusable) at the
     /// first scalar pivot that is not finite, not positive, or not above
     /// `floor` times its original diagonal entry.
     pub fn factor(&mut self, a: &BlockBand, floor: f64) -> bool {
-        let n = self.pos.len();
-        let w = self.width;
         for c in &mut self.columns {
             *c = [Mat2::zeros(); MAX_WIDTH + 1];
         }
@@ -93,6 +102,42 @@ impl BlockLdlt {
         for (d, c) in self.diag.iter_mut().zip(&self.columns) {
             *d = Vec2::new(c[0][(0, 0)].abs(), c[0][(1, 1)].abs());
         }
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2_fma {
+            // SAFETY: the CPU has AVX2 and FMA (checked in `new`).
+            return unsafe { self.eliminate_columns_avx2(floor) };
+        }
+        self.eliminate_columns(floor, |head, rest, inv, m| match m {
+            4 => eliminate(head, rest, inv, 4),
+            2 => eliminate(head, rest, inv, 2),
+            _ => eliminate(head, rest, inv, m),
+        })
+    }
+
+    /// [`eliminate_columns`](Self::eliminate_columns) with the AVX2 + FMA
+    /// kernel of [`avx2::eliminate`] (the same operations, each 2×2 block
+    /// product as two fused multiply-adds on four lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn eliminate_columns_avx2(&mut self, floor: f64) -> bool {
+        self.eliminate_columns(floor, |head, rest, inv, m| match m {
+            // SAFETY (all three): this function only runs with AVX2 + FMA.
+            4 => unsafe { avx2::eliminate::<4>(head, rest, inv, 4) },
+            2 => unsafe { avx2::eliminate::<2>(head, rest, inv, 2) },
+            _ => unsafe { avx2::eliminate::<0>(head, rest, inv, m) },
+        })
+    }
+
+    /// The block columns one after the other: pivot tests, `D_k⁻¹`, and
+    /// `kernel` for the elimination step.
+    #[inline(always)]
+    fn eliminate_columns(
+        &mut self,
+        floor: f64,
+        kernel: impl Fn(&mut Column, &mut [Column], Mat2, usize),
+    ) -> bool {
+        let n = self.pos.len();
+        let w = self.width;
         for k in 0..n {
             let m = w.min(n - 1 - k);
             // Only the lower triangle counts (as in a scalar LDLᵀ): rounding
@@ -116,11 +161,7 @@ impl BlockLdlt {
             // The full-width columns (all but the last w) take a loop of
             // fixed length, unrolled.
             let (head, rest) = self.columns[k..].split_first_mut().expect("column k exists");
-            match m {
-                4 => eliminate(head, rest, inv, 4),
-                2 => eliminate(head, rest, inv, 2),
-                _ => eliminate(head, rest, inv, m),
-            }
+            kernel(head, rest, inv, m);
         }
         true
     }
@@ -238,4 +279,86 @@ fn eliminate(head: &mut Column, rest: &mut [Column], inv: Mat2, m: usize) {
     }
     head[0] = inv;
     head[1..=m].copy_from_slice(&l[..m]);
+}
+
+/// Whether this CPU has AVX2 and FMA.
+fn avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The elimination step on four lanes: a 2×2 block (column-major, four
+/// doubles) is one AVX register, and `C −= A B` is two fused
+/// multiply-adds, `A`'s columns broadcast against `B`'s rows.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Column, MAX_WIDTH};
+    use crate::math::Mat2;
+    use std::arch::x86_64::*;
+
+    /// A block as `[m00, m10, m01, m11]`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn load(m: &Mat2) -> __m256d {
+        // SAFETY: a Mat2 is four contiguous doubles.
+        unsafe { _mm256_loadu_pd(m.as_ptr()) }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn store(m: &mut Mat2, v: __m256d) {
+        // SAFETY: a Mat2 is four contiguous doubles.
+        unsafe { _mm256_storeu_pd(m.as_mut_ptr(), v) }
+    }
+
+    /// [`super::eliminate`], with the width `W` fixed when it is not 0.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn eliminate<const W: usize>(
+        head: &mut Column,
+        rest: &mut [Column],
+        inv: Mat2,
+        m: usize,
+    ) {
+        let m = if W > 0 { W } else { m };
+        // L_s = A_s D⁻¹: A's columns (lanes 0–1 and 2–3) against D⁻¹'s
+        // rows, each broadcast within its half.
+        let d = unsafe { load(&inv) };
+        let (d0, d1) = (_mm256_permute_pd::<0b0000>(d), _mm256_permute_pd::<0b1111>(d));
+        let zero = _mm256_setzero_pd();
+        let (mut l, mut lo, mut hi) = ([zero; MAX_WIDTH], [zero; MAX_WIDTH], [zero; MAX_WIDTH]);
+        for s in 0..m {
+            let a = unsafe { load(&head[s + 1]) };
+            let (a0, a1) = (
+                _mm256_permute2f128_pd::<0x00>(a, a),
+                _mm256_permute2f128_pd::<0x11>(a, a),
+            );
+            l[s] = _mm256_fmadd_pd(a1, d1, _mm256_mul_pd(a0, d0));
+            lo[s] = _mm256_permute2f128_pd::<0x00>(l[s], l[s]);
+            hi[s] = _mm256_permute2f128_pd::<0x11>(l[s], l[s]);
+        }
+        // target −= L_t A_sᵀ: the rows of A_sᵀ are A_s's columns.
+        for (s, target) in rest[..m].iter_mut().enumerate() {
+            let y = unsafe { load(&head[s + 1]) };
+            let (b0, b1) = (
+                _mm256_permute4x64_pd::<0b01_01_00_00>(y),
+                _mm256_permute4x64_pd::<0b11_11_10_10>(y),
+            );
+            for t in s..m {
+                let c = unsafe { load(&target[t - s]) };
+                let c = _mm256_fnmadd_pd(hi[t], b1, _mm256_fnmadd_pd(lo[t], b0, c));
+                unsafe { store(&mut target[t - s], c) };
+            }
+        }
+        head[0] = inv;
+        for s in 0..m {
+            unsafe { store(&mut head[s + 1], l[s]) };
+        }
+    }
 }
