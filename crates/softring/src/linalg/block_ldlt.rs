@@ -197,20 +197,15 @@ impl BlockLdlt {
                 x[p][1 + c] = Vec2::new(u, v);
             }
         }
-        for (k, col) in self.columns.iter().enumerate() {
-            let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-            match w.min(below.len()) {
-                MAX_WIDTH => forward::<M, MAX_WIDTH>(col, xk, below),
-                m => forward::<M, 0>(col, xk, &mut below[..m]),
-            }
+        #[cfg(target_arch = "x86_64")]
+        if M == 1 && self.avx2_fma {
+            // SAFETY: the CPU has AVX2 and FMA (checked in `new`).
+            unsafe { substitute_one_avx2(&self.columns, w, x.as_flattened_mut()) };
+        } else {
+            substitute(&self.columns, w, x);
         }
-        for (k, col) in self.columns.iter().enumerate().rev() {
-            let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-            *xk = match w.min(below.len()) {
-                MAX_WIDTH => backward::<M, MAX_WIDTH>(col, xk, below),
-                m => backward::<M, 0>(col, xk, &below[..m]),
-            };
-        }
+        #[cfg(not(target_arch = "x86_64"))]
+        substitute(&self.columns, w, x);
         for (pair, &p) in b.as_chunks_mut::<2>().0.iter_mut().zip(&self.pos) {
             *pair = [x[p][0].x, x[p][0].y];
         }
@@ -227,6 +222,49 @@ impl BlockLdlt {
             + (self.scratch.capacity() + self.diag.capacity()) * std::mem::size_of::<Vec2>()
             + self.pos.capacity() * std::mem::size_of::<usize>()
             + self.gather.capacity() * std::mem::size_of::<(usize, usize)>()
+    }
+}
+
+/// Forward then backward substitution of the `M` right-hand sides in `x`
+/// (band order) through the factors in `columns`.
+#[inline(always)]
+fn substitute<const M: usize>(columns: &[Column], w: usize, x: &mut [[Vec2; M]]) {
+    for (k, col) in columns.iter().enumerate() {
+        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+        match w.min(below.len()) {
+            MAX_WIDTH => forward::<M, MAX_WIDTH>(col, xk, below),
+            m => forward::<M, 0>(col, xk, &mut below[..m]),
+        }
+    }
+    for (k, col) in columns.iter().enumerate().rev() {
+        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+        *xk = match w.min(below.len()) {
+            MAX_WIDTH => backward::<M, MAX_WIDTH>(col, xk, below),
+            m => backward::<M, 0>(col, xk, &below[..m]),
+        };
+    }
+}
+
+/// [`substitute`] for one right-hand side, its full-width columns on four
+/// lanes ([`avx2::forward`], [`avx2::backward`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn substitute_one_avx2(columns: &[Column], w: usize, x: &mut [Vec2]) {
+    for (k, col) in columns.iter().enumerate() {
+        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+        match w.min(below.len()) {
+            // SAFETY: this function only runs with AVX2 + FMA.
+            MAX_WIDTH => unsafe { avx2::forward(col, *xk, &mut below[..MAX_WIDTH]) },
+            m => forward::<1, 0>(col, &[*xk], below[..m].as_chunks_mut::<1>().0),
+        }
+    }
+    for (k, col) in columns.iter().enumerate().rev() {
+        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+        *xk = match w.min(below.len()) {
+            // SAFETY: as above.
+            MAX_WIDTH => unsafe { avx2::backward(col, *xk, &below[..MAX_WIDTH]) },
+            m => backward::<1, 0>(col, &[*xk], below[..m].as_chunks::<1>().0)[0],
+        };
     }
 }
 
@@ -299,7 +337,7 @@ fn avx2_fma() -> bool {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::{Column, MAX_WIDTH};
-    use crate::math::Mat2;
+    use crate::math::{Mat2, Vec2};
     use std::arch::x86_64::*;
 
     /// A block as `[m00, m10, m01, m11]`.
@@ -360,5 +398,52 @@ mod avx2 {
         for s in 0..m {
             unsafe { store(&mut head[s + 1], l[s]) };
         }
+    }
+
+    /// [`super::forward`] at a full-width column for one right-hand side:
+    /// `x_{k+s} −= L_s x_k`, two rows per register (`L_s`'s first columns
+    /// side by side against x_k's first entry, the second ones against
+    /// its second).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn forward(col: &Column, xk: Vec2, below: &mut [Vec2]) {
+        assert_eq!(below.len(), MAX_WIDTH);
+        let (x0, x1) = (_mm256_set1_pd(xk.x), _mm256_set1_pd(xk.y));
+        for (pair, rows) in below.chunks_exact_mut(2).enumerate() {
+            let (a, b) = unsafe { (load(&col[1 + 2 * pair]), load(&col[2 + 2 * pair])) };
+            let first = _mm256_permute2f128_pd::<0x20>(a, b);
+            let second = _mm256_permute2f128_pd::<0x31>(a, b);
+            // SAFETY: two Vec2 are four contiguous doubles.
+            let p = rows.as_mut_ptr() as *mut f64;
+            let t = unsafe { _mm256_loadu_pd(p) };
+            let t = _mm256_fnmadd_pd(second, x1, _mm256_fnmadd_pd(first, x0, t));
+            unsafe { _mm256_storeu_pd(p, t) };
+        }
+    }
+
+    /// [`super::backward`] at a full-width column for one right-hand side:
+    /// `D⁻¹ x_k − Σ_s L_sᵀ x_{k+s}`, the products `L_s ⊙ [x, x]` summed on
+    /// four lanes, then each column's pair added.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn backward(col: &Column, xk: Vec2, below: &[Vec2]) -> Vec2 {
+        assert_eq!(below.len(), MAX_WIDTH);
+        let mut sum = _mm256_setzero_pd();
+        for (pair, rows) in below.chunks_exact(2).enumerate() {
+            // SAFETY: two Vec2 are four contiguous doubles.
+            let xs = unsafe { _mm256_loadu_pd(rows.as_ptr() as *const f64) };
+            let (xa, xb) = (
+                _mm256_permute2f128_pd::<0x00>(xs, xs),
+                _mm256_permute2f128_pd::<0x11>(xs, xs),
+            );
+            let (a, b) = unsafe { (load(&col[1 + 2 * pair]), load(&col[2 + 2 * pair])) };
+            sum = _mm256_fmadd_pd(b, xb, _mm256_fmadd_pd(a, xa, sum));
+        }
+        // [Σ l00 x0 + Σ l10 x1, ·, Σ l01 x0 + Σ l11 x1, ·]
+        let h = _mm256_hadd_pd(sum, sum);
+        let (lo, hi) = (_mm256_castpd256_pd128(h), _mm256_extractf128_pd::<1>(h));
+        let t = _mm_unpacklo_pd(lo, hi);
+        let (t0, t1) = (_mm_cvtsd_f64(t), _mm_cvtsd_f64(_mm_unpackhi_pd(t, t)));
+        col[0] * xk - Vec2::new(t0, t1)
     }
 }
