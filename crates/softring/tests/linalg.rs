@@ -128,6 +128,16 @@ fn banded_ldlt_factors_positive_definite_matrices_and_falls_back_otherwise() {
             let xmax = x.iter().map(|v| v.abs()).fold(0.0, f64::max);
             let diff = z.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             assert!(diff < 1e-12 * xmax, "N = {nodes}: portable vs SIMD {diff:e}");
+            // Two right-hand sides at once (the Newton update with an
+            // ideal gas), on both paths.
+            for solver in [&mut lu, &mut portable] {
+                let (mut y, mut more) = (b.clone(), vec![b.iter().map(|v| -3.0 * v).collect::<Vec<f64>>()]);
+                solver.solve_many_in_place(&mut y, &mut more);
+                let diff = (0..n)
+                    .map(|i| (y[i] - x[i]).abs().max((more[0][i] + 3.0 * x[i]).abs() / 3.0))
+                    .fold(0.0, f64::max);
+                assert!(diff < 1e-12 * xmax, "N = {nodes}: two right-hand sides {diff:e}");
+            }
             // The fused multi-right-hand-side solve agrees.
             let mut y = b.clone();
             let mut more = vec![b.clone(), b.iter().map(|v| 2.0 * v).collect::<Vec<f64>>()];

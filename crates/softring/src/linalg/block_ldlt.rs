@@ -198,9 +198,15 @@ impl BlockLdlt {
             }
         }
         #[cfg(target_arch = "x86_64")]
-        if M == 1 && self.avx2_fma {
+        if M <= 2 && self.avx2_fma {
+            let x = x.as_flattened_mut();
             // SAFETY: the CPU has AVX2 and FMA (checked in `new`).
-            unsafe { substitute_one_avx2(&self.columns, w, x.as_flattened_mut()) };
+            unsafe {
+                match M {
+                    1 => substitute_one_avx2(&self.columns, w, x),
+                    _ => substitute_two_avx2(&self.columns, w, x.as_chunks_mut::<2>().0),
+                }
+            };
         } else {
             substitute(&self.columns, w, x);
         }
@@ -264,6 +270,30 @@ fn substitute_one_avx2(columns: &[Column], w: usize, x: &mut [Vec2]) {
             // SAFETY: as above.
             MAX_WIDTH => unsafe { avx2::backward(col, *xk, &below[..MAX_WIDTH]) },
             m => backward::<1, 0>(col, &[*xk], below[..m].as_chunks::<1>().0)[0],
+        };
+    }
+}
+
+/// [`substitute`] for two right-hand sides (a row's two pairs side by side
+/// in one register), its full-width columns on four lanes
+/// ([`avx2::forward_two`], [`avx2::backward_two`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn substitute_two_avx2(columns: &[Column], w: usize, x: &mut [[Vec2; 2]]) {
+    for (k, col) in columns.iter().enumerate() {
+        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+        match w.min(below.len()) {
+            // SAFETY: this function only runs with AVX2 + FMA.
+            MAX_WIDTH => unsafe { avx2::forward_two(col, xk, &mut below[..MAX_WIDTH]) },
+            m => forward::<2, 0>(col, xk, &mut below[..m]),
+        }
+    }
+    for (k, col) in columns.iter().enumerate().rev() {
+        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
+        *xk = match w.min(below.len()) {
+            // SAFETY: as above.
+            MAX_WIDTH => unsafe { avx2::backward_two(col, xk, &below[..MAX_WIDTH]) },
+            m => backward::<2, 0>(col, xk, &below[..m]),
         };
     }
 }
@@ -419,6 +449,58 @@ mod avx2 {
             let t = _mm256_fnmadd_pd(second, x1, _mm256_fnmadd_pd(first, x0, t));
             unsafe { _mm256_storeu_pd(p, t) };
         }
+    }
+
+    /// `[x_a, x_b]` (two pairs) as one register.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn load_row(row: &[Vec2; 2]) -> __m256d {
+        // SAFETY: two Vec2 are four contiguous doubles.
+        unsafe { _mm256_loadu_pd(row.as_ptr() as *const f64) }
+    }
+
+    /// `L [x_a, x_b]` for the block `l` and a row of two pairs: `l`'s
+    /// columns broadcast against each pair's entries.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn times_two(l: __m256d, x: __m256d) -> __m256d {
+        let (first, second) = (
+            _mm256_permute2f128_pd::<0x00>(l, l),
+            _mm256_permute2f128_pd::<0x11>(l, l),
+        );
+        let (x0, x1) = (_mm256_permute_pd::<0b0000>(x), _mm256_permute_pd::<0b1111>(x));
+        _mm256_fmadd_pd(second, x1, _mm256_mul_pd(first, x0))
+    }
+
+    /// [`super::forward`] at a full-width column for two right-hand sides.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn forward_two(col: &Column, xk: &[Vec2; 2], below: &mut [[Vec2; 2]]) {
+        assert_eq!(below.len(), MAX_WIDTH);
+        let x = unsafe { load_row(xk) };
+        for (s, row) in below.iter_mut().enumerate() {
+            let l = unsafe { load(&col[s + 1]) };
+            let t = _mm256_sub_pd(unsafe { load_row(row) }, times_two(l, x));
+            // SAFETY: as in `load_row`.
+            unsafe { _mm256_storeu_pd(row.as_mut_ptr() as *mut f64, t) };
+        }
+    }
+
+    /// [`super::backward`] at a full-width column for two right-hand sides
+    /// (`L_sᵀ` by a lane permutation of `L_s`).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn backward_two(col: &Column, xk: &[Vec2; 2], below: &[[Vec2; 2]]) -> [Vec2; 2] {
+        assert_eq!(below.len(), MAX_WIDTH);
+        let mut sum = times_two(unsafe { load(&col[0]) }, unsafe { load_row(xk) });
+        for (s, row) in below.iter().enumerate() {
+            let lt = _mm256_permute4x64_pd::<0b11_01_10_00>(unsafe { load(&col[s + 1]) });
+            sum = _mm256_sub_pd(sum, times_two(lt, unsafe { load_row(row) }));
+        }
+        let mut out = [Vec2::zeros(); 2];
+        // SAFETY: as in `load_row`.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr() as *mut f64, sum) };
+        out
     }
 
     /// [`super::backward`] at a full-width column for one right-hand side:
