@@ -197,16 +197,14 @@ impl BlockLdlt {
                 x[p][1 + c] = Vec2::new(u, v);
             }
         }
+        // Two right-hand sides fill a register per row; one does not (a
+        // register of two rows would be read across two earlier stores,
+        // which the store buffer cannot forward: slower than SSE2).
         #[cfg(target_arch = "x86_64")]
-        if M <= 2 && self.avx2_fma {
-            let x = x.as_flattened_mut();
+        if M == 2 && self.avx2_fma {
+            let x = x.as_flattened_mut().as_chunks_mut::<2>().0;
             // SAFETY: the CPU has AVX2 and FMA (checked in `new`).
-            unsafe {
-                match M {
-                    1 => substitute_one_avx2(&self.columns, w, x),
-                    _ => substitute_two_avx2(&self.columns, w, x.as_chunks_mut::<2>().0),
-                }
-            };
+            unsafe { substitute_two_avx2(&self.columns, w, x) };
         } else {
             substitute(&self.columns, w, x);
         }
@@ -251,29 +249,6 @@ fn substitute<const M: usize>(columns: &[Column], w: usize, x: &mut [[Vec2; M]])
     }
 }
 
-/// [`substitute`] for one right-hand side, its full-width columns on four
-/// lanes ([`avx2::forward`], [`avx2::backward`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn substitute_one_avx2(columns: &[Column], w: usize, x: &mut [Vec2]) {
-    for (k, col) in columns.iter().enumerate() {
-        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-        match w.min(below.len()) {
-            // SAFETY: this function only runs with AVX2 + FMA.
-            MAX_WIDTH => unsafe { avx2::forward(col, *xk, &mut below[..MAX_WIDTH]) },
-            m => forward::<1, 0>(col, &[*xk], below[..m].as_chunks_mut::<1>().0),
-        }
-    }
-    for (k, col) in columns.iter().enumerate().rev() {
-        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-        *xk = match w.min(below.len()) {
-            // SAFETY: as above.
-            MAX_WIDTH => unsafe { avx2::backward(col, *xk, &below[..MAX_WIDTH]) },
-            m => backward::<1, 0>(col, &[*xk], below[..m].as_chunks::<1>().0)[0],
-        };
-    }
-}
-
 /// [`substitute`] for two right-hand sides (a row's two pairs side by side
 /// in one register), its full-width columns on four lanes
 /// ([`avx2::forward_two`], [`avx2::backward_two`]).
@@ -290,11 +265,11 @@ fn substitute_two_avx2(columns: &[Column], w: usize, x: &mut [[Vec2; 2]]) {
     }
     for (k, col) in columns.iter().enumerate().rev() {
         let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-        *xk = match w.min(below.len()) {
+        match w.min(below.len()) {
             // SAFETY: as above.
             MAX_WIDTH => unsafe { avx2::backward_two(col, xk, &below[..MAX_WIDTH]) },
-            m => backward::<2, 0>(col, xk, &below[..m]),
-        };
+            m => *xk = backward::<2, 0>(col, xk, &below[..m]),
+        }
     }
 }
 
@@ -430,27 +405,6 @@ mod avx2 {
         }
     }
 
-    /// [`super::forward`] at a full-width column for one right-hand side:
-    /// `x_{k+s} −= L_s x_k`, two rows per register (`L_s`'s first columns
-    /// side by side against x_k's first entry, the second ones against
-    /// its second).
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn forward(col: &Column, xk: Vec2, below: &mut [Vec2]) {
-        assert_eq!(below.len(), MAX_WIDTH);
-        let (x0, x1) = (_mm256_set1_pd(xk.x), _mm256_set1_pd(xk.y));
-        for (pair, rows) in below.chunks_exact_mut(2).enumerate() {
-            let (a, b) = unsafe { (load(&col[1 + 2 * pair]), load(&col[2 + 2 * pair])) };
-            let first = _mm256_permute2f128_pd::<0x20>(a, b);
-            let second = _mm256_permute2f128_pd::<0x31>(a, b);
-            // SAFETY: two Vec2 are four contiguous doubles.
-            let p = rows.as_mut_ptr() as *mut f64;
-            let t = unsafe { _mm256_loadu_pd(p) };
-            let t = _mm256_fnmadd_pd(second, x1, _mm256_fnmadd_pd(first, x0, t));
-            unsafe { _mm256_storeu_pd(p, t) };
-        }
-    }
-
     /// `[x_a, x_b]` (two pairs) as one register.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
@@ -487,45 +441,18 @@ mod avx2 {
     }
 
     /// [`super::backward`] at a full-width column for two right-hand sides
-    /// (`L_sᵀ` by a lane permutation of `L_s`).
+    /// (`L_sᵀ` by a lane permutation of `L_s`), into row k in place (one
+    /// store of the whole row, which the next column reads whole).
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn backward_two(col: &Column, xk: &[Vec2; 2], below: &[[Vec2; 2]]) -> [Vec2; 2] {
+    pub(super) unsafe fn backward_two(col: &Column, xk: &mut [Vec2; 2], below: &[[Vec2; 2]]) {
         assert_eq!(below.len(), MAX_WIDTH);
         let mut sum = times_two(unsafe { load(&col[0]) }, unsafe { load_row(xk) });
         for (s, row) in below.iter().enumerate() {
             let lt = _mm256_permute4x64_pd::<0b11_01_10_00>(unsafe { load(&col[s + 1]) });
             sum = _mm256_sub_pd(sum, times_two(lt, unsafe { load_row(row) }));
         }
-        let mut out = [Vec2::zeros(); 2];
         // SAFETY: as in `load_row`.
-        unsafe { _mm256_storeu_pd(out.as_mut_ptr() as *mut f64, sum) };
-        out
-    }
-
-    /// [`super::backward`] at a full-width column for one right-hand side:
-    /// `D⁻¹ x_k − Σ_s L_sᵀ x_{k+s}`, the products `L_s ⊙ [x, x]` summed on
-    /// four lanes, then each column's pair added.
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn backward(col: &Column, xk: Vec2, below: &[Vec2]) -> Vec2 {
-        assert_eq!(below.len(), MAX_WIDTH);
-        let mut sum = _mm256_setzero_pd();
-        for (pair, rows) in below.chunks_exact(2).enumerate() {
-            // SAFETY: two Vec2 are four contiguous doubles.
-            let xs = unsafe { _mm256_loadu_pd(rows.as_ptr() as *const f64) };
-            let (xa, xb) = (
-                _mm256_permute2f128_pd::<0x00>(xs, xs),
-                _mm256_permute2f128_pd::<0x11>(xs, xs),
-            );
-            let (a, b) = unsafe { (load(&col[1 + 2 * pair]), load(&col[2 + 2 * pair])) };
-            sum = _mm256_fmadd_pd(b, xb, _mm256_fmadd_pd(a, xa, sum));
-        }
-        // [Σ l00 x0 + Σ l10 x1, ·, Σ l01 x0 + Σ l11 x1, ·]
-        let h = _mm256_hadd_pd(sum, sum);
-        let (lo, hi) = (_mm256_castpd256_pd128(h), _mm256_extractf128_pd::<1>(h));
-        let t = _mm_unpacklo_pd(lo, hi);
-        let (t0, t1) = (_mm_cvtsd_f64(t), _mm_cvtsd_f64(_mm_unpackhi_pd(t, t)));
-        col[0] * xk - Vec2::new(t0, t1)
+        unsafe { _mm256_storeu_pd(xk.as_mut_ptr() as *mut f64, sum) };
     }
 }
