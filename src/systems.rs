@@ -228,15 +228,8 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
             };
             // Writeback's figures, while the ring's data is in this thread's
             // cache (Writeback itself then only copies them).
-            stage(&mut body.staged, sim);
+            work_out_figures(body);
             body.staged.revision = Some(body.revision);
-            contact_events(
-                sim,
-                &body.surfaces,
-                &mut body.touching,
-                &mut body.tick_impulse,
-                &mut body.events,
-            );
         });
 }
 
@@ -261,16 +254,11 @@ pub(crate) fn writeback(
                 reason,
             });
         }
-        let Some(sim) = body.sim.as_deref() else { continue };
+        if body.sim.is_none() {
+            continue;
+        }
         if body.staged.revision != Some(body.revision) {
-            stage(&mut body.staged, sim);
-            contact_events(
-                sim,
-                &body.surfaces,
-                &mut body.touching,
-                &mut body.tick_impulse,
-                &mut body.events,
-            );
+            work_out_figures(body);
         }
         let staged = &mut body.staged;
         staged.revision = None;
@@ -307,6 +295,20 @@ pub(crate) fn writeback(
             }
         }
     }
+}
+
+/// A built ring's Writeback figures from its simulation: the pose and node
+/// positions staged, the contact events found.
+fn work_out_figures(body: &mut RingBody) {
+    let Some(sim) = body.sim.as_deref() else { return };
+    stage(&mut body.staged, sim);
+    contact_events(
+        sim,
+        &body.surfaces,
+        &mut body.touching,
+        &mut body.tick_impulse,
+        &mut body.events,
+    );
 }
 
 /// The ring's centre of mass, rotation and node positions into `staged`.

@@ -211,7 +211,17 @@ fn pressure_derivatives_match_finite_differences() {
 /// The gradient and dense Hessian (band + low rank) `deriv` gives at `x`.
 fn derivatives_at(x: &[Vec2], closed: bool, deriv: &Derivatives<'_>) -> (DVector<f64>, DMatrix<f64>) {
     let n = x.len();
-    let (mut band, mut low) = (BlockBand::new(n, closed), LowRank::new(n));
+    derivatives_into(x, BlockBand::new(n, closed), deriv)
+}
+
+/// [`derivatives_at`] into `band` as it is (not cleared first).
+fn derivatives_into(
+    x: &[Vec2],
+    mut band: BlockBand,
+    deriv: &Derivatives<'_>,
+) -> (DVector<f64>, DMatrix<f64>) {
+    let n = x.len();
+    let mut low = LowRank::new(n);
     let mut g = vec![Vec2::zeros(); n];
     deriv(
         x,
@@ -262,25 +272,13 @@ fn ring_pass_matches_the_terms_and_finite_differences() {
             // The pass sets every block of the band (the force evaluation
             // does not clear it for a ring): a band full of an earlier
             // matrix gives the same one.
-            let n = x.len();
-            let (mut band, mut low) = (BlockBand::new(n, true), LowRank::new(n));
-            for i in 0..n {
+            let mut band = BlockBand::new(x.len(), true);
+            for i in 0..x.len() {
                 for d in -2..=2 {
                     band.add(i, d, softring::math::Mat2::new(1e3, -2.0, 3.0, f64::NAN));
                 }
             }
-            let mut g = vec![Vec2::zeros(); n];
-            ring(
-                &x,
-                &mut g,
-                Some(&mut MatrixSink {
-                    band: &mut band,
-                    low_rank: &mut low,
-                    scale: 1.0,
-                }),
-            );
-            let mut h = band.to_dense();
-            low.add_to_dense(&mut h);
+            let (_, h) = derivatives_into(&x, band, &ring);
             assert_eq!(h, h1, "{gas:?}: an earlier band's blocks left in the Hessian");
         }
     }

@@ -77,10 +77,7 @@ fn pass<const HESSIAN: bool>(
     let scale = hess.as_deref().map_or(0.0, |h| h.scale);
     if HESSIAN {
         let k = scale * stretch::edge_hessian(closing.e, closing.inverse, inv_rest[last], ea);
-        closing_row[H] += k;
-        closing_row[H + 1] -= k;
-        r_cur[H - 1] -= k;
-        r_cur[H] += k;
+        add_edge_rows(k, &mut closing_row, &mut r_cur);
     }
     let mut a = closing;
     for i in 0..n {
@@ -95,10 +92,7 @@ fn pass<const HESSIAN: bool>(
             g_next += g;
             if HESSIAN {
                 let k = scale * stretch::edge_hessian(b.e, b.inverse, inv_rest[i], ea);
-                r_cur[H] += k;
-                r_cur[H + 1] -= k;
-                r_next[H - 1] -= k;
-                r_next[H] += k;
+                add_edge_rows(k, &mut r_cur, &mut r_next);
             }
             b
         };
@@ -161,6 +155,16 @@ fn add_hinge_rows(
         r1[H + s - 1] += blocks[1][s];
         r2[H + s - 2] += blocks[2][s];
     }
+}
+
+/// Adds an edge i → i + 1's stretch Hessian block `k` (blocks
+/// [[K, −K], [−K, K]]) to the band rows of its two nodes.
+#[inline(always)]
+fn add_edge_rows(k: Mat2, ri: &mut [Mat2; SLOTS], rj: &mut [Mat2; SLOTS]) {
+    ri[H] += k;
+    ri[H + 1] -= k;
+    rj[H - 1] -= k;
+    rj[H] += k;
 }
 
 /// `row += more`, slot by slot.
