@@ -6,7 +6,7 @@
 //! κ'(φ) = 1 + κ²/4, κ''(φ) = (κ/2)(1 + κ²/4), then the chain rule.
 
 use crate::error::StepError;
-use crate::linalg::{HALF_BAND, MatrixSink};
+use crate::linalg::{HALF_BAND, MatrixSink, SLOTS};
 use crate::math::{Mat2, Vec2, cross, next, perp, prev};
 use crate::rod::Rod;
 
@@ -201,12 +201,27 @@ pub(crate) fn add_hinge(nodes: [usize; 3], h: &Hinge, grad: &mut [Vec2], hess: O
 pub(crate) fn add_hinge_hessian(nodes: [usize; 3], h: &Hinge, hess: Option<&mut MatrixSink>) {
     if let Some(sink) = hess {
         let blocks = h.hessian_blocks(sink.scale);
-        for (r, row) in blocks.iter().enumerate() {
-            // Row node r's coupling to node s sits at offset s − r.
-            let slots = sink.band.row_mut(nodes[r]);
-            for (s, block) in row.iter().enumerate() {
-                slots[HALF_BAND + s - r] += *block;
-            }
-        }
+        let [r0, r1, r2] = sink
+            .band
+            .rows_mut()
+            .get_disjoint_mut(nodes)
+            .expect("a hinge joins three nodes of the band");
+        add_hinge_rows(&blocks, r0, r1, r2);
+    }
+}
+
+/// Adds a hinge's blocks (rows: nodes i − 1, i, i + 1; block s of row r
+/// couples to node s, at slot offset s − r) to the three band rows.
+#[inline(always)]
+pub(crate) fn add_hinge_rows(
+    blocks: &[[Mat2; 3]; 3],
+    r0: &mut [Mat2; SLOTS],
+    r1: &mut [Mat2; SLOTS],
+    r2: &mut [Mat2; SLOTS],
+) {
+    for s in 0..3 {
+        r0[HALF_BAND + s] += blocks[0][s];
+        r1[HALF_BAND + s - 1] += blocks[1][s];
+        r2[HALF_BAND + s - 2] += blocks[2][s];
     }
 }

@@ -10,7 +10,7 @@
 
 use super::{bend, pressure, stretch};
 use crate::error::StepError;
-use crate::linalg::{HALF_BAND, MatrixSink, SLOTS};
+use crate::linalg::{MatrixSink, SLOTS};
 use crate::math::{Mat2, Vec2, next, prev};
 use crate::rod::Rod;
 use crate::state::Gas;
@@ -77,7 +77,7 @@ fn pass<const HESSIAN: bool>(
     let scale = hess.as_deref().map_or(0.0, |h| h.scale);
     if HESSIAN {
         let k = scale * stretch::edge_hessian(closing.e, closing.inverse, inv_rest[last], ea);
-        add_edge_rows(k, &mut closing_row, &mut r_cur);
+        stretch::add_edge_rows(k, &mut closing_row, &mut r_cur);
     }
     let mut a = closing;
     for i in 0..n {
@@ -92,7 +92,7 @@ fn pass<const HESSIAN: bool>(
             g_next += g;
             if HESSIAN {
                 let k = scale * stretch::edge_hessian(b.e, b.inverse, inv_rest[i], ea);
-                add_edge_rows(k, &mut r_cur, &mut r_next);
+                stretch::add_edge_rows(k, &mut r_cur, &mut r_next);
             }
             b
         };
@@ -117,7 +117,7 @@ fn pass<const HESSIAN: bool>(
             // Row r of the hinge's blocks (node before, i, j) couples to
             // node s at offset s − r.
             let blocks = hinge.hessian_blocks(scale);
-            add_hinge_rows(&blocks, &mut r_prev, &mut r_cur, &mut r_next);
+            bend::add_hinge_rows(&blocks, &mut r_prev, &mut r_cur, &mut r_next);
             if let Some(gas) = &gas_hessian {
                 gas.add_blocks(&mut r_cur);
                 gas.set_vector(h, i, area_gradient);
@@ -141,32 +141,6 @@ fn pass<const HESSIAN: bool>(
     Ok(())
 }
 
-/// Adds a hinge's blocks (rows: nodes i − 1, i, i + 1; block s of row r
-/// couples to node s, at slot offset s − r) to the three band rows.
-#[inline(always)]
-fn add_hinge_rows(
-    blocks: &[[Mat2; 3]; 3],
-    r0: &mut [Mat2; SLOTS],
-    r1: &mut [Mat2; SLOTS],
-    r2: &mut [Mat2; SLOTS],
-) {
-    for s in 0..3 {
-        r0[H + s] += blocks[0][s];
-        r1[H + s - 1] += blocks[1][s];
-        r2[H + s - 2] += blocks[2][s];
-    }
-}
-
-/// Adds an edge i → i + 1's stretch Hessian block `k` (blocks
-/// [[K, −K], [−K, K]]) to the band rows of its two nodes.
-#[inline(always)]
-fn add_edge_rows(k: Mat2, ri: &mut [Mat2; SLOTS], rj: &mut [Mat2; SLOTS]) {
-    ri[H] += k;
-    ri[H + 1] -= k;
-    rj[H - 1] -= k;
-    rj[H] += k;
-}
-
 /// `row += more`, slot by slot.
 #[inline(always)]
 fn add_rows(row: &mut [Mat2; SLOTS], more: &[Mat2; SLOTS]) {
@@ -174,9 +148,6 @@ fn add_rows(row: &mut [Mat2; SLOTS], more: &[Mat2; SLOTS]) {
         *a += *b;
     }
 }
-
-/// The diagonal slot of a band row.
-const H: usize = HALF_BAND;
 
 /// An edge vector with its length and inverse length (one square root and
 /// one division, shared by the stretch of the edge and the two hinges it

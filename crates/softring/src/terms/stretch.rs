@@ -1,7 +1,7 @@
 //! Stretching, per edge e = x_{i+1} − x_i: `E_s = ½ EA l̄ (|e|/l̄ − 1)²`.
 
 use crate::error::StepError;
-use crate::linalg::{HALF_BAND, MatrixSink};
+use crate::linalg::{HALF_BAND, MatrixSink, SLOTS};
 use crate::math::{Mat2, Vec2, next};
 use crate::rod::Rod;
 
@@ -112,12 +112,22 @@ pub(crate) fn edge_term(
     }
     if let Some(h) = hess {
         let k = h.scale * edge_hessian(e, inv_len, inv_rest, ea);
-        let row = h.band.row_mut(i);
-        row[HALF_BAND] += k;
-        row[HALF_BAND + 1] -= k;
-        let row = h.band.row_mut(j);
-        row[HALF_BAND - 1] -= k;
-        row[HALF_BAND] += k;
+        let [ri, rj] = h
+            .band
+            .rows_mut()
+            .get_disjoint_mut([i, j])
+            .expect("an edge joins two nodes of the band");
+        add_edge_rows(k, ri, rj);
     }
     Ok(edge_gradient(e, len, inv_len, inv_rest, ea))
+}
+
+/// Adds an edge i → j's Hessian block `k` (blocks [[K, −K], [−K, K]]) to
+/// the band rows of its two nodes (slots d = −2..=2).
+#[inline(always)]
+pub(crate) fn add_edge_rows(k: Mat2, ri: &mut [Mat2; SLOTS], rj: &mut [Mat2; SLOTS]) {
+    ri[HALF_BAND] += k;
+    ri[HALF_BAND + 1] -= k;
+    rj[HALF_BAND - 1] -= k;
+    rj[HALF_BAND] += k;
 }
