@@ -230,23 +230,12 @@ impl BlockLdlt {
 }
 
 /// Forward then backward substitution of the `M` right-hand sides in `x`
-/// (band order) through the factors in `columns`.
+/// (band order) through the factors in `columns`, with the portable steps.
 #[inline(always)]
 fn substitute<const M: usize>(columns: &[Column], w: usize, x: &mut [[Vec2; M]]) {
-    for (k, col) in columns.iter().enumerate() {
-        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-        match w.min(below.len()) {
-            MAX_WIDTH => forward::<M, MAX_WIDTH>(col, xk, below),
-            m => forward::<M, 0>(col, xk, &mut below[..m]),
-        }
-    }
-    for (k, col) in columns.iter().enumerate().rev() {
-        let (xk, below) = x[k..].split_first_mut().expect("row k exists");
-        *xk = match w.min(below.len()) {
-            MAX_WIDTH => backward::<M, MAX_WIDTH>(col, xk, below),
-            m => backward::<M, 0>(col, xk, &below[..m]),
-        };
-    }
+    sweep(columns, w, x, forward::<M, MAX_WIDTH>, |col, xk, below| {
+        *xk = backward::<M, MAX_WIDTH>(col, xk, below)
+    });
 }
 
 /// [`substitute`] for two right-hand sides (a row's two pairs side by side
@@ -255,20 +244,39 @@ fn substitute<const M: usize>(columns: &[Column], w: usize, x: &mut [[Vec2; M]])
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn substitute_two_avx2(columns: &[Column], w: usize, x: &mut [[Vec2; 2]]) {
+    sweep(
+        columns,
+        w,
+        x,
+        // SAFETY (both): this function only runs with AVX2 + FMA.
+        |col, xk, below| unsafe { avx2::forward_two(col, xk, below) },
+        |col, xk, below| unsafe { avx2::backward_two(col, xk, below) },
+    );
+}
+
+/// The forward and backward sweeps over the columns: the full-width ones
+/// (all but the last `w`) by `full_forward` and `full_backward` (row k in
+/// place), the narrower ones by the portable steps.
+#[inline(always)]
+fn sweep<const M: usize>(
+    columns: &[Column],
+    w: usize,
+    x: &mut [[Vec2; M]],
+    full_forward: impl Fn(&Column, &[Vec2; M], &mut [[Vec2; M]]),
+    full_backward: impl Fn(&Column, &mut [Vec2; M], &[[Vec2; M]]),
+) {
     for (k, col) in columns.iter().enumerate() {
         let (xk, below) = x[k..].split_first_mut().expect("row k exists");
         match w.min(below.len()) {
-            // SAFETY: this function only runs with AVX2 + FMA.
-            MAX_WIDTH => unsafe { avx2::forward_two(col, xk, &mut below[..MAX_WIDTH]) },
-            m => forward::<2, 0>(col, xk, &mut below[..m]),
+            MAX_WIDTH => full_forward(col, xk, &mut below[..MAX_WIDTH]),
+            m => forward::<M, 0>(col, xk, &mut below[..m]),
         }
     }
     for (k, col) in columns.iter().enumerate().rev() {
         let (xk, below) = x[k..].split_first_mut().expect("row k exists");
         match w.min(below.len()) {
-            // SAFETY: as above.
-            MAX_WIDTH => unsafe { avx2::backward_two(col, xk, &below[..MAX_WIDTH]) },
-            m => *xk = backward::<2, 0>(col, xk, &below[..m]),
+            MAX_WIDTH => full_backward(col, xk, &below[..MAX_WIDTH]),
+            m => *xk = backward::<M, 0>(col, xk, &below[..m]),
         }
     }
 }
