@@ -234,8 +234,9 @@ impl SoftSurface {
 #[derive(Component, Reflect, Debug, Default)]
 #[reflect(Component, Default)]
 pub struct RingBody {
-    /// Whether the last build or step failed (the ring is then not stepped
-    /// until its `SoftRing` changes).
+    /// Whether the last build failed (the ring is then not stepped until
+    /// its `SoftRing` changes). A failed step never sets it: the ring is
+    /// retried below `dt_min` and, if that fails too, recovered.
     pub failed: bool,
     #[reflect(ignore)]
     pub(crate) sim: Option<Box<Simulation>>,
@@ -251,8 +252,16 @@ pub struct RingBody {
     /// Normal impulse per surface index in this tick.
     #[reflect(ignore)]
     pub(crate) tick_impulse: Vec<f64>,
+    /// A step failure of this tick (time, reason), retried below dt_min.
     #[reflect(ignore)]
     pub(crate) failure: Option<(f64, String)>,
+    /// A recovery of this tick (time, reason): the retry failed too.
+    #[reflect(ignore)]
+    pub(crate) recovered: Option<(f64, String)>,
+    /// The last tick's node positions, for a recovery from a state with
+    /// non-finite ones.
+    #[reflect(ignore)]
+    pub(crate) fallback: Vec<softring::Vec2>,
     #[reflect(ignore)]
     pub(crate) reset_requested: bool,
     /// The surface list generation the simulation's surfaces were taken
@@ -302,8 +311,12 @@ impl RingBody {
     }
 
     /// Adds `impulse` (N·s) to the whole ring: every node's velocity
-    /// changes by impulse / M. False if the ring is not built.
+    /// changes by impulse / M. False (and nothing changes) if the ring is
+    /// not built or the impulse is not finite.
     pub fn apply_impulse(&mut self, impulse: DVec2) -> bool {
+        if !impulse.is_finite() {
+            return false;
+        }
         self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
@@ -313,8 +326,12 @@ impl RingBody {
         true
     }
 
-    /// Adds `impulse` (N·s) to node `node`. False if not built or out of range.
+    /// Adds `impulse` (N·s) to node `node`. False if not built, out of
+    /// range or not finite.
     pub fn apply_node_impulse(&mut self, node: usize, impulse: DVec2) -> bool {
+        if !impulse.is_finite() {
+            return false;
+        }
         self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
@@ -327,8 +344,11 @@ impl RingBody {
     }
 
     /// Sets a constant force (N) on node `node`, until changed. False if not
-    /// built or out of range.
+    /// built, out of range or not finite.
     pub fn set_node_force(&mut self, node: usize, force: DVec2) -> bool {
+        if !force.is_finite() {
+            return false;
+        }
         self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
@@ -341,8 +361,12 @@ impl RingBody {
     }
 
     /// Sets a constant total force (N) on the ring, spread over the nodes
-    /// by mass (like gravity), until changed. False if not built.
+    /// by mass (like gravity), until changed. False if not built or not
+    /// finite.
     pub fn set_force(&mut self, force: DVec2) -> bool {
+        if !force.is_finite() {
+            return false;
+        }
         self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
@@ -356,8 +380,12 @@ impl RingBody {
     }
 
     /// Moves the whole ring by `offset` (m), keeping its shape and motion;
-    /// its contacts end (they are found again in the next step).
+    /// its contacts end (they are found again in the next step). False if
+    /// not built or not finite.
     pub fn translate(&mut self, offset: DVec2) -> bool {
+        if !offset.is_finite() {
+            return false;
+        }
         self.revision += 1;
         let Some(sim) = self.sim.as_deref_mut() else {
             return false;
@@ -378,7 +406,9 @@ impl RingBody {
 
     /// Mutable access, for runtime changes: external forces
     /// (`state.external_forces`), impulses (add to `state.velocities`),
-    /// teleporting (shift `state.positions`), constraints.
+    /// teleporting (shift `state.positions`), constraints. Values written
+    /// here are not checked: a non-finite one fails the next step, and the
+    /// ring is recovered (see [`RingRecovered`](crate::RingRecovered)).
     pub fn simulation_mut(&mut self) -> Option<&mut Simulation> {
         self.revision += 1;
         self.sim.as_deref_mut()

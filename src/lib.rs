@@ -38,7 +38,7 @@ mod systems;
 pub use components::{
     DampingModel, GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface,
 };
-pub use messages::{ContactEnded, ContactStarted, RingInvalid, StepFailed};
+pub use messages::{ContactEnded, ContactStarted, RingInvalid, RingRecovered, StepFailed};
 pub use softring;
 
 use bevy::app::{App, FixedUpdate, Plugin};
@@ -51,8 +51,9 @@ pub mod prelude {
     #[cfg(feature = "render")]
     pub use crate::render::{CameraFollow, RingMesh, SoftRingRenderPlugin};
     pub use crate::{
-        ContactEnded, ContactStarted, RingBody, RingInvalid, RingNodes, RingStats, RingSurfaces, SoftRing,
-        SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftSurface, StepFailed,
+        ContactEnded, ContactStarted, RingBody, RingInvalid, RingNodes, RingRecovered, RingStats,
+        RingSurfaces, SoftRing, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems,
+        SoftSurface, StepFailed,
     };
     pub use crate::{DampingModel, GasLaw};
     pub use bevy::math::DVec2;
@@ -244,6 +245,7 @@ impl Plugin for SoftRingPlugin {
             .add_message::<ContactStarted>()
             .add_message::<ContactEnded>()
             .add_message::<StepFailed>()
+            .add_message::<RingRecovered>()
             .add_message::<RingInvalid>()
             .configure_sets(
                 self.schedule,

@@ -26,8 +26,9 @@ pub struct ContactEnded {
     pub impulse: f64,
 }
 
-/// A ring's step failed at dt_min; its state stays at the last good step
-/// and it is not stepped again until its `SoftRing` changes.
+/// A ring's advance failed at `dt_min`: it was retried below `dt_min`
+/// (down to a hard floor) in the same tick, and went on from there, or was
+/// recovered ([`RingRecovered`]).
 #[derive(Message, Debug, Clone, PartialEq)]
 pub struct StepFailed {
     /// The ring.
@@ -44,5 +45,19 @@ pub struct RingInvalid {
     /// The ring.
     pub ring: Entity,
     /// Why, with the field.
+    pub reason: String,
+}
+
+/// A ring whose step failed even below `dt_min` was recovered: its rest
+/// shape, turned to its best-fit rotation, at its centre of mass with its
+/// linear and angular momentum, pushed out of the surfaces (see
+/// `softring::recover::recover_rigid`). The other rings never notice.
+#[derive(Message, Debug, Clone, PartialEq)]
+pub struct RingRecovered {
+    /// The ring.
+    pub ring: Entity,
+    /// Simulated time of the failure, s.
+    pub time: f64,
+    /// Why its step failed.
     pub reason: String,
 }

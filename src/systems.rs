@@ -3,11 +3,11 @@
 use crate::components::{
     ContactEvent, GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface, Staged,
 };
-use crate::messages::{ContactEnded, ContactStarted, RingInvalid, StepFailed};
+use crate::messages::{ContactEnded, ContactStarted, RingInvalid, RingRecovered, StepFailed};
 use crate::{SoftRingGravity, SoftRingSolver};
 use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::entity::Entity;
-use bevy::log::error;
+use bevy::log::{error, warn};
 use bevy::math::{DVec2, Quat, Vec3};
 use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, Time, Transform};
 use softring::{Contact, Environment, Gas, Simulation, Vec2};
@@ -74,8 +74,14 @@ pub(crate) fn prepare(
 
 /// `Pressure`: a changed `SoftRing::pressure` or gas law re-pressurises the
 /// ring in place (ideal gas: the pressure at the rest area, `C = p·A0`).
-pub(crate) fn pressure(mut rings: Query<(Ref<SoftRing>, &mut RingBody)>) {
-    for (ring, mut body) in &mut rings {
+/// A pressure that is negative or not finite, or a constant one the rod
+/// cannot hold (see `softring::Rod::constant_pressure_limit`), is
+/// reported as [`RingInvalid`] and the gas stays as it was.
+pub(crate) fn pressure(
+    mut rings: Query<(Entity, Ref<SoftRing>, &mut RingBody)>,
+    mut invalid: MessageWriter<RingInvalid>,
+) {
+    for (entity, ring, mut body) in &mut rings {
         if !ring.is_changed() {
             continue;
         }
@@ -83,14 +89,30 @@ pub(crate) fn pressure(mut rings: Query<(Ref<SoftRing>, &mut RingBody)>) {
             continue;
         };
         let gas = match (ring.pressure, ring.gas_law) {
-            (p, _) if !(p > 0.0 && p.is_finite()) => Gas::None,
-            (p, GasLaw::Constant) => Gas::Constant { pressure: p },
-            (p, GasLaw::IdealGas) => Gas::IdealGas {
+            (p, _) if !(p >= 0.0 && p.is_finite()) => Err(softring::BuildError::Negative {
+                field: "pressure",
+                value: p,
+            }),
+            (0.0, _) => Ok(Gas::None),
+            (p, GasLaw::Constant) => sim
+                .rod
+                .check_constant_pressure(p)
+                .map(|()| Gas::Constant { pressure: p }),
+            (p, GasLaw::IdealGas) => Ok(Gas::IdealGas {
                 pv: p * sim.rod.rest_area(),
-            },
+            }),
         };
-        if sim.rod.is_closed() {
-            sim.state.gas = gas;
+        match gas {
+            Ok(gas) => {
+                if sim.rod.is_closed() {
+                    sim.state.gas = gas;
+                }
+            }
+            Err(e) => {
+                let reason = format!("SoftRing.{e}");
+                error!("ring {entity}: {reason}; the gas is unchanged");
+                invalid.write(RingInvalid { ring: entity, reason });
+            }
         }
         body.built_from = Some(SoftRing::clone(&ring));
     }
@@ -168,7 +190,7 @@ pub(crate) fn contacts(
 /// in `FixedUpdate`) with adaptive substeps, rings in parallel on the task
 /// pool. Each ring's result depends on its own data only, so the thread
 /// count never changes it.
-pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingStats)>) {
+pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingStats, &RingNodes)>) {
     let dt = time.delta_secs_f64();
     if dt.is_nan() || dt <= 0.0 {
         return;
@@ -182,7 +204,7 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
     rings
         .par_iter_mut()
         .batching_strategy(batches)
-        .for_each(|(mut body, mut stats)| {
+        .for_each(|(mut body, mut stats, nodes)| {
             let body = &mut *body;
             if body.failed {
                 return;
@@ -193,32 +215,53 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
             let impulses = &mut body.tick_impulse;
             let summary = &mut stats.summary;
             let mut force: f64 = 0.0;
-            let result = sim.advance_observing(dt, |rod, state, report| {
-                force = force.max(report.max_contact_impulse / report.dt);
-                for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
-                    if let Some(k) = c.surface() {
-                        impulses[k] += f * report.dt;
+            let mut observer =
+                |rod: &softring::Rod, state: &softring::RodState, report: &softring::StepReport| {
+                    force = force.max(report.max_contact_impulse / report.dt);
+                    for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
+                        if let Some(k) = c.surface() {
+                            impulses[k] += f * report.dt;
+                        }
                     }
+                    summary.observe(rod, state, report);
+                };
+            let start = sim.state.time;
+            let mut totals = softring::AdvanceStats::new();
+            let result = match sim.advance_observing(dt, &mut observer) {
+                Ok(s) => Ok(s),
+                Err(first) => {
+                    // Retried below dt_min, down to the hard floor; the
+                    // retry's step budget bounds its cost.
+                    totals.merge(&first.stats);
+                    body.failure = Some((first.time, first.source.to_string()));
+                    let remaining = start + dt - sim.state.time;
+                    retry_below_floor(sim, remaining, &mut observer).map_err(|e| (first, e))
                 }
-                summary.observe(rod, state, report);
-            });
+            };
             match result {
-                Ok(s) => {
-                    stats.steps_accepted += s.accepted;
-                    stats.steps_rejected += s.rejected;
-                    stats.newton_iterations += s.newton_iterations;
-                    stats.factorizations += s.factorizations;
-                    stats.rounds += s.rounds;
-                    stats.last_dt_min = s.dt_smallest;
-                    stats.last_dt_max = s.dt_largest;
-                    stats.last_max_impulse = s.max_impulse;
-                    stats.last_max_force = force;
-                }
-                Err(e) => {
-                    body.failed = true;
-                    body.failure = Some((e.time, e.source.to_string()));
+                Ok(s) => totals.merge(&s),
+                Err((_, retry)) => {
+                    totals.merge(&retry.stats);
+                    let fallback = (nodes.current.len() == sim.rod.nodes()).then(|| {
+                        body.fallback.clear();
+                        body.fallback
+                            .extend(nodes.current.iter().map(|p| Vec2::new(p.x, p.y)));
+                        body.fallback.as_slice()
+                    });
+                    sim.recover(fallback);
+                    sim.state.time = start + dt;
+                    body.recovered = Some((retry.time, retry.source.to_string()));
                 }
             }
+            stats.steps_accepted += totals.accepted;
+            stats.steps_rejected += totals.rejected;
+            stats.newton_iterations += totals.newton_iterations;
+            stats.factorizations += totals.factorizations;
+            stats.rounds += totals.rounds;
+            stats.last_dt_min = totals.dt_smallest;
+            stats.last_dt_max = totals.dt_largest;
+            stats.last_max_impulse = totals.max_impulse;
+            stats.last_max_force = force;
             stats.time = sim.state.time;
             stats.pressure = sim.state.pressure();
             stats.area_ratio = if sim.rod.is_closed() {
@@ -233,6 +276,36 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
         });
 }
 
+/// How far below its `dt_min` a ring whose advance failed is retried.
+const RETRY_FLOOR_FACTOR: f64 = 1.0 / 64.0;
+
+/// The smallest step a retry takes, s.
+const HARD_FLOOR: f64 = 1e-9;
+
+/// Advances `sim` by `remaining` seconds with `dt_min` lowered to
+/// [`RETRY_FLOOR_FACTOR`] of itself (not below [`HARD_FLOOR`]), the
+/// settings restored afterwards.
+fn retry_below_floor(
+    sim: &mut Simulation,
+    remaining: f64,
+    observer: &mut impl FnMut(&softring::Rod, &softring::RodState, &softring::StepReport),
+) -> Result<softring::AdvanceStats, softring::AdvanceError> {
+    let settings = *sim.settings();
+    let lowered = softring::SolverSettings {
+        dt_min: (settings.dt_min * RETRY_FLOOR_FACTOR)
+            .max(HARD_FLOOR)
+            .min(settings.dt_min),
+        ..settings
+    };
+    let result = match sim.set_settings(lowered) {
+        Ok(()) if remaining > 0.0 => sim.advance_observing(remaining, &mut *observer),
+        _ => Ok(softring::AdvanceStats::new()),
+    };
+    // The settings were valid before, so restoring them cannot fail.
+    let _ = sim.set_settings(settings);
+    result
+}
+
 /// `Writeback`: Transform at the centre of mass with the best-fit rotation
 /// from the rest shape; node positions for interpolation; contact and
 /// failure messages. The step leaves the figures of each ring it stepped
@@ -243,12 +316,21 @@ pub(crate) fn writeback(
     mut started: MessageWriter<ContactStarted>,
     mut ended: MessageWriter<ContactEnded>,
     mut failed: MessageWriter<StepFailed>,
+    mut recovered: MessageWriter<RingRecovered>,
 ) {
     for (entity, mut body, mut nodes, mut transform) in &mut rings {
         let body = &mut *body;
         if let Some((time, reason)) = body.failure.take() {
-            error!("ring {entity}: step failed at t = {time} s: {reason}");
+            warn!("ring {entity}: step failed at t = {time} s, retried below dt_min: {reason}");
             failed.write(StepFailed {
+                ring: entity,
+                time,
+                reason,
+            });
+        }
+        if let Some((time, reason)) = body.recovered.take() {
+            error!("ring {entity}: recovered at t = {time} s (rest shape, momentum kept): {reason}");
+            recovered.write(RingRecovered {
                 ring: entity,
                 time,
                 reason,

@@ -18,6 +18,7 @@ fn record(
     mut ended: MessageReader<ContactEnded>,
     mut invalid: MessageReader<RingInvalid>,
     mut failed: MessageReader<StepFailed>,
+    mut recovered: MessageReader<RingRecovered>,
 ) {
     for m in started.read() {
         log.1.push((m.ring, m.impulse, true));
@@ -30,6 +31,9 @@ fn record(
     }
     for m in failed.read() {
         log.0.push(format!("failed {}: {}", m.ring, m.reason));
+    }
+    for m in recovered.read() {
+        log.0.push(format!("recovered {}: {}", m.ring, m.reason));
     }
 }
 
@@ -387,43 +391,138 @@ fn a_scene_file_spawns_into_the_world_and_runs() {
     assert!(err.to_string().contains("rings[0].density must be > 0"), "{err}");
 }
 
+#[derive(Resource)]
+struct DespawnAt(Entity, usize);
+
+/// Despawns the ring in the middle of the given tick (after its step,
+/// before Writeback).
+fn despawn_mid_tick(mut commands: Commands, mut at: ResMut<DespawnAt>) {
+    if at.1 == 0 {
+        if let Ok(mut e) = commands.get_entity(at.0) {
+            e.despawn();
+        }
+    }
+    at.1 = at.1.wrapping_sub(1);
+}
+
+/// The plugin under faults: a NaN velocity written into the state, NaN
+/// forces and impulses and a NaN pressure offered at runtime, a ring
+/// teleported 10 cm into the ground, a surface moved up through a resting
+/// ring, a ring despawned in the middle of a tick. Nothing panics, no
+/// component holds a NaN, the broken ring is recovered (and goes on
+/// stepping, not frozen) or the input refused and reported, and a ring
+/// beside them steps bit-identically to one alone.
 #[test]
-fn a_failed_step_is_reported_and_the_ring_keeps_its_last_good_state() {
+fn faults_are_recovered_or_refused_and_the_other_rings_never_notice() {
+    let reference = |app: &mut App| {
+        let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.5)).id();
+        let ring = app
+            .world_mut()
+            .spawn((seed_ring(), RingSurfaces(vec![ground])))
+            .id();
+        ring
+    };
+    let mut alone = app();
+    let a_alone = reference(&mut alone);
     let mut app = app();
-    let ring = app.world_mut().spawn(seed_ring()).id();
-    let other = app
-        .world_mut()
-        .spawn(SoftRing::circle(DVec2::new(5.0, 3.0), 0.15, 32).with_pressure(10.0))
-        .id();
-    app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
-    run_ticks(&mut app, 4);
-    // A game writes garbage into the state: no dt can step it.
-    let mut body = app.world_mut().get_mut::<RingBody>(ring).unwrap();
-    body.simulation_mut().unwrap().state.velocities[3].x = f64::NAN;
-    run_ticks(&mut app, 4);
-    let log = &app.world().resource::<Log>().0;
+    let a = reference(&mut app);
+    let own_ground = |app: &mut App, x: f64| {
+        let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.5)).id();
+        let ring = app
+            .world_mut()
+            .spawn((
+                SoftRing::circle(DVec2::new(x, 0.151), 0.15, 32).with_pressure(10.0),
+                RingSurfaces(vec![ground]),
+            ))
+            .id();
+        (ring, ground)
+    };
+    let (nan_ring, _) = own_ground(&mut app, 2.0);
+    let (refused, _) = own_ground(&mut app, 4.0);
+    let (teleported, _) = own_ground(&mut app, 6.0);
+    let (lifted, lifted_ground) = own_ground(&mut app, 8.0);
+    let (doomed, _) = own_ground(&mut app, 10.0);
+    app.insert_resource(DespawnAt(doomed, 20)).add_systems(
+        FixedUpdate,
+        despawn_mid_tick
+            .after(SoftRingSystems::Step)
+            .before(SoftRingSystems::Writeback),
+    );
+    run_ticks(&mut alone, 16);
+    run_ticks(&mut app, 16);
+    {
+        let world = app.world_mut();
+        let mut body = world.get_mut::<RingBody>(nan_ring).unwrap();
+        body.simulation_mut().unwrap().state.velocities[3].x = f64::NAN;
+        let mut body = world.get_mut::<RingBody>(refused).unwrap();
+        assert!(!body.set_force(DVec2::new(f64::NAN, 0.0)));
+        assert!(!body.set_node_force(2, DVec2::new(0.0, f64::INFINITY)));
+        assert!(!body.apply_impulse(DVec2::new(f64::NAN, 1.0)));
+        assert!(!body.apply_node_impulse(1, DVec2::new(1.0, f64::NEG_INFINITY)));
+        assert!(!body.translate(DVec2::new(f64::NAN, 0.0)));
+        world.get_mut::<SoftRing>(refused).unwrap().pressure = f64::NAN;
+        let mut body = world.get_mut::<RingBody>(teleported).unwrap();
+        assert!(body.translate(DVec2::new(0.0, -0.1)));
+        world.get_mut::<SoftSurface>(lifted_ground).unwrap().point.y = 0.05;
+    }
+    run_ticks(&mut alone, 64);
+    run_ticks(&mut app, 64);
+    let log = app.world().resource::<Log>().0.clone();
     assert!(
-        log.iter().any(|m| m.starts_with(&format!("failed {ring}"))),
+        log.iter()
+            .any(|m| m.starts_with(&format!("recovered {nan_ring}"))),
         "{log:?}"
     );
-    let body = app.world().get::<RingBody>(ring).unwrap();
-    assert!(body.failed);
-    let sim = body.simulation().unwrap();
     assert!(
-        sim.state
-            .positions
-            .iter()
-            .all(|x| x.x.is_finite() && x.y.is_finite()),
-        "positions stay good"
+        log.iter().any(|m| m.starts_with(&format!("invalid {refused}"))),
+        "{log:?}"
     );
-    let stuck_at = sim.state.time;
+    let world = app.world();
+    let time = world.get::<RingStats>(a).unwrap().time;
+    for ring in [nan_ring, refused, teleported, lifted] {
+        let body = world.get::<RingBody>(ring).unwrap();
+        assert!(!body.failed, "ring {ring} is not frozen");
+        let sim = body.simulation().unwrap();
+        assert!(
+            (sim.state.time - time).abs() < 1e-9,
+            "ring {ring} keeps stepping: t = {} against {time}",
+            sim.state.time
+        );
+        let state = &sim.state;
+        assert!(
+            state
+                .positions
+                .iter()
+                .chain(&state.velocities)
+                .chain(&state.external_forces)
+                .all(|p| p.x.is_finite() && p.y.is_finite())
+                && state.pressure().is_finite(),
+            "ring {ring} holds a non-finite value"
+        );
+        let floor = if ring == lifted { 0.05 } else { 0.0 };
+        let deepest = state.positions.iter().map(|x| floor - x.y).fold(0.0, f64::max);
+        assert!(
+            deepest <= 1e-6,
+            "ring {ring}: a node {deepest:e} m into the ground"
+        );
+        let nodes = world.get::<RingNodes>(ring).unwrap();
+        assert!(
+            nodes.current.iter().all(|p| p.is_finite()),
+            "ring {ring}: RingNodes"
+        );
+        assert!(world.get::<Transform>(ring).unwrap().translation.is_finite());
+    }
+    assert!(world.get_entity(doomed).is_err(), "the doomed ring is gone");
+    let ours = world.get::<RingBody>(a).unwrap().simulation().unwrap();
+    let theirs = alone
+        .world()
+        .get::<RingBody>(a_alone)
+        .unwrap()
+        .simulation()
+        .unwrap();
+    assert_eq!(ours.state.time, theirs.state.time);
     assert!(
-        (stuck_at - 4.0 / HZ).abs() < 1e-9,
-        "kept the state of the last good tick: t = {stuck_at}"
+        ours.state.positions == theirs.state.positions && ours.state.velocities == theirs.state.velocities,
+        "the reference ring stepped bit-identically beside the faults"
     );
-    run_ticks(&mut app, 5);
-    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
-    assert_eq!(sim.state.time, stuck_at, "a failed ring is not stepped again");
-    let other_time = app.world().get::<RingStats>(other).unwrap().time;
-    assert!(other_time > stuck_at, "the other ring keeps stepping");
 }

@@ -69,7 +69,7 @@ pub fn simulate(scene: &Scene) -> Result<(Summary, Option<Failure>), softring::s
         app.update();
         let failed = app
             .world_mut()
-            .resource_mut::<Messages<StepFailed>>()
+            .resource_mut::<Messages<RingRecovered>>()
             .drain()
             .next();
         if let Some(f) = failed {

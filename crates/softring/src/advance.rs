@@ -6,7 +6,7 @@ use crate::math::Vec2;
 use crate::rod::Rod;
 use crate::settings::{Environment, SolverSettings};
 use crate::state::RodState;
-use crate::step::{StepReport, step};
+use crate::step::{StepReport, step, step_limited};
 use crate::workspace::Workspace;
 
 /// A remainder this small relative to dt is merged into the step before it.
@@ -73,10 +73,18 @@ pub struct AdvanceStats {
     pub max_impulse: f64,
     /// Active-set rounds over all accepted steps.
     pub rounds: usize,
+    /// Accepted steps whose contact impulse exceeded the limit: taken at
+    /// `dt_min`, where shrinking cannot meet it (every step in fixed-step
+    /// mode, `dt_min == dt_max`).
+    pub over_impulse_limit: usize,
+    /// Accepted steps that ended with the ring's outline crossing itself
+    /// (see [`StepReport::self_crossing`]).
+    pub self_crossing: usize,
 }
 
 impl AdvanceStats {
-    fn new() -> Self {
+    /// No steps yet (`dt_smallest` = ∞).
+    pub fn new() -> Self {
         AdvanceStats {
             dt_smallest: f64::INFINITY,
             ..Default::default()
@@ -98,6 +106,8 @@ impl AdvanceStats {
         self.dt_largest = self.dt_largest.max(other.dt_largest);
         self.max_impulse = self.max_impulse.max(other.max_impulse);
         self.rounds += other.rounds;
+        self.over_impulse_limit += other.over_impulse_limit;
+        self.self_crossing += other.self_crossing;
     }
 
     /// Counts one accepted step.
@@ -109,15 +119,49 @@ impl AdvanceStats {
         self.dt_smallest = self.dt_smallest.min(report.dt);
         self.dt_largest = self.dt_largest.max(report.dt);
         self.max_impulse = self.max_impulse.max(report.max_contact_impulse);
+        self.self_crossing += usize::from(report.self_crossing);
     }
+}
+
+/// Attempts (accepted and rejected steps) an [`advance`] of duration T may
+/// take: `STEP_BUDGET_PER_MIN_STEP · ⌈T/dt_min⌉ + STEP_BUDGET_SLACK`. An
+/// accepted step that is not the last covers at least `dt_min`, so at most
+/// ⌈T/dt_min⌉ + 1 steps are accepted; the rest of the budget is for
+/// rejections (a run of them shrinks dt by at least a quarter each, down to
+/// the floor). An advance that uses it all up fails with
+/// [`StepError::StepBudgetExhausted`] at the time it reached.
+pub const STEP_BUDGET_PER_MIN_STEP: usize = 4;
+
+/// See [`STEP_BUDGET_PER_MIN_STEP`].
+pub const STEP_BUDGET_SLACK: usize = 64;
+
+/// The attempt budget of an advance of `duration` seconds (see
+/// [`STEP_BUDGET_PER_MIN_STEP`]), saturating for absurd ratios.
+pub fn step_budget(duration: f64, dt_min: f64) -> usize {
+    let steps = (duration / dt_min).ceil();
+    let steps = if steps.is_finite() && steps >= 0.0 {
+        steps.min(usize::MAX as f64 / 8.0) as usize
+    } else {
+        0
+    };
+    steps
+        .saturating_mul(STEP_BUDGET_PER_MIN_STEP)
+        .saturating_add(STEP_BUDGET_SLACK)
 }
 
 /// Advances `state` by exactly `duration` seconds with adaptive substeps:
 /// a failed step is retried with a smaller dt (see
-/// [`TimeStepController::reject`]); a step failing at `dt_min` stops the
-/// advance with an error, the state at its last accepted step. The last
-/// substep is clipped to land on `duration`; the controller's dt carries
-/// over to the next call.
+/// [`TimeStepController::reject`]); a step that fails while the controller
+/// is at `dt_min` stops the advance with an error, the state at its last
+/// accepted step. The last substep is clipped to land on `duration`; the
+/// controller's dt carries over to the next call.
+///
+/// Every loop is bounded (DESIGN §5): "at the floor" is the controller's
+/// state (`dt ≤ dt_min`), never a comparison with a clipped step, and the
+/// attempts are capped by [`step_budget`]. At the floor the impulse limit
+/// cannot be met by shrinking, so it is not enforced there: such steps are
+/// accepted and counted in [`AdvanceStats::over_impulse_limit`]. With
+/// `dt_min == dt_max` (fixed-step mode) that is every step.
 pub fn advance(
     rod: &Rod,
     state: &mut RodState,
@@ -153,9 +197,29 @@ pub fn advance_with(
     observer: &mut dyn FnMut(&RodState, &StepReport),
 ) -> Result<AdvanceStats, AdvanceError> {
     let mut stats = AdvanceStats::new();
+    if !(duration >= 0.0 && duration.is_finite()) {
+        return Err(AdvanceError {
+            time: state.time,
+            dt: duration,
+            source: StepError::InvalidTimeStep { dt: duration },
+            stats,
+        });
+    }
     let start = state.time;
+    let budget = step_budget(duration, settings.dt_min);
     let mut elapsed = 0.0;
     while elapsed < duration {
+        if stats.accepted + stats.rejected >= budget {
+            return Err(AdvanceError {
+                time: state.time,
+                dt: controller.dt,
+                source: StepError::StepBudgetExhausted {
+                    attempts: budget,
+                    duration,
+                },
+                stats,
+            });
+        }
         let remaining = duration - elapsed;
         // Clip to land on `duration`; a step that would leave a sliver
         // (rounding of the elapsed sum) takes the sliver along. (Splitting
@@ -164,9 +228,17 @@ pub fn advance_with(
         // benchmark: not worth leaving DESIGN §5.)
         let clipped = controller.dt * (1.0 + SLIVER) >= remaining;
         let dt = if clipped { remaining } else { controller.dt };
-        match step(rod, state, ws, env, settings, dt) {
+        let at_floor = controller.dt <= settings.dt_min;
+        let limit = if at_floor { None } else { settings.impulse_limit };
+        match step_limited(rod, state, ws, env, settings, dt, limit) {
             Ok(report) => {
                 stats.record(&report);
+                if at_floor
+                    && let Some(limit) = settings.impulse_limit
+                    && report.max_contact_impulse > limit
+                {
+                    stats.over_impulse_limit += 1;
+                }
                 observer(state, &report);
                 if clipped {
                     elapsed = duration;
@@ -181,11 +253,12 @@ pub fn advance_with(
             }
             Err(source) => {
                 stats.rejected += 1;
-                if dt <= settings.dt_min {
+                if at_floor {
                     return Err(AdvanceError {
                         time: state.time,
                         dt,
                         source,
+                        stats,
                     });
                 }
                 controller.reject(dt, &source, settings);
@@ -241,6 +314,9 @@ impl Simulation {
                     node: node % rod.nodes(),
                 });
             }
+        }
+        if let crate::state::Gas::Constant { pressure } = state.gas {
+            rod.check_constant_pressure(pressure)?;
         }
         let workspace = Workspace::new(&rod, settings.linear_solver);
         let controller = TimeStepController::new(&settings);
@@ -314,6 +390,17 @@ impl Simulation {
             duration,
             &mut |state, report| observer(rod, state, report),
         )
+    }
+
+    /// Recovers a ring whose step cannot be taken (see
+    /// [`recover_rigid`](crate::recover::recover_rigid)): the rest shape at
+    /// its centre of mass with its momentum, out of the surfaces, the time
+    /// step controller back at `dt_max`. `fallback`: the last good node
+    /// positions, for a state that holds non-finite ones. Returns the
+    /// push-out distance, m.
+    pub fn recover(&mut self, fallback: Option<&[Vec2]>) -> f64 {
+        self.controller = TimeStepController::new(&self.settings);
+        crate::recover::recover_rigid(&self.rod, &mut self.state, &self.env.surfaces, fallback)
     }
 
     /// The solver settings.

@@ -80,6 +80,18 @@ pub enum BuildError {
     /// Pressure needs an enclosed area: only closed rings take it.
     #[error("pressure applies to closed rings only, not to open rods")]
     PressureOnOpenRod,
+    /// A constant pressure at or above what the rod's stretch can hold: the
+    /// ring would inflate without bound (see
+    /// [`Rod::constant_pressure_limit`](crate::rod::Rod::constant_pressure_limit)).
+    #[error(
+        "pressure {pressure} N/m has no equilibrium with constant pressure: the rod holds at most {limit:.1} N/m (use IdealGas or a stiffer rod)"
+    )]
+    NoEquilibrium {
+        /// The pressure given, N/m.
+        pressure: f64,
+        /// The largest pressure the rod holds, N/m.
+        limit: f64,
+    },
     /// `dt_min` exceeds `dt_max`.
     #[error("dt_min ({dt_min:e} s) must not exceed dt_max ({dt_max:e} s)")]
     InvertedDtLimits {
@@ -166,6 +178,16 @@ pub enum StepError {
     /// The Newton matrix was singular.
     #[error("the Newton matrix is singular")]
     Singular,
+    /// An advance took as many attempts as its budget allows (see
+    /// [`step_budget`](crate::advance::step_budget)) without covering its
+    /// duration.
+    #[error("step budget of {attempts} attempts used up before {duration} s were covered")]
+    StepBudgetExhausted {
+        /// The budget.
+        attempts: usize,
+        /// The duration asked for, s.
+        duration: f64,
+    },
     /// The requested time step is not a positive finite number.
     #[error("invalid time step {dt:e} s")]
     InvalidTimeStep {
@@ -184,10 +206,14 @@ pub enum StepError {
 }
 
 /// An `advance` that stopped early: the step at `time` failed at the
-/// smallest allowed time step. The state holds the last accepted step.
+/// smallest allowed time step (or the advance used up its step budget).
+/// The state holds the last accepted step.
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("step failed at t = {time} s with dt = {dt:e} s: {source}")]
 pub struct AdvanceError {
+    /// What the advance did before it stopped (its accepted steps and the
+    /// rejections, the failed one included).
+    pub stats: crate::advance::AdvanceStats,
     /// Simulated time of the last good state.
     pub time: f64,
     /// The time step of the failed attempt (the controller's minimum).

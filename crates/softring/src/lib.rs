@@ -34,6 +34,7 @@ pub mod error;
 pub mod linalg;
 pub mod math;
 pub mod newton;
+pub mod recover;
 pub mod rod;
 #[cfg(feature = "serde")]
 pub mod scene;
@@ -44,7 +45,7 @@ pub mod summary;
 pub mod terms;
 pub mod workspace;
 
-pub use advance::{AdvanceStats, Simulation, TimeStepController, advance, advance_with};
+pub use advance::{AdvanceStats, Simulation, TimeStepController, advance, advance_with, step_budget};
 pub use contact::{Contact, Surface};
 pub use error::{AdvanceError, BuildError, StepError};
 pub use linalg::LinearSolverKind;

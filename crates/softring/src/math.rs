@@ -72,3 +72,77 @@ pub fn weighted_mean(mass: &[f64], values: &[Vec2]) -> Vec2 {
     }
     sum / total
 }
+
+/// The first pair of non-adjacent edges of the closed polygon `pts` that
+/// touch or cross, if any: a sweep over the edges sorted by their smallest
+/// x (in `order`, a buffer reused between calls; sorted in place, so no
+/// allocation once it has the capacity).
+pub fn first_crossing(pts: &[Vec2], order: &mut Vec<usize>) -> Option<(usize, usize)> {
+    let n = pts.len();
+    let seg = |i: usize| (pts[i], pts[(i + 1) % n]);
+    let min_x = |i: usize| pts[i].x.min(pts[(i + 1) % n].x);
+    order.clear();
+    order.extend(0..n);
+    order.sort_unstable_by(|&a, &b| min_x(a).total_cmp(&min_x(b)).then(a.cmp(&b)));
+    let mut found: Option<(usize, usize)> = None;
+    for (k, &i) in order.iter().enumerate() {
+        let (a, b) = seg(i);
+        let max_x = a.x.max(b.x);
+        for &j in &order[k + 1..] {
+            if min_x(j) > max_x {
+                break;
+            }
+            let adjacent = (i + 1) % n == j || (j + 1) % n == i;
+            if !adjacent && segments_touch(a, b, seg(j).0, seg(j).1) {
+                let pair = (i.min(j), i.max(j));
+                found = Some(found.map_or(pair, |f| f.min(pair)));
+            }
+        }
+        if found.is_some() {
+            break;
+        }
+    }
+    found
+}
+
+/// Whether the closed polygon `pts` is star-shaped about `c`, going round
+/// it once counter-clockwise: every edge subtends a positive angle at `c`
+/// and the outline crosses the ray from `c` along +x exactly once (each
+/// edge then turns by less than π about c, so its upward crossings of that
+/// horizontal lie on the ray and count the turns). Such a polygon is simple:
+/// an O(N) certificate that spares the sweep of [`first_crossing`] for
+/// the usual, round ring.
+pub fn star_shaped_about(pts: &[Vec2], c: Vec2) -> bool {
+    let Some(&last) = pts.last() else { return false };
+    let mut previous = last - c;
+    let mut turns = 0usize;
+    for &p in pts {
+        let r = p - c;
+        if !(cross(previous, r) > 0.0) {
+            return false;
+        }
+        if previous.y < 0.0 && r.y >= 0.0 {
+            turns += 1;
+        }
+        previous = r;
+    }
+    turns == 1
+}
+
+/// Whether segments ab and cd touch or cross.
+fn segments_touch(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
+    let o1 = cross(b - a, c - a);
+    let o2 = cross(b - a, d - a);
+    let o3 = cross(d - c, a - c);
+    let o4 = cross(d - c, b - c);
+    let on = |p: Vec2, q: Vec2, r: Vec2| {
+        r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
+    };
+    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+        return true;
+    }
+    (o1 == 0.0 && on(a, b, c))
+        || (o2 == 0.0 && on(a, b, d))
+        || (o3 == 0.0 && on(c, d, a))
+        || (o4 == 0.0 && on(c, d, b))
+}

@@ -22,6 +22,11 @@ use crate::workspace::Workspace;
 /// Shortest step length of the backtracking line search.
 const MIN_STEP_LENGTH: f64 = 1.0 / 64.0;
 
+/// Halvings of the line search's step length before an update whose
+/// iterates cannot be evaluated (a fold, an inverted area) fails the solve:
+/// the step length is then below 1e-12.
+const MAX_HALVINGS: usize = 40;
+
 /// A warm start whose residual is below this multiple of the weight is
 /// taken without trying the cold one: in a step's first round (the last
 /// step's acceleration continued), and in later rounds (the last round's
@@ -108,19 +113,32 @@ pub(crate) fn solve(
     swap_iterates(ws);
     let warm = residual(rod, state, ws, env, dt, theta, with_matrix);
     let mut assembled = with_matrix.is_some() && warm.is_ok();
+    // A start whose forces cannot be evaluated (a hinge folded, the area
+    // inverted) counts as infinitely far off; if both are, the nodes start
+    // from standing still (`still_start`), where the forces are the start
+    // state's own.
     let mut current = match warm {
         Ok(w) if w.max <= tol.max(WARM_ENOUGH * force_scale) => w,
         _ => {
             swap_iterates(ws);
-            let cold = residual(rod, state, ws, env, dt, theta, None)?;
-            match warm {
-                Ok(w) if w.merit < cold.merit => {
+            let cold = residual(rod, state, ws, env, dt, theta, None);
+            match (warm, cold) {
+                (Ok(w), Ok(c)) if w.merit < c.merit => {
                     swap_iterates(ws);
                     w
                 }
-                _ => {
+                (Ok(w), Err(_)) => {
+                    swap_iterates(ws);
+                    w
+                }
+                (_, Ok(c)) => {
                     assembled = false;
-                    cold
+                    c
+                }
+                (Err(_), Err(_)) => {
+                    assembled = false;
+                    still_start(state, ws, theta);
+                    residual(rod, state, ws, env, dt, theta, None)?
                 }
             }
         }
@@ -169,8 +187,11 @@ pub(crate) fn solve(
         // Backtracking on the mass-weighted residual norm ‖m r‖₂, for which
         // the Newton direction is a descent direction; an iterate whose
         // forces cannot be evaluated (a fold, an inverted area) counts as
-        // worse.
+        // infinitely worse, and the search goes on shortening past
+        // `MIN_STEP_LENGTH` until it can be (the iterate it started from
+        // could), `MAX_HALVINGS` times at most.
         let mut alpha = 1.0;
+        let mut halvings = 0;
         current = loop {
             match residual(rod, state, ws, env, dt, theta, None) {
                 Ok(next)
@@ -178,8 +199,9 @@ pub(crate) fn solve(
                 {
                     break next;
                 }
-                Err(e) if alpha <= MIN_STEP_LENGTH => return Err(e),
+                Err(e) if halvings == MAX_HALVINGS => return Err(e),
                 _ => {
+                    halvings += 1;
                     alpha *= 0.5;
                     for i in 0..n {
                         ws.dv[i] = ws.dv_base[i] + alpha * ws.delta[i];
@@ -425,6 +447,21 @@ fn kinetic_friction<'a>(
             masses: rod.masses(),
             dt,
         })
+}
+
+/// The last resort start, when neither the warm nor the cold one can be
+/// evaluated: the free velocity components stop for the step (`v_θ` loses
+/// its free part, `Δv = z − S v/θ`), so free nodes stay where they are and
+/// constrained ones move as prescribed.
+fn still_start(state: &RodState, ws: &mut Workspace, theta: f64) {
+    let nodes = ws
+        .dv
+        .iter_mut()
+        .zip(&ws.filter)
+        .zip(ws.z.iter().zip(&state.velocities));
+    for ((dv, s), (&z, &v)) in nodes {
+        *dv = z - (s * v) / theta;
+    }
 }
 
 /// Swaps the current iterate (Δv, x_θ, v_θ, forces, residual) with the spare.

@@ -2,7 +2,7 @@
 //! (DESIGN §2). Built once, validated, immutable while stepping.
 
 use crate::error::BuildError;
-use crate::math::{Vec2, cross, polygon_area};
+use crate::math::{Vec2, cross, first_crossing, polygon_area};
 
 /// Material of the rod's circular cross-section.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -163,8 +163,39 @@ impl Rod {
         if !self.closed && pressure != Pressure::None {
             return Err(BuildError::PressureOnOpenRod);
         }
+        if let Pressure::Constant(p) = pressure {
+            self.check_constant_pressure(p)?;
+        }
         self.pressure = pressure;
         Ok(self)
+    }
+
+    /// The largest constant pressure the ring can hold, N/m: an N-gon hoop
+    /// of rest circumradius R̄ under pressure p is balanced by the tension
+    /// `T = pR cos(π/N)` (DESIGN §7), which the stretch term gives as
+    /// `EA(R/R̄ − 1)`; an equilibrium exists only while
+    /// `p R̄ cos(π/N) < EA`. A rest shape that is not a regular polygon is
+    /// taken as the regular N-gon of its rest perimeter (the shape pressure
+    /// inflates it towards). ∞ for an open rod.
+    pub fn constant_pressure_limit(&self) -> f64 {
+        if !self.closed {
+            return f64::INFINITY;
+        }
+        let n = self.nodes() as f64;
+        let perimeter: f64 = self.rest_length.iter().sum();
+        let (sin, cos) = (std::f64::consts::PI / n).sin_cos();
+        let radius = perimeter / (2.0 * n * sin);
+        self.stretch_stiffness / (radius * cos)
+    }
+
+    /// A constant pressure `p` the ring can hold, or
+    /// [`BuildError::NoEquilibrium`] (see [`Rod::constant_pressure_limit`]).
+    pub fn check_constant_pressure(&self, p: f64) -> Result<(), BuildError> {
+        let limit = self.constant_pressure_limit();
+        if p >= limit {
+            return Err(BuildError::NoEquilibrium { pressure: p, limit });
+        }
+        Ok(())
     }
 
     /// The same rod with a damping model. Errors for a negative or
@@ -213,7 +244,7 @@ impl Rod {
         }
         let mut rest_area = 0.0;
         if closed {
-            if let Some((first, second)) = first_crossing(&pts) {
+            if let Some((first, second)) = first_crossing(&pts, &mut Vec::new()) {
                 return Err(BuildError::SelfCrossing { first, second });
             }
             rest_area = polygon_area(&pts);
@@ -385,45 +416,4 @@ pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<(), BuildE
     } else {
         Err(BuildError::Negative { field, value })
     }
-}
-
-/// The first pair of non-adjacent edges of the closed polygon that touch or
-/// cross, by a sweep over edges sorted by their smallest x.
-fn first_crossing(pts: &[Vec2]) -> Option<(usize, usize)> {
-    let n = pts.len();
-    let seg = |i: usize| (pts[i], pts[(i + 1) % n]);
-    let mut order: Vec<usize> = (0..n).collect();
-    let min_x = |i: usize| pts[i].x.min(pts[(i + 1) % n].x);
-    order.sort_by(|&a, &b| min_x(a).total_cmp(&min_x(b)));
-    for (k, &i) in order.iter().enumerate() {
-        let (a, b) = seg(i);
-        let max_x = a.x.max(b.x);
-        for &j in &order[k + 1..] {
-            if min_x(j) > max_x {
-                break;
-            }
-            let adjacent = (i + 1) % n == j || (j + 1) % n == i;
-            if !adjacent && segments_touch(a, b, seg(j).0, seg(j).1) {
-                return Some((i.min(j), i.max(j)));
-            }
-        }
-    }
-    None
-}
-
-fn segments_touch(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
-    let o1 = cross(b - a, c - a);
-    let o2 = cross(b - a, d - a);
-    let o3 = cross(d - c, a - c);
-    let o4 = cross(d - c, b - c);
-    let on = |p: Vec2, q: Vec2, r: Vec2| {
-        r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
-    };
-    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
-        return true;
-    }
-    (o1 == 0.0 && on(a, b, c))
-        || (o2 == 0.0 && on(a, b, d))
-        || (o3 == 0.0 && on(c, d, a))
-        || (o4 == 0.0 && on(c, d, b))
 }

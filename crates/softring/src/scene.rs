@@ -288,6 +288,12 @@ fn describe(e: &BuildError) -> (Option<&'static str>, String) {
             Some("dt_min"),
             format!("({dt_min:e} s) must not exceed dt_max ({dt_max:e} s)"),
         ),
+        BuildError::NoEquilibrium { pressure, limit } => (
+            Some("pressure"),
+            format!(
+                "{pressure} N/m has no equilibrium with constant pressure: the rod holds at most {limit:.1} N/m (use IdealGas or a stiffer rod)"
+            ),
+        ),
         BuildError::NodeOutOfRange { node, nodes } => {
             (None, format!("names node {node}, but the rod has {nodes} nodes"))
         }

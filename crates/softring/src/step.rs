@@ -40,13 +40,15 @@ pub struct StepReport {
     /// Enclosed area at the end of the step, m² (closed rods; 0 for open
     /// ones).
     pub area: f64,
+    /// Whether the ring's outline crosses itself at the end of the step
+    /// (two non-adjacent edges intersect; never for open rods).
+    pub self_crossing: bool,
 }
 
 /// Advances `state` by one step of size `dt`. On error the state is
-/// unchanged. With an impulse limit, a round whose contact nodes are bound
-/// to take more normal impulse than the limit (see `predicted_impulse`)
-/// is rejected before its solve: a node landing faster than `limit / m`
-/// exceeds it at any dt above `dt_min`.
+/// unchanged. The settings' impulse limit applies when `dt > dt_min` (at
+/// the floor shrinking cannot meet it); [`advance`](crate::advance::advance)
+/// decides that from its controller instead, through [`step_limited`].
 pub fn step(
     rod: &Rod,
     state: &mut RodState,
@@ -54,6 +56,26 @@ pub fn step(
     env: &Environment,
     settings: &SolverSettings,
     dt: f64,
+) -> Result<StepReport, StepError> {
+    let limit = settings.impulse_limit.filter(|_| dt > settings.dt_min);
+    step_limited(rod, state, ws, env, settings, dt, limit)
+}
+
+/// [`step`] with the impulse limit given (`None`: not enforced). With a
+/// limit, a round whose contact nodes are bound to take more normal
+/// impulse than the limit (see `predicted_impulse`) is rejected before its
+/// solve: a node landing faster than `limit / m` exceeds it at any dt.
+/// A closed ring whose outline would end the step inverted (area ≤ 0) is
+/// rejected like a failed solve; one that crosses itself is reported in
+/// [`StepReport::self_crossing`].
+pub fn step_limited(
+    rod: &Rod,
+    state: &mut RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    settings: &SolverSettings,
+    dt: f64,
+    limit: Option<f64>,
 ) -> Result<StepReport, StepError> {
     check_inputs(rod, state, ws, settings, dt)?;
     ws.residuals.clear();
@@ -91,9 +113,7 @@ pub fn step(
         for (((s, z), (&trial, &constraint)), (&x, &v)) in nodes {
             (*s, *z) = contact::filter(constraint, trial, surfaces, x, v, dt);
         }
-        if let Some(limit) = settings.impulse_limit
-            && dt > settings.dt_min
-        {
+        if let Some(limit) = limit {
             let impulse = predicted_impulse(rod, state, ws, surfaces, dt, rounds == 0);
             if impulse > limit {
                 return Err(StepError::ImpulseTooLarge { impulse, limit });
@@ -129,26 +149,36 @@ pub fn step(
             contact_nodes += 1;
         }
     }
-    if let Some(limit) = settings.impulse_limit
+    if let Some(limit) = limit
         && contact_impulse > limit
-        && dt > settings.dt_min
     {
         return Err(StepError::ImpulseTooLarge {
             impulse: contact_impulse,
             limit,
         });
     }
-    let inverse_dt = 1.0 / dt;
+    // The end positions, checked before anything is committed.
+    let end = &mut ws.x_theta_spare;
     let mut moment = Vec2::zeros();
+    for (((e, &x), &v_theta), &m) in end.iter_mut().zip(&state.positions).zip(&ws.v_theta).zip(mass) {
+        *e = x + dt * v_theta;
+        moment += m * *e;
+    }
+    let center = moment / rod.total_mass();
+    let (area, self_crossing) = if rod.is_closed() {
+        check_outline(end, center, &mut ws.edge_order)?
+    } else {
+        (0.0, false)
+    };
+    let inverse_dt = 1.0 / dt;
     let motion = state
         .positions
         .iter_mut()
         .zip(&mut state.velocities)
         .zip(state.accelerations.iter_mut().zip(&mut state.reactions))
-        .zip(ws.dv.iter().zip(&ws.v_theta).zip(&ws.forces).zip(mass));
-    for (((x, v), (a, reaction)), (((&dv, &v_theta), &force), &m)) in motion {
-        *x += dt * v_theta;
-        moment += m * *x;
+        .zip(ws.dv.iter().zip(&ws.x_theta_spare).zip(&ws.forces).zip(mass));
+    for (((x, v), (a, reaction)), (((&dv, &end), &force), &m)) in motion {
+        *x = end;
         *v += dv;
         *a = dv * inverse_dt;
         *reaction = m * *a - force;
@@ -167,11 +197,10 @@ pub fn step(
         *normal_force = lambda;
     }
     state.time += dt;
-    let (area, pressure) = if rod.is_closed() {
-        let area = state.area();
-        (area, state.gas.pressure_at(area))
+    let pressure = if rod.is_closed() {
+        state.gas.pressure_at(area)
     } else {
-        (0.0, solved.pressure)
+        solved.pressure
     };
     Ok(StepReport {
         dt,
@@ -183,7 +212,8 @@ pub fn step(
         max_contact_impulse: contact_impulse,
         max_constraint_impulse: clamp_impulse,
         contact_nodes,
-        center_of_mass: moment / rod.total_mass(),
+        center_of_mass: center,
+        self_crossing,
         area,
     })
 }
@@ -233,6 +263,22 @@ fn predicted_impulse(
         largest = largest.max(mass[i] * ws.z[i].dot(&n) - dt * force.dot(&n) + growth);
     }
     largest
+}
+
+/// A closed ring's end outline must enclose a positive area (an inverted
+/// ring is rejected). Returns the area and whether the outline crosses
+/// itself (a star shape about the centre of mass is simple: O(N); others
+/// go through the sweep of [`first_crossing`](crate::math::first_crossing)).
+/// A crossing is reported, not rejected: without self contact (DESIGN §11)
+/// a ring crushed flat passes through itself at any step size.
+fn check_outline(end: &[Vec2], center: Vec2, order: &mut Vec<usize>) -> Result<(f64, bool), StepError> {
+    let area = crate::math::polygon_area(end);
+    if !(area > 0.0) {
+        return Err(StepError::InvertedArea { area });
+    }
+    let crossed =
+        !crate::math::star_shaped_about(end, center) && crate::math::first_crossing(end, order).is_some();
+    Ok((area, crossed))
 }
 
 /// Sizes, the step and the state must be sane before anything is touched.

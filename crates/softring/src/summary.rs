@@ -66,6 +66,12 @@ pub struct Summary {
     pub steps_accepted: usize,
     /// Steps rejected and retried, all rings.
     pub steps_rejected: usize,
+    /// Accepted steps whose contact impulse exceeded the limit, taken at
+    /// `dt_min` (every such step of a fixed-step run), all rings.
+    pub steps_over_impulse_limit: usize,
+    /// Accepted steps that ended with a ring's outline crossing itself, all
+    /// rings (there is no self contact yet).
+    pub steps_self_crossing: usize,
     /// Mean Newton iterations (linear solves) per Newton solve (per
     /// active-set round).
     pub newton_iterations_mean: f64,
@@ -92,6 +98,8 @@ impl Summary {
             realtime_factor: simulated_seconds / wall_seconds.max(1e-9),
             steps_accepted: stats.accepted,
             steps_rejected: stats.rejected,
+            steps_over_impulse_limit: stats.over_impulse_limit,
+            steps_self_crossing: stats.self_crossing,
             newton_iterations_mean: stats.newton_iterations as f64 / stats.rounds.max(1) as f64,
             factorizations_mean: stats.factorizations as f64 / stats.rounds.max(1) as f64,
             rounds_per_step: stats.rounds as f64 / stats.accepted.max(1) as f64,
@@ -131,6 +139,21 @@ impl std::fmt::Display for Summary {
             self.steps_rejected,
             self.newton_iterations_mean,
             self.factorizations_mean
-        )
+        )?;
+        if self.steps_over_impulse_limit > 0 {
+            writeln!(
+                f,
+                "{} steps at dt_min took a contact impulse above the limit",
+                self.steps_over_impulse_limit
+            )?;
+        }
+        if self.steps_self_crossing > 0 {
+            writeln!(
+                f,
+                "{} steps ended with a ring's outline crossing itself (no self contact yet)",
+                self.steps_self_crossing
+            )?;
+        }
+        Ok(())
     }
 }

@@ -64,6 +64,9 @@ pub struct Workspace {
     /// last step, if it stayed on the same surface (else 0): the impulse
     /// prediction's trend, and the first round's lagged normal force.
     pub(crate) normal_force_rates: Vec<f64>,
+    /// Edge order of the outline's crossing sweep (see
+    /// [`first_crossing`](crate::math::first_crossing)).
+    pub(crate) edge_order: Vec<usize>,
 }
 
 impl Workspace {
@@ -104,6 +107,7 @@ impl Workspace {
             detached: vec![false; n],
             pinned: vec![false; n],
             normal_force_rates: vec![0.0; n],
+            edge_order: Vec::with_capacity(n),
         }
     }
 
@@ -152,7 +156,8 @@ impl Workspace {
                 + self.rhs_spare.capacity()
                 + self.residuals.capacity()
                 + self.lambda.capacity()
-                + self.normal_force_rates.capacity())
+                + self.normal_force_rates.capacity()
+                + self.edge_order.capacity())
                 * 8
             + self.trial.capacity() * std::mem::size_of::<Contact>()
             + self.released.capacity()

@@ -27,7 +27,7 @@ pub fn simulate(scene: &Scene, mut progress: impl FnMut(u64, u64)) -> Result<Run
     let mut sims = scene.build()?;
     let wall = Instant::now();
     let mut trackers = vec![RingSummary::default(); sims.len()];
-    let mut stats = AdvanceStats::default();
+    let mut stats = AdvanceStats::new();
     let mut frames = vec![output::frame(0.0, &sims)];
     let frame_count = (scene.duration / scene.output_interval - 1e-9).ceil().max(1.0) as u64;
     let mut failure = None;
@@ -66,6 +66,10 @@ fn advance_to(
         return Ok(());
     }
     let result = sim.advance_observing(step, |rod, state, report| tracker.observe(rod, state, report));
-    stats.merge(&result?);
-    Ok(())
+    // A failed advance still counts the steps it took.
+    stats.merge(match &result {
+        Ok(s) => s,
+        Err(e) => &e.stats,
+    });
+    result.map(|_| ())
 }

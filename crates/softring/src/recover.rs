@@ -1,0 +1,98 @@
+//! Recovery of a rod whose step cannot be taken (DESIGN §10): its rest
+//! shape, turned to its best-fit rotation, placed at its centre of mass
+//! with its linear and angular momentum, pushed out of the surfaces. What
+//! a game does with a ring that would otherwise freeze.
+
+use crate::contact::{Contact, Surface};
+use crate::math::{Vec2, cross, perp, weighted_mean};
+use crate::rod::Rod;
+use crate::state::RodState;
+
+/// Passes of pushing the recovered shape out of the surfaces it lies in
+/// (each moves it out of the surface it lies deepest in).
+const PUSH_OUT_PASSES: usize = 8;
+
+/// Puts `state` back into the rod's rest shape, rigidly placed where the
+/// ring was: the rest shape rotated by its best-fit angle, its centre of
+/// mass where the ring's was, moving with the ring's centre-of-mass
+/// velocity and spinning at `ω = L/I` (linear and angular momentum kept),
+/// then translated out of every surface it lies in. Non-finite positions
+/// or velocities are replaced first: positions by `fallback` (the last
+/// known good ones; the rest shape if that is unusable), velocities by
+/// zero; non-finite loads and normal forces become zero. Contacts end and
+/// the step history (accelerations, reactions) is cleared. Returns the
+/// distance the push-out moved it, m.
+pub fn recover_rigid(
+    rod: &Rod,
+    state: &mut RodState,
+    surfaces: &[Surface],
+    fallback: Option<&[Vec2]>,
+) -> f64 {
+    let finite = |v: &[Vec2]| v.iter().all(|p| p.x.is_finite() && p.y.is_finite());
+    if !finite(&state.positions) {
+        let good = fallback.filter(|f| f.len() == rod.nodes() && finite(f));
+        state
+            .positions
+            .copy_from_slice(good.unwrap_or(rod.rest_positions()));
+    }
+    if !finite(&state.velocities) {
+        state.velocities.fill(Vec2::zeros());
+    }
+    for f in &mut state.external_forces {
+        if !(f.x.is_finite() && f.y.is_finite()) {
+            *f = Vec2::zeros();
+        }
+    }
+    let masses = rod.masses();
+    let c = weighted_mean(masses, &state.positions);
+    let v = weighted_mean(masses, &state.velocities);
+    let rest_c = weighted_mean(masses, rod.rest_positions());
+    // Best-fit rotation and angular momentum about the centre of mass.
+    let (mut s, mut k, mut momentum) = (0.0, 0.0, 0.0);
+    for ((m, r0), (x, u)) in masses
+        .iter()
+        .zip(rod.rest_positions())
+        .zip(state.positions.iter().zip(&state.velocities))
+    {
+        let (a, b) = (r0 - rest_c, x - c);
+        s += m * cross(a, b);
+        k += m * a.dot(&b);
+        momentum += m * cross(b, u - v);
+    }
+    let angle = if s == 0.0 && k == 0.0 { 0.0 } else { s.atan2(k) };
+    let (sin, cos) = angle.sin_cos();
+    let mut inertia = 0.0;
+    for ((x, r0), m) in state.positions.iter_mut().zip(rod.rest_positions()).zip(masses) {
+        let a = r0 - rest_c;
+        let r = Vec2::new(cos * a.x - sin * a.y, sin * a.x + cos * a.y);
+        *x = c + r;
+        inertia += m * r.norm_squared();
+    }
+    let omega = if inertia > 0.0 { momentum / inertia } else { 0.0 };
+    for (u, x) in state.velocities.iter_mut().zip(&state.positions) {
+        *u = v + omega * perp(x - c);
+    }
+    let mut moved = 0.0;
+    for _ in 0..PUSH_OUT_PASSES {
+        let deepest = surfaces
+            .iter()
+            .filter_map(|surface| {
+                let depth = state
+                    .positions
+                    .iter()
+                    .map(|&x| surface.signed_distance(x))
+                    .fold(f64::INFINITY, f64::min);
+                (depth < 0.0).then(|| (depth, surface.normal(c)))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let Some((depth, n)) = deepest else { break };
+        let shift = -depth * n;
+        state.positions.iter_mut().for_each(|x| *x += shift);
+        moved += shift.norm();
+    }
+    state.contacts.fill(Contact::Free);
+    state.normal_forces.fill(0.0);
+    state.accelerations.fill(Vec2::zeros());
+    state.reactions.fill(Vec2::zeros());
+    moved
+}

@@ -1,0 +1,340 @@
+//! Never hang, never report an inside-out ring as success (issue 13): the
+//! scenes that used to hang or fail, fixed 1/60 s steps as a game runs
+//! them, and a seeded set of random scenes, each with a bounded step count.
+
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+use softring::scene::{Scene, SceneError};
+use softring::{AdvanceError, AdvanceStats, Simulation, step_budget};
+
+/// What one run of a scene did: its stats (also of a failed advance), the
+/// failure, and the invariants watched after every accepted step.
+struct Outcome {
+    stats: AdvanceStats,
+    failure: Option<AdvanceError>,
+    /// Deepest any node went into a surface, m.
+    deepest: f64,
+    /// Smallest enclosed area over rest area of a closed ring.
+    min_area_ratio: f64,
+    /// Whether every position and velocity stayed finite.
+    finite: bool,
+    /// Largest budget the advances had.
+    budget: usize,
+}
+
+fn run(mut sims: Vec<Simulation>, duration: f64) -> Outcome {
+    run_in_place(&mut sims, duration)
+}
+
+fn run_in_place(sims: &mut [Simulation], duration: f64) -> Outcome {
+    let mut out = Outcome {
+        stats: AdvanceStats::new(),
+        failure: None,
+        deepest: 0.0,
+        min_area_ratio: f64::INFINITY,
+        finite: true,
+        budget: 0,
+    };
+    for sim in sims.iter_mut() {
+        let surfaces = sim.env.surfaces.clone();
+        out.budget = out.budget.max(step_budget(duration, sim.settings().dt_min));
+        let (mut deepest, mut min_ratio, mut finite) = (0.0f64, f64::INFINITY, true);
+        let result = sim.advance_observing(duration, |rod, state, report| {
+            for x in &state.positions {
+                for s in &surfaces {
+                    deepest = deepest.max(-s.signed_distance(*x));
+                }
+            }
+            finite &= state
+                .positions
+                .iter()
+                .chain(&state.velocities)
+                .all(|p| p.x.is_finite() && p.y.is_finite());
+            if rod.is_closed() {
+                min_ratio = min_ratio.min(report.area / rod.rest_area());
+            }
+        });
+        out.deepest = out.deepest.max(deepest);
+        out.min_area_ratio = out.min_area_ratio.min(min_ratio);
+        out.finite &= finite;
+        match result {
+            Ok(s) => out.stats.merge(&s),
+            Err(e) => {
+                out.stats.merge(&e.stats);
+                out.failure = Some(e);
+                break;
+            }
+        }
+    }
+    out
+}
+
+fn scene(text: &str) -> Scene {
+    Scene::from_ron(text, "<test>").unwrap()
+}
+
+/// Runs a scene the way the `softring` command does: every ring advanced
+/// to each output frame in turn.
+fn run_scene(text: &str) -> Outcome {
+    let scene = scene(text);
+    let mut sims = scene.build().unwrap();
+    let frames = (scene.duration / scene.output_interval - 1e-9).ceil().max(1.0) as usize;
+    let mut total: Option<Outcome> = None;
+    for k in 1..=frames {
+        let target = (k as f64 * scene.output_interval).min(scene.duration);
+        let mut frame = Vec::new();
+        for sim in sims.drain(..) {
+            frame.push(sim);
+        }
+        let step = target - frame[0].state.time;
+        let out = run_in_place(&mut frame, step);
+        sims = frame;
+        let failed = out.failure.is_some();
+        total = Some(match total {
+            None => out,
+            Some(mut t) => {
+                t.stats.merge(&out.stats);
+                t.failure = out.failure;
+                t.deepest = t.deepest.max(out.deepest);
+                t.min_area_ratio = t.min_area_ratio.min(out.min_area_ratio);
+                t.finite &= out.finite;
+                t.budget = t.budget.max(out.budget);
+                t
+            }
+        });
+        if failed {
+            break;
+        }
+    }
+    total.unwrap()
+}
+
+/// The issue's scenes: a ring resting at fixed 1/60 s steps used to loop
+/// forever (a rounding sliver above dt_min, the impulse check rejecting
+/// it again and again); a constant pressure above what the rod holds is
+/// refused at build with the number; a soft ring hitting the ground at
+/// 25 m/s used to fail on a folded trial iterate; a failed run counts its
+/// steps.
+#[test]
+fn the_scenes_that_hung_or_failed_finish_in_bounded_time() {
+    let resting = run_scene(
+        "Scene(duration: 0.05, output_interval: 0.016666666666666666, solver: (dt_max: 0.016666666666666666, dt_min: 0.016666666666666666), surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0), static_friction: 0.6, dynamic_friction: 0.6)], rings: [Ring(center: (0.0, 0.151), radius: 0.15, nodes: 32, pressure: 10.0)])",
+    );
+    assert!(resting.failure.is_none(), "{:?}", resting.failure);
+    assert_eq!(resting.stats.accepted, 3, "three fixed steps of 1/60 s");
+    assert_eq!(resting.stats.rejected, 0, "fixed-step mode never retries");
+    assert!(
+        resting.stats.over_impulse_limit >= 1,
+        "the landing's impulse over the limit is reported"
+    );
+
+    let inflating = Scene::from_ron(
+        "Scene(duration: 0.3, surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0))], rings: [Ring(center: (0.0, 1.0), radius: 0.15, nodes: 32, youngs_modulus: 1e5, pressure: 30.0, pressure_law: Constant)])",
+        "<test>",
+    )
+    .unwrap();
+    match inflating.build() {
+        Err(SceneError::Invalid { path, message }) => {
+            assert_eq!(path, "rings[0].pressure");
+            assert_eq!(
+                message,
+                "30 N/m has no equilibrium with constant pressure: the rod holds at most 22.2 N/m (use IdealGas or a stiffer rod)"
+            );
+        }
+        other => panic!("expected a refusal, got {:?}", other.map(|s| s.len())),
+    }
+
+    let soft_impact = run_scene(
+        "Scene(duration: 0.3, solver: (dt_min: 1e-5), surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0), static_friction: 0.5, dynamic_friction: 0.5)], rings: [Ring(center: (0.0, 0.17), radius: 0.15, nodes: 32, youngs_modulus: 1e5, velocity: (0.0, -25.0))])",
+    );
+    assert!(soft_impact.failure.is_none(), "{:?}", soft_impact.failure);
+    assert!(
+        soft_impact.min_area_ratio > 0.0,
+        "A/A0 {}",
+        soft_impact.min_area_ratio
+    );
+    assert!(soft_impact.deepest <= 1e-6, "{:e} m deep", soft_impact.deepest);
+
+    // Without gas a 20 m/s hit on a 60° slope crushes the ring through
+    // itself (there is no self contact yet): it may fail, but only with a
+    // reason, in bounded time, never with an inverted ring accepted.
+    let crushed = run_scene(
+        "Scene(duration: 0.3, surfaces: [HalfPlane(point: (0.0, 0.0), normal: (-0.8660254038, 0.5), static_friction: 0.5, dynamic_friction: 0.5)], rings: [Ring(center: (0.0, 0.32), radius: 0.15, nodes: 32, youngs_modulus: 1e6, velocity: (0.0, -20.0))])",
+    );
+    assert!(crushed.min_area_ratio > 0.0, "A/A0 {}", crushed.min_area_ratio);
+    if let Some(e) = &crushed.failure {
+        assert!(e.stats.accepted > 0, "a failed run reports its real step counts");
+        assert!(crushed.stats.accepted >= e.stats.accepted);
+        assert!(crushed.stats.rejected >= 1);
+        assert!(!e.to_string().is_empty());
+    }
+    assert!(crushed.stats.accepted + crushed.stats.rejected <= crushed.budget);
+}
+
+/// A fixed 1/60 s step, the impulse limit on and off: the seed's ring
+/// comes to rest on the ground with the normal forces summing to its
+/// weight, and the seed's bouncing scene runs through with no node below
+/// the ground.
+#[test]
+fn fixed_sixtieth_steps_rest_and_bounce() {
+    let dt = 1.0 / 60.0;
+    for limit in ["1e-3", "None"] {
+        let solver = format!("solver: (dt_max: {dt}, dt_min: {dt}, impulse_limit: {limit})");
+        let scene_text = format!(
+            "Scene(duration: 2.0, {solver}, surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0), static_friction: 0.6, dynamic_friction: 0.6)], rings: [Ring(center: (0.0, 0.151), radius: 0.15, nodes: 32, pressure: 10.0)])"
+        );
+        let mut sims = scene(&scene_text).build().unwrap();
+        let sim = &mut sims[0];
+        let stats = sim.advance(2.0).unwrap_or_else(|e| panic!("limit {limit}: {e}"));
+        assert_eq!(stats.accepted, 120, "limit {limit}");
+        let weight = sim.rod.total_mass() * 9.81;
+        let normal: f64 = sim.state.normal_forces.iter().sum();
+        assert!(
+            (normal - weight).abs() < 1e-3 * weight,
+            "limit {limit}: Σλ = {normal} N, weight {weight} N"
+        );
+        let deepest = sim.state.positions.iter().map(|x| -x.y).fold(0.0, f64::max);
+        assert!(deepest <= 1e-6, "limit {limit}: {deepest:e} m deep");
+
+        let bouncing = run_scene(&format!(
+            "Scene(duration: 2.5, output_interval: {dt}, {solver}, surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0), static_friction: 0.0, dynamic_friction: 0.0)], rings: [Ring(center: (0.0, 1.0), radius: 0.15, nodes: 32, pressure: 10.0, pressure_law: Constant, velocity: (-2.5, -7.5))])"
+        ));
+        assert!(
+            bouncing.failure.is_none(),
+            "limit {limit}: {:?}",
+            bouncing.failure
+        );
+        assert_eq!(bouncing.stats.accepted, 150, "limit {limit}");
+        assert!(
+            bouncing.deepest <= 1e-6,
+            "limit {limit}: {:e} m deep",
+            bouncing.deepest
+        );
+        assert!(
+            bouncing.min_area_ratio > 0.5,
+            "limit {limit}: A/A0 {}",
+            bouncing.min_area_ratio
+        );
+    }
+}
+
+/// One random scene of the issue's ranges, as RON (so a failure can be
+/// pasted into the command).
+fn random_scene(rng: &mut SmallRng) -> String {
+    let log = |rng: &mut SmallRng, lo: f64, hi: f64| (rng.random_range(lo.ln()..hi.ln())).exp();
+    let radius = log(rng, 0.01, 2.0);
+    let nodes = [3, 4, 5, 8, 16, 32, 64, 128][rng.random_range(0..8)];
+    let youngs = log(rng, 1e3, 1e11);
+    let density = log(rng, 10.0, 1e4);
+    let rod_radius = radius * log(rng, 0.005, 0.05);
+    let pressure = if rng.random_bool(0.25) {
+        0.0
+    } else {
+        log(rng, 0.1, 1e4)
+    };
+    let law = if rng.random_bool(0.5) {
+        "Constant"
+    } else {
+        "IdealGas"
+    };
+    let gamma = log(rng, 0.1, 50.0);
+    let damping = match rng.random_range(0..4) {
+        0 => "None".to_string(),
+        1 => format!("Absolute({gamma})"),
+        2 => format!("CenterOfMass({gamma})"),
+        _ => format!("Deformation({gamma})"),
+    };
+    let speed = rng.random_range(0.0..100.0f64);
+    let heading = rng.random_range(0.0..std::f64::consts::TAU);
+    let spin = rng.random_range(-50.0..50.0);
+    let slope = rng.random_range(-70.0f64..70.0).to_radians();
+    let mu = rng.random_range(0.0..1.0);
+    let theta = [0.5, 0.6, 1.0][rng.random_range(0..3)];
+    let solver = match rng.random_range(0..3) {
+        0 => format!("(theta: {theta})"),
+        1 => format!("(theta: {theta}, dt_min: 1e-4, impulse_limit: None)"),
+        _ => format!("(theta: {theta}, dt_max: 0.016666666666666666, dt_min: 0.016666666666666666)"),
+    };
+    let height = radius * rng.random_range(1.05..3.0);
+    format!(
+        "Scene(duration: 0.1, solver: {solver}, surfaces: [HalfPlane(point: (0.0, 0.0), normal: ({}, {}), static_friction: {mu}, dynamic_friction: {mu})], rings: [Ring(center: (0.0, {height}), radius: {radius}, nodes: {nodes}, rod_radius: {rod_radius}, youngs_modulus: {youngs}, density: {density}, pressure: {pressure}, pressure_law: {law}, damping: {damping}, velocity: ({}, {}), angular_velocity: {spin})])",
+        -slope.sin(),
+        slope.cos(),
+        speed * heading.cos(),
+        speed * heading.sin(),
+    )
+}
+
+/// A fixed, seeded set of random scenes (radii 1 cm–2 m, 3–128 nodes, E
+/// 1e3–1e11 Pa, ρ 10–1e4 kg/m³, pressures 0–1e4 N/m of both laws, every
+/// damping, speeds to 100 m/s, spins to 50 rad/s, slopes ±70°, θ ∈
+/// {½, 0.6, 1}, adaptive and fixed steps): none hangs (each advance within
+/// its step budget), panics, or produces a non-finite value; none that
+/// succeeds sinks a node 1e-6 m into the ground or inverts the ring;
+/// every failure has a one-line reason. The counts are printed.
+#[test]
+fn random_scenes_never_hang_and_fail_only_with_a_reason() {
+    let mut rng = SmallRng::seed_from_u64(13);
+    let (mut succeeded, mut refused, mut failed) = (0, 0, 0);
+    let mut reasons: std::collections::BTreeMap<String, usize> = Default::default();
+    const SCENES: usize = 300;
+    for _ in 0..SCENES {
+        let text = random_scene(&mut rng);
+        let scene = scene(&text);
+        let sims = match scene.build() {
+            Ok(sims) => sims,
+            Err(e) => {
+                refused += 1;
+                let message = e.to_string();
+                let kind = message
+                    .split(':')
+                    .next()
+                    .unwrap_or("")
+                    .split(' ')
+                    .next()
+                    .unwrap_or("");
+                *reasons.entry(format!("refused: {kind} …")).or_default() += 1;
+                continue;
+            }
+        };
+        let out = run(sims, scene.duration);
+        assert!(
+            out.stats.accepted + out.stats.rejected <= out.budget,
+            "{text}: {} attempts, budget {}",
+            out.stats.accepted + out.stats.rejected,
+            out.budget
+        );
+        assert!(out.finite, "{text}: a non-finite position or velocity");
+        assert!(out.min_area_ratio > 0.0, "{text}: A/A0 {}", out.min_area_ratio);
+        match out.failure {
+            None => {
+                succeeded += 1;
+                assert!(out.deepest <= 1e-6, "{text}: a node {:e} m deep", out.deepest);
+            }
+            Some(e) => {
+                failed += 1;
+                let reason = e.source.to_string();
+                assert!(!reason.is_empty() && !reason.contains('\n'), "{text}: {reason:?}");
+                let kind: String = reason
+                    .split(" (")
+                    .next()
+                    .unwrap_or(&reason)
+                    .chars()
+                    .take(48)
+                    .collect();
+                *reasons.entry(kind).or_default() += 1;
+            }
+        }
+    }
+    println!("random scenes: {succeeded} succeeded, {refused} refused at build, {failed} failed");
+    for (reason, count) in &reasons {
+        println!("  {count:4}  {reason}");
+    }
+    assert_eq!(succeeded + refused + failed, SCENES);
+    // 171 of the 300 succeed today (42 are refused: constant pressures the
+    // rod cannot hold): a floor against regressions.
+    assert!(
+        succeeded >= 160,
+        "only {succeeded} of {SCENES} random scenes succeeded"
+    );
+}
