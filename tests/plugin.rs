@@ -397,10 +397,10 @@ struct DespawnAt(Entity, usize);
 /// Despawns the ring in the middle of the given tick (after its step,
 /// before Writeback).
 fn despawn_mid_tick(mut commands: Commands, mut at: ResMut<DespawnAt>) {
-    if at.1 == 0 {
-        if let Ok(mut e) = commands.get_entity(at.0) {
-            e.despawn();
-        }
+    if at.1 == 0
+        && let Ok(mut e) = commands.get_entity(at.0)
+    {
+        e.despawn();
     }
     at.1 = at.1.wrapping_sub(1);
 }
@@ -416,11 +416,9 @@ fn despawn_mid_tick(mut commands: Commands, mut at: ResMut<DespawnAt>) {
 fn faults_are_recovered_or_refused_and_the_other_rings_never_notice() {
     let reference = |app: &mut App| {
         let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.5)).id();
-        let ring = app
-            .world_mut()
+        app.world_mut()
             .spawn((seed_ring(), RingSurfaces(vec![ground])))
-            .id();
-        ring
+            .id()
     };
     let mut alone = app();
     let a_alone = reference(&mut alone);

@@ -202,7 +202,7 @@ pub fn advance_with(
             time: state.time,
             dt: duration,
             source: StepError::InvalidTimeStep { dt: duration },
-            stats,
+            stats: Box::new(stats),
         });
     }
     let start = state.time;
@@ -217,7 +217,7 @@ pub fn advance_with(
                     attempts: budget,
                     duration,
                 },
-                stats,
+                stats: Box::new(stats),
             });
         }
         let remaining = duration - elapsed;
@@ -258,7 +258,7 @@ pub fn advance_with(
                         time: state.time,
                         dt,
                         source,
-                        stats,
+                        stats: Box::new(stats),
                     });
                 }
                 controller.reject(dt, &source, settings);

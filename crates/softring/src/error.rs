@@ -213,7 +213,8 @@ pub enum StepError {
 pub struct AdvanceError {
     /// What the advance did before it stopped (its accepted steps and the
     /// rejections, the failed one included).
-    pub stats: crate::advance::AdvanceStats,
+    /// (Boxed: the error stays small.)
+    pub stats: Box<crate::advance::AdvanceStats>,
     /// Simulated time of the last good state.
     pub time: f64,
     /// The time step of the failed attempt (the controller's minimum).
