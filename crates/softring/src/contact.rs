@@ -188,6 +188,23 @@ fn deepest(surfaces: &[Surface], x: Vec2) -> Option<usize> {
     deepest
 }
 
+/// A free node ending below a surface lands in this round only if it
+/// reaches the surface within this fraction of the step after the first
+/// node that does (by linear interpolation of its signed distance over the
+/// step): the earliest impacts are constrained first, and the reactions
+/// they take change where the rest of the ring goes (a fast ring hitting
+/// the ground in one long step would otherwise be laid flat at once, every
+/// node on the surface and the gas with no area left). The later ones land
+/// in the next rounds if they still end below.
+const LANDING_WINDOW: f64 = 0.5;
+
+/// The fraction of the step at which a node moving from `x` to `x_new`
+/// reaches surface `s` (0 if it starts inside).
+fn impact_fraction(s: &Surface, x: Vec2, x_new: Vec2) -> f64 {
+    let (d0, d1) = (s.signed_distance(x), s.signed_distance(x_new));
+    if d0 <= 0.0 { 0.0 } else { d0 / (d0 - d1) }
+}
+
 /// The contact a node takes on landing on surface k: sticking, or sliding
 /// on a surface without static friction or after breaking loose earlier
 /// in the step.
@@ -248,6 +265,27 @@ fn breakaway_slip(s: &Surface, lambda: f64, r_t: f64, slip: f64, resistance: f64
 /// a millionfold (the Newton solve that follows takes it from there).
 const BREAKAWAY_BISECTIONS: usize = 20;
 
+/// The earliest impact fraction (see [`impact_fraction`]) of the free
+/// nodes that end (at `end(i)`) below a surface; ∞ if none does.
+fn first_impact(
+    state: &crate::state::RodState,
+    trial: &[Contact],
+    surfaces: &[Surface],
+    end: impl Fn(usize) -> Vec2,
+) -> f64 {
+    let mut first = f64::INFINITY;
+    for (i, (&contact, &constraint)) in trial.iter().zip(&state.constraints).enumerate() {
+        if contact != Contact::Free || constraint != NodeConstraint::Free {
+            continue;
+        }
+        let x_new = end(i);
+        if let Some(k) = deepest(surfaces, x_new) {
+            first = first.min(impact_fraction(&surfaces[k], state.positions[i], x_new));
+        }
+    }
+    first
+}
+
 /// The first round's active set: the contacts carried in `ws.trial`, with
 /// the changes [`refine`] would make after a solve that ended where the
 /// warm start (each node's last acceleration continued) goes, so that a
@@ -263,6 +301,8 @@ pub(crate) fn predict(
     dt: f64,
 ) {
     let mass = rod.masses();
+    let end = |i: usize| state.positions[i] + dt * (state.velocities[i] + dt * state.accelerations[i]);
+    let window = first_impact(state, &ws.trial, surfaces, end) + LANDING_WINDOW;
     for i in 0..state.positions.len() {
         if state.constraints[i] != NodeConstraint::Free {
             continue;
@@ -271,7 +311,9 @@ pub(crate) fn predict(
         let v_end = v + dt * state.accelerations[i];
         match ws.trial[i] {
             Contact::Free => {
-                if let Some(k) = deepest(surfaces, x + dt * v_end) {
+                if let Some(k) = deepest(surfaces, x + dt * v_end)
+                    && impact_fraction(&surfaces[k], x, x + dt * v_end) <= window
+                {
                     // It sticks if stopping its slip takes a tangential
                     // impulse within μs of the normal one that lands it;
                     // sliding, its friction starts from the normal force
@@ -320,6 +362,8 @@ pub(crate) fn refine(
     let mass = rod.masses();
     let force_floor = 1e-9 * rod.total_mass() * crate::settings::STANDARD_GRAVITY;
     let mut change = Change::None;
+    let end = |i: usize| state.positions[i] + dt * ws.v_theta[i];
+    let window = first_impact(state, &ws.trial, surfaces, end) + LANDING_WINDOW;
     for i in 0..rod.nodes() {
         if state.constraints[i] != NodeConstraint::Free {
             ws.trial[i] = Contact::Free;
@@ -331,7 +375,9 @@ pub(crate) fn refine(
         let reaction = || mass[i] * ws.dv[i] / dt - ws.forces[i];
         match ws.trial[i] {
             Contact::Free => {
-                if let Some(k) = deepest(surfaces, x_new) {
+                if let Some(k) = deepest(surfaces, x_new)
+                    && impact_fraction(&surfaces[k], state.positions[i], x_new) <= window
+                {
                     ws.trial[i] = landing(&surfaces[k], k, ws.released[i]);
                     // Came free earlier in this step and sank again: it
                     // belongs on the surface with λ ≈ 0; keep it there for

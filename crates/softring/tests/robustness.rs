@@ -173,10 +173,10 @@ fn the_scenes_that_hung_or_failed_finish_in_bounded_time() {
 
 /// A fixed 1/60 s step, the impulse limit on and off: the seed's ring
 /// comes to rest on the ground with the normal forces summing to its
-/// weight, and the seed's bouncing scene runs through with no node below
-/// the ground.
+/// weight, and the seed's bouncing scene and a 20 m/s impact run through
+/// with no node below the ground.
 #[test]
-fn fixed_sixtieth_steps_rest_and_bounce() {
+fn fixed_sixtieth_steps_rest_bounce_and_take_a_20_m_s_impact() {
     let dt = 1.0 / 60.0;
     for limit in ["1e-3", "None"] {
         let solver = format!("solver: (dt_max: {dt}, dt_min: {dt}, impulse_limit: {limit})");
@@ -214,6 +214,22 @@ fn fixed_sixtieth_steps_rest_and_bounce() {
             bouncing.min_area_ratio > 0.5,
             "limit {limit}: A/A0 {}",
             bouncing.min_area_ratio
+        );
+
+        // 20 m/s into the ground: the earliest impacts land first (the
+        // landing window of `contact::refine`), so the ring is squashed and
+        // bounces instead of being laid flat in one step (area 0, which
+        // failed it).
+        let hit = run_scene(&format!(
+            "Scene(duration: 1.0, output_interval: {dt}, {solver}, surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0), static_friction: 0.5, dynamic_friction: 0.5)], rings: [Ring(center: (0.0, 0.5), radius: 0.15, nodes: 32, pressure: 10.0, velocity: (0.0, -20.0))])"
+        ));
+        assert!(hit.failure.is_none(), "limit {limit}: {:?}", hit.failure);
+        assert_eq!(hit.stats.accepted, 60, "limit {limit}");
+        assert!(hit.deepest <= 1e-6, "limit {limit}: {:e} m deep", hit.deepest);
+        assert!(
+            hit.min_area_ratio > 0.2,
+            "limit {limit}: A/A0 {}",
+            hit.min_area_ratio
         );
     }
 }
@@ -315,13 +331,18 @@ fn random_scenes_never_hang_and_fail_only_with_a_reason() {
                 failed += 1;
                 let reason = e.source.to_string();
                 assert!(!reason.is_empty() && !reason.contains('\n'), "{text}: {reason:?}");
+                // Grouped by kind: node numbers and figures left out.
                 let kind: String = reason
                     .split(" (")
                     .next()
                     .unwrap_or(&reason)
                     .chars()
+                    .map(|c| if c.is_ascii_digit() { 'K' } else { c })
                     .take(48)
                     .collect();
+                if std::env::var_os("SOFTRING_PRINT_FAILURES").is_some() {
+                    println!("{reason}\n  {text}");
+                }
                 *reasons.entry(kind).or_default() += 1;
             }
         }
@@ -331,7 +352,7 @@ fn random_scenes_never_hang_and_fail_only_with_a_reason() {
         println!("  {count:4}  {reason}");
     }
     assert_eq!(succeeded + refused + failed, SCENES);
-    // 171 of the 300 succeed today (42 are refused: constant pressures the
+    // 169 of the 300 succeed today (42 are refused: constant pressures the
     // rod cannot hold): a floor against regressions.
     assert!(
         succeeded >= 160,
