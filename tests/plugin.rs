@@ -503,6 +503,11 @@ fn faults_are_recovered_or_refused_and_the_other_rings_never_notice() {
             deepest <= 1e-6,
             "ring {ring}: a node {deepest:e} m into the ground"
         );
+        let speed = state.center_of_mass_velocity(&sim.rod).norm();
+        assert!(
+            speed < 2.0,
+            "ring {ring} moves at {speed} m/s: pushed out, not launched"
+        );
         let nodes = world.get::<RingNodes>(ring).unwrap();
         assert!(
             nodes.current.iter().all(|p| p.is_finite()),

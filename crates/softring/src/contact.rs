@@ -123,7 +123,8 @@ impl Contact {
 
 /// The filter S and the prescribed velocity change z of one node
 /// (DESIGN §3): `z = (I − S)(v* − v)`, where the normal part of v* puts the
-/// node exactly on the surface at the end of the step, `v*·n = −d/dt`, and
+/// node exactly on the surface at the end of the step, `v*·n = −d/dt`
+/// (at most [`PUSH_OUT_SPEED`] for a node that starts inside), and
 /// the tangential part of a sticking node is zero (static surfaces).
 pub fn filter(
     constraint: NodeConstraint,
@@ -141,7 +142,10 @@ pub fn filter(
         Contact::Sliding(k) | Contact::Sticking(k) => {
             let s = &surfaces[k];
             let n = s.normal(x);
-            let target_normal = -s.signed_distance(x) / dt;
+            // A node that starts inside (teleported, spawned or pushed
+            // there) comes out at PUSH_OUT_SPEED at most, not in one step
+            // at d/dt, which a short step would make a launch.
+            let target_normal = (-s.signed_distance(x) / dt).min(PUSH_OUT_SPEED);
             if let Contact::Sliding(_) = contact {
                 (
                     Mat2::identity() - n * n.transpose(),
@@ -153,6 +157,14 @@ pub fn filter(
         }
     }
 }
+
+/// The fastest a node that starts a step inside a surface is moved out of
+/// it, m/s: a ring teleported 10 cm into the ground comes out over 0.1 s.
+/// (Without a bound the filter's `v*·n = −d/dt` moved it out in one step,
+/// and at dt = 1 µs a 10 cm overlap launched the ring at 25 km/s.) Nodes
+/// in contact in the usual way start the step on the surface to rounding,
+/// far below this bound, so it changes nothing for them.
+pub const PUSH_OUT_SPEED: f64 = 1.0;
 
 /// A unit tangent of surface normal `n` (n rotated by +90°).
 #[inline]

@@ -271,11 +271,14 @@ fn random_scene(rng: &mut SmallRng) -> String {
         1 => format!("(theta: {theta}, dt_min: 1e-4, impulse_limit: None)"),
         _ => format!("(theta: {theta}, dt_max: 0.016666666666666666, dt_min: 0.016666666666666666)"),
     };
-    let height = radius * rng.random_range(1.05..3.0);
+    // The centre along the slope's normal, the ring clear of it.
+    let lift = radius * rng.random_range(1.05..3.0);
     format!(
-        "Scene(duration: 0.1, solver: {solver}, surfaces: [HalfPlane(point: (0.0, 0.0), normal: ({}, {}), static_friction: {mu}, dynamic_friction: {mu})], rings: [Ring(center: (0.0, {height}), radius: {radius}, nodes: {nodes}, rod_radius: {rod_radius}, youngs_modulus: {youngs}, density: {density}, pressure: {pressure}, pressure_law: {law}, damping: {damping}, velocity: ({}, {}), angular_velocity: {spin})])",
+        "Scene(duration: 0.1, solver: {solver}, surfaces: [HalfPlane(point: (0.0, 0.0), normal: ({}, {}), static_friction: {mu}, dynamic_friction: {mu})], rings: [Ring(center: ({}, {}), radius: {radius}, nodes: {nodes}, rod_radius: {rod_radius}, youngs_modulus: {youngs}, density: {density}, pressure: {pressure}, pressure_law: {law}, damping: {damping}, velocity: ({}, {}), angular_velocity: {spin})])",
         -slope.sin(),
         slope.cos(),
+        -slope.sin() * lift,
+        slope.cos() * lift,
         speed * heading.cos(),
         speed * heading.sin(),
     )
@@ -352,10 +355,34 @@ fn random_scenes_never_hang_and_fail_only_with_a_reason() {
         println!("  {count:4}  {reason}");
     }
     assert_eq!(succeeded + refused + failed, SCENES);
-    // 169 of the 300 succeed today (42 are refused: constant pressures the
+    // 174 of the 300 succeed today (42 are refused: constant pressures the
     // rod cannot hold): a floor against regressions.
     assert!(
         succeeded >= 160,
         "only {succeeded} of {SCENES} random scenes succeeded"
+    );
+}
+
+/// A ring that starts 10 cm inside the ground (teleported or spawned
+/// there) comes out at `PUSH_OUT_SPEED` (1 m/s) at most: out within
+/// 0.15 s, never launched (at dt_min, v*·n = d/dt launched it at 25 km/s).
+#[test]
+fn a_ring_started_inside_the_ground_is_pushed_out_not_launched() {
+    let scene = scene(
+        "Scene(duration: 0.5, surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0), static_friction: 0.5, dynamic_friction: 0.5)], rings: [Ring(center: (0.0, 0.05), radius: 0.15, nodes: 32, pressure: 10.0)])",
+    );
+    let mut sim = scene.build().unwrap().remove(0);
+    let (mut fastest, mut deepest_late): (f64, f64) = (0.0, 0.0);
+    sim.advance_observing(0.5, |rod, state, _| {
+        fastest = fastest.max(state.center_of_mass_velocity(rod).norm());
+        if state.time > 0.15 {
+            deepest_late = deepest_late.max(state.positions.iter().map(|x| -x.y).fold(0.0, f64::max));
+        }
+    })
+    .unwrap();
+    assert!(fastest < 2.0, "centre of mass reached {fastest} m/s");
+    assert!(
+        deepest_late <= 1e-6,
+        "a node {deepest_late:e} m deep after 0.15 s"
     );
 }
