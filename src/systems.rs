@@ -235,12 +235,12 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
                     totals.merge(&first.stats);
                     body.failure = Some((first.time, first.source.to_string()));
                     let remaining = start + dt - sim.state.time;
-                    retry_below_floor(sim, remaining, &mut observer).map_err(|e| (first, e))
+                    retry_below_floor(sim, remaining, &mut observer)
                 }
             };
             match result {
                 Ok(s) => totals.merge(&s),
-                Err((_, retry)) => {
+                Err(retry) => {
                     totals.merge(&retry.stats);
                     let fallback = (nodes.current.len() == sim.rod.nodes()).then(|| {
                         body.fallback.clear();
@@ -397,7 +397,7 @@ fn work_out_figures(body: &mut RingBody) {
 fn stage(staged: &mut Staged, sim: &Simulation) {
     let c = sim.center_of_mass();
     staged.center = DVec2::new(c.x, c.y);
-    staged.angle = rotation(sim, c);
+    staged.angle = sim.rod.rotation_of(&sim.state.positions, c);
     staged.positions.clear();
     staged
         .positions
@@ -431,23 +431,4 @@ fn contact_events(
             touching.push((surface, impulse));
         }
     }
-}
-
-/// The best-fit rotation angle of the ring from its rest shape, about the
-/// centres of mass (`c`, the current one): `atan2(Σ m r̄ × r, Σ m r̄ · r)`.
-fn rotation(sim: &Simulation, c: Vec2) -> f64 {
-    let rod = &sim.rod;
-    let rest_c = softring::math::weighted_mean(rod.masses(), rod.rest_positions());
-    let (mut s, mut k) = (0.0, 0.0);
-    for ((m, r0), x) in rod
-        .masses()
-        .iter()
-        .zip(rod.rest_positions())
-        .zip(&sim.state.positions)
-    {
-        let (a, b) = (r0 - rest_c, x - c);
-        s += m * softring::math::cross(a, b);
-        k += m * a.dot(&b);
-    }
-    s.atan2(k)
 }

@@ -323,8 +323,9 @@ pub(crate) fn predict(
         let v_end = v + dt * state.accelerations[i];
         match ws.trial[i] {
             Contact::Free => {
-                if let Some(k) = deepest(surfaces, x + dt * v_end)
-                    && impact_fraction(&surfaces[k], x, x + dt * v_end) <= window
+                let x_end = end(i);
+                if let Some(k) = deepest(surfaces, x_end)
+                    && impact_fraction(&surfaces[k], x, x_end) <= window
                 {
                     // It sticks if stopping its slip takes a tangential
                     // impulse within μs of the normal one that lands it;

@@ -84,7 +84,6 @@ pub fn first_crossing(pts: &[Vec2], order: &mut Vec<usize>) -> Option<(usize, us
     order.clear();
     order.extend(0..n);
     order.sort_unstable_by(|&a, &b| min_x(a).total_cmp(&min_x(b)).then(a.cmp(&b)));
-    let mut found: Option<(usize, usize)> = None;
     for (k, &i) in order.iter().enumerate() {
         let (a, b) = seg(i);
         let max_x = a.x.max(b.x);
@@ -94,15 +93,11 @@ pub fn first_crossing(pts: &[Vec2], order: &mut Vec<usize>) -> Option<(usize, us
             }
             let adjacent = (i + 1) % n == j || (j + 1) % n == i;
             if !adjacent && segments_touch(a, b, seg(j).0, seg(j).1) {
-                let pair = (i.min(j), i.max(j));
-                found = Some(found.map_or(pair, |f| f.min(pair)));
+                return Some((i.min(j), i.max(j)));
             }
         }
-        if found.is_some() {
-            break;
-        }
     }
-    found
+    None
 }
 
 /// Whether the closed polygon `pts` is star-shaped about `c`, going round

@@ -4,7 +4,7 @@
 //! a game does with a ring that would otherwise freeze.
 
 use crate::contact::{Contact, Surface};
-use crate::math::{Vec2, cross, perp, weighted_mean};
+use crate::math::{Vec2, all_finite, cross, perp, weighted_mean};
 use crate::rod::Rod;
 use crate::state::RodState;
 
@@ -28,14 +28,13 @@ pub fn recover_rigid(
     surfaces: &[Surface],
     fallback: Option<&[Vec2]>,
 ) -> f64 {
-    let finite = |v: &[Vec2]| v.iter().all(|p| p.x.is_finite() && p.y.is_finite());
-    if !finite(&state.positions) {
-        let good = fallback.filter(|f| f.len() == rod.nodes() && finite(f));
+    if !all_finite(&state.positions) {
+        let good = fallback.filter(|f| f.len() == rod.nodes() && all_finite(f));
         state
             .positions
             .copy_from_slice(good.unwrap_or(rod.rest_positions()));
     }
-    if !finite(&state.velocities) {
+    if !all_finite(&state.velocities) {
         state.velocities.fill(Vec2::zeros());
     }
     for f in &mut state.external_forces {
@@ -47,19 +46,13 @@ pub fn recover_rigid(
     let c = weighted_mean(masses, &state.positions);
     let v = weighted_mean(masses, &state.velocities);
     let rest_c = weighted_mean(masses, rod.rest_positions());
-    // Best-fit rotation and angular momentum about the centre of mass.
-    let (mut s, mut k, mut momentum) = (0.0, 0.0, 0.0);
-    for ((m, r0), (x, u)) in masses
+    let angle = rod.rotation_of(&state.positions, c);
+    // Angular momentum about the centre of mass.
+    let momentum: f64 = masses
         .iter()
-        .zip(rod.rest_positions())
         .zip(state.positions.iter().zip(&state.velocities))
-    {
-        let (a, b) = (r0 - rest_c, x - c);
-        s += m * cross(a, b);
-        k += m * a.dot(&b);
-        momentum += m * cross(b, u - v);
-    }
-    let angle = if s == 0.0 && k == 0.0 { 0.0 } else { s.atan2(k) };
+        .map(|(m, (x, u))| m * cross(x - c, u - v))
+        .sum();
     let (sin, cos) = angle.sin_cos();
     let mut inertia = 0.0;
     for ((x, r0), m) in state.positions.iter_mut().zip(rod.rest_positions()).zip(masses) {

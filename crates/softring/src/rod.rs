@@ -198,6 +198,21 @@ impl Rod {
         Ok(())
     }
 
+    /// The best-fit rotation angle, rad, that takes the rest shape to the
+    /// node positions `x` about the centres of mass (`center`, that of `x`):
+    /// `atan2(Σ m r̄ × r, Σ m r̄ · r)` with r̄, r the offsets from the rest and
+    /// the current centre.
+    pub fn rotation_of(&self, x: &[Vec2], center: Vec2) -> f64 {
+        let rest_center = crate::math::weighted_mean(&self.mass, &self.rest_positions);
+        let (mut s, mut k) = (0.0, 0.0);
+        for ((m, r0), x) in self.mass.iter().zip(&self.rest_positions).zip(x) {
+            let (a, b) = (r0 - rest_center, x - center);
+            s += m * cross(a, b);
+            k += m * a.dot(&b);
+        }
+        s.atan2(k)
+    }
+
     /// The same rod with a damping model. Errors for a negative or
     /// non-finite rate.
     pub fn with_damping(mut self, damping: Damping) -> Result<Rod, BuildError> {

@@ -22,50 +22,63 @@ struct Outcome {
     budget: usize,
 }
 
-fn run(mut sims: Vec<Simulation>, duration: f64) -> Outcome {
-    run_in_place(&mut sims, duration)
-}
+impl Outcome {
+    fn new() -> Outcome {
+        Outcome {
+            stats: AdvanceStats::new(),
+            failure: None,
+            deepest: 0.0,
+            min_area_ratio: f64::INFINITY,
+            finite: true,
+            budget: 0,
+        }
+    }
 
-fn run_in_place(sims: &mut [Simulation], duration: f64) -> Outcome {
-    let mut out = Outcome {
-        stats: AdvanceStats::new(),
-        failure: None,
-        deepest: 0.0,
-        min_area_ratio: f64::INFINITY,
-        finite: true,
-        budget: 0,
-    };
-    for sim in sims.iter_mut() {
-        let surfaces = sim.env.surfaces.clone();
-        out.budget = out.budget.max(step_budget(duration, sim.settings().dt_min));
-        let (mut deepest, mut min_ratio, mut finite) = (0.0f64, f64::INFINITY, true);
-        let result = sim.advance_observing(duration, |rod, state, report| {
-            for x in &state.positions {
-                for s in &surfaces {
-                    deepest = deepest.max(-s.signed_distance(*x));
+    /// Advances every ring to `target` seconds, watching the invariants;
+    /// stops at the first failure (kept in `failure`).
+    fn advance_all(&mut self, sims: &mut [Simulation], target: f64) {
+        for sim in sims.iter_mut() {
+            let duration = target - sim.state.time;
+            if duration <= 0.0 {
+                continue;
+            }
+            let surfaces = sim.env.surfaces.clone();
+            self.budget = self.budget.max(step_budget(duration, sim.settings().dt_min));
+            let (mut deepest, mut min_ratio, mut finite) = (0.0f64, f64::INFINITY, true);
+            let result = sim.advance_observing(duration, |rod, state, report| {
+                for x in &state.positions {
+                    for s in &surfaces {
+                        deepest = deepest.max(-s.signed_distance(*x));
+                    }
                 }
-            }
-            finite &= state
-                .positions
-                .iter()
-                .chain(&state.velocities)
-                .all(|p| p.x.is_finite() && p.y.is_finite());
-            if rod.is_closed() {
-                min_ratio = min_ratio.min(report.area / rod.rest_area());
-            }
-        });
-        out.deepest = out.deepest.max(deepest);
-        out.min_area_ratio = out.min_area_ratio.min(min_ratio);
-        out.finite &= finite;
-        match result {
-            Ok(s) => out.stats.merge(&s),
-            Err(e) => {
-                out.stats.merge(&e.stats);
-                out.failure = Some(e);
-                break;
+                finite &= state
+                    .positions
+                    .iter()
+                    .chain(&state.velocities)
+                    .all(|p| p.x.is_finite() && p.y.is_finite());
+                if rod.is_closed() {
+                    min_ratio = min_ratio.min(report.area / rod.rest_area());
+                }
+            });
+            self.deepest = self.deepest.max(deepest);
+            self.min_area_ratio = self.min_area_ratio.min(min_ratio);
+            self.finite &= finite;
+            match result {
+                Ok(s) => self.stats.merge(&s),
+                Err(e) => {
+                    self.stats.merge(&e.stats);
+                    self.failure = Some(e);
+                    return;
+                }
             }
         }
     }
+}
+
+/// Runs every ring over `duration` in one advance each.
+fn run(mut sims: Vec<Simulation>, duration: f64) -> Outcome {
+    let mut out = Outcome::new();
+    out.advance_all(&mut sims, duration);
     out
 }
 
@@ -79,34 +92,14 @@ fn run_scene(text: &str) -> Outcome {
     let scene = scene(text);
     let mut sims = scene.build().unwrap();
     let frames = (scene.duration / scene.output_interval - 1e-9).ceil().max(1.0) as usize;
-    let mut total: Option<Outcome> = None;
+    let mut out = Outcome::new();
     for k in 1..=frames {
-        let target = (k as f64 * scene.output_interval).min(scene.duration);
-        let mut frame = Vec::new();
-        for sim in sims.drain(..) {
-            frame.push(sim);
-        }
-        let step = target - frame[0].state.time;
-        let out = run_in_place(&mut frame, step);
-        sims = frame;
-        let failed = out.failure.is_some();
-        total = Some(match total {
-            None => out,
-            Some(mut t) => {
-                t.stats.merge(&out.stats);
-                t.failure = out.failure;
-                t.deepest = t.deepest.max(out.deepest);
-                t.min_area_ratio = t.min_area_ratio.min(out.min_area_ratio);
-                t.finite &= out.finite;
-                t.budget = t.budget.max(out.budget);
-                t
-            }
-        });
-        if failed {
+        out.advance_all(&mut sims, (k as f64 * scene.output_interval).min(scene.duration));
+        if out.failure.is_some() {
             break;
         }
     }
-    total.unwrap()
+    out
 }
 
 /// The scenes: a ring resting at fixed 1/60 s steps used to loop
