@@ -28,10 +28,10 @@ fn app(rings: usize, impulse_limit: f64) -> App {
         }),
         SoftRingPlugin::default(),
     ))
-    .insert_resource(SoftRingSolver {
-        impulse_limit,
+    .insert_resource(SoftRingSolver(SolverSettings {
+        impulse_limit: (impulse_limit > 0.0).then_some(impulse_limit),
         ..Default::default()
-    })
+    }))
     .insert_resource(Time::<Fixed>::from_hz(HZ))
     .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
         1.0 / HZ,
@@ -40,10 +40,12 @@ fn app(rings: usize, impulse_limit: f64) -> App {
     for k in 0..rings {
         let x = 0.4 * (k % 32) as f64;
         let y = 0.3 + 0.7 * ((k * 7919) % 97) as f64 / 97.0;
-        let ring = SoftRing::circle(DVec2::new(x, y), 0.15, 32)
-            .with_pressure(10.0)
-            .with_velocity(DVec2::new(0.5 - ((k * 31) % 11) as f64 / 10.0, -1.0));
-        app.world_mut().spawn(ring);
+        app.world_mut().spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingVelocity::linear(DVec2::new(0.5 - ((k * 31) % 11) as f64 / 10.0, -1.0)),
+            Transform::from_xyz(x as f32, y as f32, 0.0),
+        ));
     }
     app
 }

@@ -22,7 +22,7 @@ fn main() -> std::process::ExitCode {
         setup: |app| {
             app.init_resource::<Grab>()
                 .add_systems(Update, (help, mouse, keys))
-                .add_systems(FixedUpdate, (roll, drag).before(SoftRingSystems::Step));
+                .add_systems(FixedUpdate, (roll, drag).in_set(SoftRingSystems::First));
         },
     })
 }
@@ -94,9 +94,10 @@ fn mouse(
             None => {
                 let count = rings.iter().count();
                 commands.spawn((
-                    SoftRing::circle(p, 0.12, 24)
-                        .with_pressure(8.0)
-                        .with_damping(DampingModel::Deformation(2.0)),
+                    SoftRing::circle(0.12, 24),
+                    RingGas::ideal(8.0),
+                    RingDamping(Damping::Deformation(2.0)),
+                    Transform::from_xyz(p.x as f32, p.y as f32, 0.0),
                     RingMesh::colored(PALETTE[count % PALETTE.len()]),
                 ));
             }
@@ -110,30 +111,30 @@ fn mouse(
 /// The grabbed node hangs on a damped spring to the cursor; every other
 /// node of every ring is free of drag forces.
 fn drag(
+    mut commands: Commands,
     grab: Res<Grab>,
-    mut bodies: Query<(Entity, &mut RingBody)>,
+    bodies: Query<&RingBody>,
     mut last: Local<Option<(Entity, usize)>>,
 ) {
-    if let Some((e, i)) = *last
-        && grab.held != *last
-        && let Ok((_, mut body)) = bodies.get_mut(e)
+    if let Some((e, _)) = *last
+        && grab.held.map(|h| h.0) != Some(e)
+        && let Ok(mut ring) = commands.get_entity(e)
     {
-        body.set_node_force(i, DVec2::ZERO);
+        ring.remove::<NodeForces>();
     }
     *last = grab.held;
     let (Some((e, i)), Some(cursor)) = (grab.held, grab.cursor) else {
         return;
     };
-    let Ok((_, mut body)) = bodies.get_mut(e) else {
+    let Some(sim) = bodies.get(e).ok().and_then(RingBody::simulation) else {
         return;
     };
-    let Some(sim) = body.simulation() else { return };
     let (Some(x), Some(v)) = (sim.state.positions.get(i), sim.state.velocities.get(i)) else {
         return;
     };
     let to = DVec2::new(cursor.x as f64 - x.x, cursor.y as f64 - x.y);
     let force = DRAG.0 * to - DRAG.1 * DVec2::new(v.x, v.y);
-    body.set_node_force(i, force);
+    commands.entity(e).insert(NodeForces(vec![(i, force)]));
 }
 
 /// Arrow keys: a torque on ring 0 as tangential forces on its nodes.
@@ -173,7 +174,7 @@ fn roll(
 fn keys(
     input: Res<ButtonInput<KeyCode>>,
     time: Res<Time>,
-    mut rings: Query<&mut SoftRing>,
+    mut rings: Query<&mut RingGas>,
     mut surfaces: Query<&mut SoftSurface>,
     mut friction: Local<usize>,
 ) {
@@ -185,8 +186,10 @@ fn keys(
         1.0
     };
     if inflate != 1.0 {
-        for mut ring in &mut rings {
-            ring.pressure = (ring.pressure * inflate).clamp(0.5, 200.0);
+        for mut gas in &mut rings {
+            if let Pressure::IdealGas(p) | Pressure::Constant(p) = &mut gas.0 {
+                *p = (*p * inflate).clamp(0.5, 200.0);
+            }
         }
     }
     if input.just_pressed(KeyCode::KeyF) {

@@ -1,27 +1,41 @@
 //! `bevy_softring`: soft inflatable rings for Bevy, simulated by the
 //! [`softring`] solver.
 //!
-//! Add [`SoftRingPlugin`], spawn a [`SoftRing`] and a [`SoftSurface`]:
+//! Add [`SoftRingPlugin`], spawn a [`SoftRing`] (its rest shape) with a
+//! `Transform` (its pose) and whatever else it needs ([`RingGas`],
+//! [`RingMaterial`], [`RingVelocity`], …), and a [`SoftSurface`]:
 //!
-//! ```no_run
+//! ```
 //! use bevy::prelude::*;
 //! use bevy_softring::prelude::*;
 //!
-//! App::new()
-//!     .add_plugins((MinimalPlugins, SoftRingPlugin::default()))
+//! let mut app = App::new();
+//! app.add_plugins((MinimalPlugins, SoftRingPlugin::default()))
 //!     .add_systems(Startup, |mut commands: Commands| {
-//!         commands.spawn(SoftRing::circle(DVec2::new(0.0, 1.0), 0.15, 32).with_pressure(10.0));
+//!         commands.spawn((
+//!             SoftRing::circle(0.15, 32),
+//!             RingGas::ideal(10.0),
+//!             Transform::from_xyz(0.0, 1.0, 0.0),
+//!         ));
 //!         commands.spawn(SoftSurface::ground(0.0, 0.5));
-//!     })
-//!     .run();
+//!     });
+//! # app.insert_resource(Time::<Fixed>::from_hz(64.0));
+//! # app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+//! #     std::time::Duration::from_secs_f64(1.0 / 64.0)));
+//! # for _ in 0..16 { app.update(); }
+//! # let mut q = app.world_mut().query::<(&Transform, &RingVelocity)>();
+//! # let (t, v) = q.single(app.world()).unwrap();
+//! # assert!(t.translation.y < 0.95 && v.linear.y < -1.0, "{t:?} {v:?}");
 //! ```
 //!
-//! Each fixed tick runs the ordered sets [`SoftRingSystems`]: `Prepare`
-//! (build new or changed rings), `Pressure` (runtime pressure changes),
-//! `Contacts` (the surfaces each ring can touch), `Step` (adaptive substeps
-//! covering exactly the fixed delta, rings in parallel) and `Writeback`
-//! (Transform at the centre of mass with the mean rotation, node positions
-//! for rendering, messages).
+//! Each fixed tick runs the ordered sets [`SoftRingSystems`]: `First`
+//! (empty, for users), `Prepare` (build new or edited rings; take written
+//! `Transform`s, velocities, forces and impulses over), `Pressure`
+//! (runtime gas changes), `Contacts` (the surfaces each ring can touch),
+//! `Step` (adaptive substeps covering exactly the fixed delta, rings in
+//! parallel), `Writeback` (`Transform` at the centre of mass with the mean
+//! rotation, [`RingVelocity`], node positions for rendering, messages) and
+//! `Last` (empty, for users).
 //!
 //! Rings are stepped in parallel on Bevy's `ComputeTaskPool`. Bevy's default
 //! `TaskPoolOptions` give compute what IO and async compute leave over: one
@@ -29,14 +43,18 @@
 //! `TaskPoolOptions::compute.min_threads` to the core count (the tick
 //! benchmark does: 1.8× the rings per tick on 2 cores).
 
+mod body;
 mod components;
 mod messages;
+mod prepare;
 #[cfg(feature = "render")]
 pub mod render;
 mod systems;
 
+pub use body::{RingBody, RingNodes, RingStats};
 pub use components::{
-    DampingModel, GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface,
+    NodeForces, NodeImpulses, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial, RingSurfaces,
+    RingVelocity, SoftRing, SoftSurface,
 };
 pub use messages::{ContactEnded, ContactStarted, RingInvalid, RingRecovered, StepFailed};
 pub use softring;
@@ -44,120 +62,81 @@ pub use softring;
 use bevy::app::{App, FixedUpdate, Plugin};
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::{IntoScheduleConfigs, ScheduleLabel, SystemSet};
-use bevy::prelude::{Reflect, ReflectResource, Resource};
+use bevy::math::DVec2;
+use bevy::prelude::{Deref, DerefMut, Reflect, ReflectDefault, ReflectResource, Resource, Transform};
+
+// The README's Rust snippets are doc tests (the drawing one needs the
+// `render` feature, which a workspace test run has).
+#[cfg(all(doctest, feature = "render"))]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
 
 /// The common imports.
 pub mod prelude {
     #[cfg(feature = "render")]
     pub use crate::render::{CameraFollow, RingMesh, SoftRingRenderPlugin};
     pub use crate::{
-        ContactEnded, ContactStarted, RingBody, RingInvalid, RingNodes, RingRecovered, RingStats,
-        RingSurfaces, SoftRing, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems,
+        ContactEnded, ContactStarted, NodeForces, NodeImpulses, RingBody, RingDamping, RingForce, RingGas,
+        RingImpulse, RingInvalid, RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces,
+        RingVelocity, SoftRing, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems,
         SoftSurface, StepFailed,
     };
-    pub use crate::{DampingModel, GasLaw};
     pub use bevy::math::DVec2;
+    pub use softring::{Damping, LinearSolverKind, Material, Pressure, SolverSettings};
 }
 
 /// The ordered system sets of the plugin, in its schedule.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SoftRingSystems {
-    /// Build the solver data of new or changed rings; report invalid ones.
+    /// Empty: for user systems that run before the rings' (spawning,
+    /// writing components).
+    First,
+    /// Build the solver data of new or edited rings (reporting invalid
+    /// ones); take written `Transform`s, [`RingVelocity`], forces and
+    /// impulses over.
     Prepare,
-    /// Apply runtime pressure changes to the gas.
+    /// Apply runtime [`RingGas`] changes to the gas.
     Pressure,
     /// Gather the surfaces each ring can touch (keeping contact states).
     Contacts,
     /// Advance every ring over the schedule's delta (rings in parallel).
     Step,
-    /// Write Transform, node positions and messages. (The step works out
-    /// each stepped ring's figures while its data is in cache; a ring
-    /// changed through its [`RingBody`] after the step has them worked out
-    /// again here.)
+    /// Write `Transform`, [`RingVelocity`], node positions and messages.
+    /// (The step works out each stepped ring's figures while its data is in
+    /// cache; a ring changed through [`RingBody::simulation_mut`] after the
+    /// step has them worked out again here.)
     Writeback,
+    /// Empty: for user systems that read this tick's results.
+    Last,
 }
 
 /// Gravity for all rings, m/s² (default (0, −9.81)).
 #[derive(Resource, Reflect, Debug, Clone, Copy, PartialEq)]
 #[reflect(Resource)]
-pub struct SoftRingGravity(pub bevy::math::DVec2);
+pub struct SoftRingGravity(pub DVec2);
 
 impl Default for SoftRingGravity {
     fn default() -> Self {
-        SoftRingGravity(bevy::math::DVec2::new(0.0, -9.81))
+        SoftRingGravity(DVec2::new(0.0, -9.81))
     }
 }
 
-/// Solver settings for all rings (see [`softring::SolverSettings`]).
-#[derive(Resource, Reflect, Debug, Clone, Copy, PartialEq)]
-#[reflect(Resource)]
-pub struct SoftRingSolver {
-    /// Largest step, s.
-    pub dt_max: f64,
-    /// Smallest step, s.
-    pub dt_min: f64,
-    /// Contact impulse limit per step, N·s (≤ 0 turns it off).
-    pub impulse_limit: f64,
-    /// Newton tolerance relative to the weight.
-    pub newton_tol: f64,
-    /// Newton iteration cap.
-    pub newton_max_iter: usize,
-    /// θ of the implicit scheme, in [½, 1].
-    pub theta: f64,
-    /// Chord iterations reusing a factorised Newton matrix while they
-    /// converge fast (see `softring::SolverSettings::jacobian_reuse`).
-    pub jacobian_reuse: bool,
-}
-
-impl Default for SoftRingSolver {
-    fn default() -> Self {
-        let s = softring::SolverSettings::default();
-        SoftRingSolver {
-            dt_max: s.dt_max,
-            dt_min: 1e-5,
-            impulse_limit: s.impulse_limit.unwrap_or(0.0),
-            newton_tol: s.newton_tol,
-            newton_max_iter: s.newton_max_iter,
-            theta: s.theta,
-            jacobian_reuse: s.jacobian_reuse,
-        }
-    }
-}
-
-impl SoftRingSolver {
-    /// The solver's settings.
-    pub fn settings(&self) -> softring::SolverSettings {
-        softring::SolverSettings {
-            dt_max: self.dt_max,
-            dt_min: self.dt_min,
-            impulse_limit: (self.impulse_limit > 0.0).then_some(self.impulse_limit),
-            newton_tol: self.newton_tol,
-            newton_max_iter: self.newton_max_iter,
-            theta: self.theta,
-            jacobian_reuse: self.jacobian_reuse,
-            ..Default::default()
-        }
-    }
-}
-
-impl From<softring::scene::Solver> for SoftRingSolver {
-    fn from(s: softring::scene::Solver) -> SoftRingSolver {
-        SoftRingSolver {
-            dt_max: s.dt_max,
-            dt_min: s.dt_min,
-            impulse_limit: s.impulse_limit.unwrap_or(0.0),
-            newton_tol: s.newton_tol,
-            newton_max_iter: s.newton_max_iter,
-            theta: s.theta,
-            jacobian_reuse: s.jacobian_reuse,
-        }
-    }
-}
+/// Solver settings for all rings: the solver's own [`SolverSettings`]
+/// (the same type and defaults as the library and the scene files'
+/// `solver` block). Edits take effect at the next tick.
+///
+/// [`SolverSettings`]: softring::SolverSettings
+#[derive(Resource, Reflect, Debug, Clone, Copy, PartialEq, Default, Deref, DerefMut)]
+#[reflect(Resource, Default)]
+pub struct SoftRingSolver(pub softring::SolverSettings);
 
 /// Spawns a scene file's surfaces and rings (and sets gravity and the
 /// solver settings from it); returns the ring entities in scene order.
-/// Open rods are not spawned by the plugin yet: a scene with rods is an
-/// error here.
+/// Each ring is a [`SoftRing`] with its [`RingMaterial`], [`RingGas`],
+/// [`RingDamping`], [`RingVelocity`] and a `Transform` at its centre
+/// (`Transform` is f32: a centre that f32 does not hold exactly is rounded
+/// to it). Open rods are not spawned by the plugin yet: a scene with rods
+/// is an error here.
 pub fn spawn_scene(
     commands: &mut bevy::prelude::Commands,
     scene: &softring::scene::Scene,
@@ -169,11 +148,8 @@ pub fn spawn_scene(
             message: "are not supported by the Bevy plugin yet (rings only)".into(),
         });
     }
-    commands.insert_resource(SoftRingGravity(bevy::math::DVec2::new(
-        scene.gravity.0,
-        scene.gravity.1,
-    )));
-    commands.insert_resource(SoftRingSolver::from(scene.solver));
+    commands.insert_resource(SoftRingGravity(DVec2::new(scene.gravity.0, scene.gravity.1)));
+    commands.insert_resource(SoftRingSolver(scene.solver));
     let mut surfaces = Vec::with_capacity(scene.surfaces.len());
     for s in &scene.surfaces {
         let softring::scene::SurfaceSpec::HalfPlane {
@@ -185,8 +161,8 @@ pub fn spawn_scene(
         surfaces.push(
             commands
                 .spawn(SoftSurface {
-                    point: bevy::math::DVec2::new(point.0, point.1),
-                    normal: bevy::math::DVec2::new(normal.0, normal.1),
+                    point: DVec2::new(point.0, point.1),
+                    normal: DVec2::new(normal.0, normal.1),
                     static_friction,
                     dynamic_friction,
                 })
@@ -197,7 +173,17 @@ pub fn spawn_scene(
         .rings
         .iter()
         .map(|r| {
-            let mut ring = commands.spawn(SoftRing::from_scene(r));
+            let mut ring = commands.spawn((
+                SoftRing::circle(r.radius, r.nodes),
+                RingMaterial(r.material()),
+                RingGas(r.gas()),
+                RingDamping(r.damping),
+                RingVelocity {
+                    linear: DVec2::new(r.velocity.0, r.velocity.1),
+                    angular: r.angular_velocity,
+                },
+                Transform::from_xyz(r.center.0 as f32, r.center.1 as f32, 0.0),
+            ));
             if let Some(touched) = &r.surfaces {
                 ring.insert(RingSurfaces(touched.iter().map(|&k| surfaces[k]).collect()));
             }
@@ -237,6 +223,14 @@ impl Plugin for SoftRingPlugin {
             .register_type::<SoftRingGravity>()
             .register_type::<SoftRingSolver>()
             .register_type::<SoftRing>()
+            .register_type::<RingMaterial>()
+            .register_type::<RingGas>()
+            .register_type::<RingDamping>()
+            .register_type::<RingVelocity>()
+            .register_type::<RingForce>()
+            .register_type::<NodeForces>()
+            .register_type::<RingImpulse>()
+            .register_type::<NodeImpulses>()
             .register_type::<RingSurfaces>()
             .register_type::<SoftSurface>()
             .register_type::<RingBody>()
@@ -250,16 +244,23 @@ impl Plugin for SoftRingPlugin {
             .configure_sets(
                 self.schedule,
                 (
+                    SoftRingSystems::First,
                     SoftRingSystems::Prepare,
                     SoftRingSystems::Pressure,
                     SoftRingSystems::Contacts,
                     SoftRingSystems::Step,
                     SoftRingSystems::Writeback,
+                    SoftRingSystems::Last,
                 )
                     .chain(),
             )
-            .add_systems(self.schedule, systems::prepare.in_set(SoftRingSystems::Prepare))
-            .add_systems(self.schedule, systems::pressure.in_set(SoftRingSystems::Pressure))
+            .add_systems(
+                self.schedule,
+                (prepare::prepare, prepare::motion)
+                    .chain()
+                    .in_set(SoftRingSystems::Prepare),
+            )
+            .add_systems(self.schedule, prepare::pressure.in_set(SoftRingSystems::Pressure))
             .add_systems(self.schedule, systems::contacts.in_set(SoftRingSystems::Contacts))
             .add_systems(self.schedule, systems::step.in_set(SoftRingSystems::Step))
             .add_systems(

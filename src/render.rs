@@ -14,7 +14,12 @@
 //!     .add_plugins((DefaultPlugins, SoftRingPlugin::default(), SoftRingRenderPlugin))
 //!     .add_systems(Startup, |mut commands: Commands| {
 //!         let ring = commands
-//!             .spawn((SoftRing::circle(DVec2::new(0.0, 1.0), 0.15, 32).with_pressure(10.0), RingMesh::default()))
+//!             .spawn((
+//!                 SoftRing::circle(0.15, 32),
+//!                 RingGas::ideal(10.0),
+//!                 Transform::from_xyz(0.0, 1.0, 0.0),
+//!                 RingMesh::default(),
+//!             ))
 //!             .id();
 //!         commands.spawn(SoftSurface::ground(0.0, 0.5));
 //!         commands.spawn((
@@ -26,7 +31,7 @@
 //!     .run();
 //! ```
 
-use crate::components::RingNodes;
+use crate::body::RingNodes;
 use bevy::app::{App, Plugin, PostUpdate};
 use bevy::asset::{Assets, Handle, RenderAssetUsages};
 use bevy::color::{Color, ColorToComponents, LinearRgba};

@@ -1,122 +1,16 @@
-//! The plugin's systems, one per set of [`SoftRingSystems`](crate::SoftRingSystems).
+//! The systems of the `Contacts`, `Step` and `Writeback` sets of
+//! [`SoftRingSystems`](crate::SoftRingSystems) (`Prepare` and `Pressure`
+//! are in `prepare.rs`).
 
-use crate::components::{
-    ContactEvent, GasLaw, RingBody, RingNodes, RingStats, RingSurfaces, SoftRing, SoftSurface, Staged,
-};
-use crate::messages::{ContactEnded, ContactStarted, RingInvalid, RingRecovered, StepFailed};
-use crate::{SoftRingGravity, SoftRingSolver};
+use crate::body::{ContactEvent, RingBody, RingNodes, RingStats, Staged, Written};
+use crate::components::{RingSurfaces, RingVelocity, SoftSurface};
+use crate::messages::{ContactEnded, ContactStarted, RingRecovered, StepFailed};
 use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::entity::Entity;
 use bevy::log::{error, warn};
 use bevy::math::{DVec2, Quat, Vec3};
 use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, Time, Transform};
-use softring::{Contact, Environment, Gas, Simulation, Vec2};
-
-/// `Prepare`: builds the solver data of new rings and of rings whose body
-/// (not just gas) changed; reports invalid ones; passes changed gravity and
-/// solver settings on.
-pub(crate) fn prepare(
-    mut rings: Query<(Entity, Ref<SoftRing>, &mut RingBody, &mut RingStats)>,
-    gravity: Res<SoftRingGravity>,
-    solver: Res<SoftRingSolver>,
-    mut invalid: MessageWriter<RingInvalid>,
-) {
-    let settings_changed = gravity.is_changed() || solver.is_changed();
-    let settings = solver.settings();
-    let g = Vec2::new(gravity.0.x, gravity.0.y);
-    for (entity, ring, mut body, mut stats) in &mut rings {
-        let rebuild = body.built_from.as_ref().is_none_or(|b| !b.same_body(&ring));
-        if (ring.is_changed() || body.reset_requested) && rebuild {
-            // A material or damping change keeps the ring's motion.
-            let keep = match (&body.built_from, body.sim.as_deref()) {
-                (Some(before), Some(sim)) if before.same_shape(&ring) && !body.failed => {
-                    Some(sim.state.clone())
-                }
-                _ => None,
-            };
-            body.reset_requested = false;
-            let env = Environment {
-                gravity: g,
-                surfaces: Vec::new(),
-            };
-            let built = ring.to_scene().build().and_then(|(rod, state)| {
-                let gas = state.gas;
-                let state = keep.map_or(state, |kept| softring::RodState { gas, ..kept });
-                Simulation::new(rod, state, env, settings)
-            });
-            match built {
-                Ok(sim) => {
-                    if sim.state.time == 0.0 {
-                        *stats = RingStats::default();
-                    }
-                    body.sim = Some(Box::new(sim));
-                    body.failed = false;
-                }
-                Err(e) => {
-                    let reason = format!("SoftRing.{e}");
-                    error!("ring {entity}: {reason}");
-                    invalid.write(RingInvalid { ring: entity, reason });
-                    body.sim = None;
-                    body.failed = true;
-                }
-            }
-            body.built_from = Some(SoftRing::clone(&ring));
-            body.synced = None;
-            body.revision += 1;
-        } else if settings_changed && let Some(sim) = body.sim.as_deref_mut() {
-            sim.env.gravity = g;
-            if let Err(e) = sim.set_settings(settings) {
-                error!("SoftRingSolver: {e}");
-            }
-        }
-    }
-}
-
-/// `Pressure`: a changed `SoftRing::pressure` or gas law re-pressurises the
-/// ring in place (ideal gas: the pressure at the rest area, `C = p·A0`).
-/// A pressure that is negative or not finite, or a constant one the rod
-/// cannot hold (see `softring::Rod::constant_pressure_limit`), is
-/// reported as [`RingInvalid`] and the gas stays as it was.
-pub(crate) fn pressure(
-    mut rings: Query<(Entity, Ref<SoftRing>, &mut RingBody)>,
-    mut invalid: MessageWriter<RingInvalid>,
-) {
-    for (entity, ring, mut body) in &mut rings {
-        if !ring.is_changed() {
-            continue;
-        }
-        let Some(sim) = body.sim.as_deref_mut() else {
-            continue;
-        };
-        let gas = match (ring.pressure, ring.gas_law) {
-            (p, _) if !(p >= 0.0 && p.is_finite()) => Err(softring::BuildError::Negative {
-                field: "pressure",
-                value: p,
-            }),
-            (0.0, _) => Ok(Gas::None),
-            (p, GasLaw::Constant) => sim
-                .rod
-                .check_constant_pressure(p)
-                .map(|()| Gas::Constant { pressure: p }),
-            (p, GasLaw::IdealGas) => Ok(Gas::IdealGas {
-                pv: p * sim.rod.rest_area(),
-            }),
-        };
-        match gas {
-            Ok(gas) => {
-                if sim.rod.is_closed() {
-                    sim.state.gas = gas;
-                }
-            }
-            Err(e) => {
-                let reason = format!("SoftRing.{e}");
-                error!("ring {entity}: {reason}; the gas is unchanged");
-                invalid.write(RingInvalid { ring: entity, reason });
-            }
-        }
-        body.built_from = Some(SoftRing::clone(&ring));
-    }
-}
+use softring::{Contact, Simulation, Vec2};
 
 /// `Contacts`: every ring may touch every surface (half-planes are
 /// unbounded) or those its [`RingSurfaces`] names; the list is ordered by
@@ -312,13 +206,19 @@ fn retry_below_floor(
 /// (see [`stage`], [`contact_events`]); a ring not stepped in this tick, or
 /// changed through its `RingBody` since, has them worked out here.
 pub(crate) fn writeback(
-    mut rings: Query<(Entity, &mut RingBody, &mut RingNodes, &mut Transform)>,
+    mut rings: Query<(
+        Entity,
+        &mut RingBody,
+        &mut RingNodes,
+        &mut Transform,
+        &mut RingVelocity,
+    )>,
     mut started: MessageWriter<ContactStarted>,
     mut ended: MessageWriter<ContactEnded>,
     mut failed: MessageWriter<StepFailed>,
     mut recovered: MessageWriter<RingRecovered>,
 ) {
-    for (entity, mut body, mut nodes, mut transform) in &mut rings {
+    for (entity, mut body, mut nodes, mut transform, mut velocity) in &mut rings {
         let body = &mut *body;
         if let Some((time, reason)) = body.failure.take() {
             warn!("ring {entity}: step failed at t = {time} s, retried below dt_min: {reason}");
@@ -347,6 +247,7 @@ pub(crate) fn writeback(
         let c = staged.center;
         transform.translation = Vec3::new(c.x as f32, c.y as f32, transform.translation.z);
         transform.rotation = Quat::from_rotation_z(staged.angle as f32);
+        *velocity = staged.velocity;
         // The staged positions become the current ones; the buffer of the
         // previous ones is staged into next time.
         let nodes = &mut *nodes;
@@ -358,6 +259,11 @@ pub(crate) fn writeback(
             nodes.previous.clone_from(&nodes.current);
             nodes.previous_center = nodes.current_center;
         }
+        body.written = Some(Written {
+            translation: transform.translation.truncate(),
+            rotation: transform.rotation,
+            velocity: *velocity,
+        });
         for event in body.events.drain(..) {
             match event {
                 ContactEvent::Started(surface, impulse) => {
@@ -398,6 +304,11 @@ fn stage(staged: &mut Staged, sim: &Simulation) {
     let c = sim.center_of_mass();
     staged.center = DVec2::new(c.x, c.y);
     staged.angle = sim.rod.rotation_of(&sim.state.positions, c);
+    let (linear, angular) = sim.state.rigid_velocity(&sim.rod);
+    staged.velocity = RingVelocity {
+        linear: DVec2::new(linear.x, linear.y),
+        angular,
+    };
     staged.positions.clear();
     staged
         .positions

@@ -43,14 +43,19 @@ fn run(threads: usize) -> (usize, u64) {
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.3));
     let rings: Vec<Entity> = (0..64)
         .map(|k| {
-            let x = 0.4 * (k % 8) as f64;
-            let y = 0.3 + 0.2 * (k / 8) as f64;
+            let x = 0.4 * (k % 8) as f32;
+            let y = 0.3 + 0.2 * (k / 8) as f32;
             let spin = 0.5 * k as f64 - 10.0;
             app.world_mut()
-                .spawn(SoftRing {
-                    angular_velocity: spin,
-                    ..SoftRing::circle(DVec2::new(x, y), 0.15, 32).with_pressure(10.0)
-                })
+                .spawn((
+                    SoftRing::circle(0.15, 32),
+                    RingGas::ideal(10.0),
+                    RingVelocity {
+                        linear: DVec2::ZERO,
+                        angular: spin,
+                    },
+                    Transform::from_xyz(x, y, 0.0),
+                ))
                 .id()
         })
         .collect();

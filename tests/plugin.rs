@@ -7,6 +7,9 @@ use bevy_softring::prelude::*;
 use softring::Vec2 as SVec2;
 use std::time::Duration;
 
+#[path = "plugin/components.rs"]
+mod components;
+
 const HZ: f64 = 64.0;
 
 #[derive(Resource, Default)]
@@ -57,8 +60,17 @@ fn run_ticks(app: &mut App, ticks: usize) {
     }
 }
 
-fn seed_ring() -> SoftRing {
-    SoftRing::circle(DVec2::new(0.0, 0.5), 0.15, 32).with_pressure(10.0)
+/// The seed's ring inflated to 10 N/m, centred at (x, y).
+fn seed_ring_at(x: f32, y: f32) -> impl Bundle {
+    (
+        SoftRing::circle(0.15, 32),
+        RingGas::ideal(10.0),
+        Transform::from_xyz(x, y, 0.0),
+    )
+}
+
+fn seed_ring() -> impl Bundle {
+    seed_ring_at(0.0, 0.5)
 }
 
 #[test]
@@ -66,7 +78,7 @@ fn a_ring_falls_bounces_and_comes_to_rest_with_ordered_contact_messages() {
     let mut app = app();
     let ring = app
         .world_mut()
-        .spawn(seed_ring().with_damping(DampingModel::Absolute(3.0)))
+        .spawn((seed_ring(), RingDamping(Damping::Absolute(3.0))))
         .id();
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
     let mut peak_after_bounce: f32 = 0.0;
@@ -107,12 +119,20 @@ fn a_ring_falls_bounces_and_comes_to_rest_with_ordered_contact_messages() {
 #[test]
 fn plugin_and_solver_give_the_same_trajectory() {
     let mut app = app();
-    let spec = seed_ring().with_velocity(DVec2::new(-2.5, -7.5));
-    let ring = app.world_mut().spawn(spec.clone()).id();
+    let ring = app
+        .world_mut()
+        .spawn((seed_ring(), RingVelocity::linear(DVec2::new(-2.5, -7.5))))
+        .id();
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.2));
-    let (rod, state) = spec.to_scene().build().unwrap();
+    let rod = softring::Rod::circle(SVec2::new(0.0, 0.5), 0.15, 32, softring::Material::SEED)
+        .unwrap()
+        .with_pressure(softring::Pressure::IdealGas(10.0))
+        .unwrap();
+    let state = softring::RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, SVec2::new(-2.5, -7.5), 0.0)
+        .unwrap();
     let ground = softring::Surface::ground(SVec2::zeros(), 0.0, 0.2, 0.2).unwrap();
-    let settings = SoftRingSolver::default().settings();
+    let settings = SolverSettings::default();
     let mut sim = softring::Simulation::new(
         rod,
         state,
@@ -141,17 +161,20 @@ fn an_invalid_ring_is_reported_and_the_others_keep_stepping() {
     let mut app = app();
     let bad = app
         .world_mut()
-        .spawn(SoftRing {
-            youngs_modulus: -1.0,
-            ..seed_ring()
-        })
+        .spawn((
+            seed_ring(),
+            RingMaterial(Material {
+                youngs_modulus: -1.0,
+                ..Material::SEED
+            }),
+        ))
         .id();
     let good = app.world_mut().spawn(seed_ring()).id();
     run_ticks(&mut app, 10);
     let log = &app.world().resource::<Log>().0;
     assert_eq!(log.len(), 1, "{log:?}");
     assert!(
-        log[0].contains(&format!("{bad}")) && log[0].contains("youngs_modulus must be > 0"),
+        log[0].contains(&format!("{bad}")) && log[0].contains("RingMaterial.youngs_modulus must be > 0"),
         "{log:?}"
     );
     assert!(app.world().get::<RingBody>(bad).unwrap().simulation().is_none());
@@ -199,7 +222,9 @@ fn a_ring_moved_between_step_and_writeback_is_written_where_it_was_moved() {
             *runs += 1;
             if *runs == 3 {
                 for mut body in &mut rings {
-                    assert!(body.translate(DVec2::new(10.0, 0.0)));
+                    let sim = body.simulation_mut().unwrap();
+                    let rod = sim.rod.clone();
+                    sim.state.move_rigidly(&rod, SVec2::new(10.0, 0.0), 0.0).unwrap();
                 }
             }
         })
@@ -226,10 +251,7 @@ fn a_ring_moved_between_step_and_writeback_is_written_where_it_was_moved() {
 fn despawning_a_ring_or_its_surface_mid_run_is_safe() {
     let mut app = app();
     let a = app.world_mut().spawn(seed_ring()).id();
-    let b = app
-        .world_mut()
-        .spawn(SoftRing::circle(DVec2::new(1.0, 0.5), 0.15, 32).with_pressure(10.0))
-        .id();
+    let b = app.world_mut().spawn(seed_ring_at(1.0, 0.5)).id();
     let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.3)).id();
     run_ticks(&mut app, 40); // both rings land
     app.world_mut().despawn(a);
@@ -270,15 +292,18 @@ fn despawning_a_ring_or_its_surface_mid_run_is_safe() {
 fn changing_the_pressure_at_runtime_moves_the_ring_to_the_new_hoop_radius() {
     let mut app = app();
     app.insert_resource(SoftRingGravity(DVec2::ZERO));
-    let soft = SoftRing {
-        youngs_modulus: 2e6,
-        gas_law: GasLaw::Constant,
-        damping: DampingModel::Deformation(40.0),
-        ..SoftRing::circle(DVec2::ZERO, 0.15, 48).with_pressure(5.0)
-    };
+    let soft = (
+        SoftRing::circle(0.15, 48),
+        RingMaterial(Material {
+            youngs_modulus: 2e6,
+            ..Material::SEED
+        }),
+        RingGas::constant(5.0),
+        RingDamping(Damping::Deformation(40.0)),
+    );
     let ring = app.world_mut().spawn(soft).id();
     run_ticks(&mut app, 64);
-    app.world_mut().get_mut::<SoftRing>(ring).unwrap().pressure = 20.0;
+    *app.world_mut().get_mut::<RingGas>(ring).unwrap() = RingGas::constant(20.0);
     run_ticks(&mut app, 192);
     let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
     assert!(
@@ -312,30 +337,39 @@ fn runtime_changes_keep_the_ring_moving_and_reset_brings_it_back() {
         .unwrap()
         .rod
         .total_mass();
-    assert!(
-        app.world_mut()
-            .get_mut::<RingBody>(ring)
-            .unwrap()
-            .apply_impulse(DVec2::new(mass, 0.0))
-    );
+    app.world_mut()
+        .entity_mut(ring)
+        .insert(RingImpulse::linear(DVec2::new(mass, 0.0)));
     run_ticks(&mut app, 32);
     let x = app.world().get::<Transform>(ring).unwrap().translation.x;
     assert!((x - 0.5).abs() < 1e-3, "1 m/s for 0.5 s: x = {x}");
     // A stiffer material keeps the motion (no rebuild from the spawn state).
-    app.world_mut().get_mut::<SoftRing>(ring).unwrap().youngs_modulus = 2e7;
+    app.world_mut()
+        .get_mut::<RingMaterial>(ring)
+        .unwrap()
+        .youngs_modulus = 2e7;
     run_ticks(&mut app, 32);
     let body = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
     assert!((body.rod.material().youngs_modulus - 2e7).abs() < 1.0);
     let x = body.center_of_mass().x;
     assert!((x - 1.0).abs() < 2e-3, "still moving at 1 m/s: x = {x}");
-    // Teleport, then a node out of range is refused without a panic.
-    let mut b = app.world_mut().get_mut::<RingBody>(ring).unwrap();
-    assert!(b.translate(DVec2::new(-10.0, 0.0)));
-    assert!(!b.apply_node_impulse(999, DVec2::X));
-    assert!(!b.set_node_force(999, DVec2::X));
+    // Teleport by writing the Transform; a node out of range is refused
+    // and reported without a panic.
+    app.world_mut().get_mut::<Transform>(ring).unwrap().translation.x -= 10.0;
+    app.world_mut().entity_mut(ring).insert((
+        NodeImpulses(vec![(999, DVec2::X)]),
+        NodeForces(vec![(999, DVec2::X)]),
+    ));
     run_ticks(&mut app, 1);
     let x = app.world().get::<Transform>(ring).unwrap().translation.x;
     assert!((x + 9.0).abs() < 0.05, "teleported: x = {x}");
+    let v = app.world().get::<RingVelocity>(ring).unwrap().linear;
+    assert!((v.x - 1.0).abs() < 1e-9, "a teleport keeps the velocity: {v}");
+    let log = &app.world().resource::<Log>().0;
+    assert!(
+        log.iter().filter(|m| m.contains("node 999 out of range")).count() == 2,
+        "{log:?}"
+    );
     // Reset: back at the spawn state.
     app.world_mut().get_mut::<RingBody>(ring).unwrap().reset();
     run_ticks(&mut app, 1);
@@ -372,7 +406,7 @@ fn a_scene_file_spawns_into_the_world_and_runs() {
         app.world_mut().query::<&SoftSurface>().iter(app.world()).count(),
         1
     );
-    assert_eq!(app.world().resource::<SoftRingSolver>().impulse_limit, 1e-3);
+    assert_eq!(app.world().resource::<SoftRingSolver>().impulse_limit, Some(1e-3));
     run_ticks(&mut app, 32);
     let touched = app
         .world()
@@ -424,14 +458,11 @@ fn faults_are_recovered_or_refused_and_the_other_rings_never_notice() {
     let a_alone = reference(&mut alone);
     let mut app = app();
     let a = reference(&mut app);
-    let own_ground = |app: &mut App, x: f64| {
+    let own_ground = |app: &mut App, x: f32| {
         let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.5)).id();
         let ring = app
             .world_mut()
-            .spawn((
-                SoftRing::circle(DVec2::new(x, 0.151), 0.15, 32).with_pressure(10.0),
-                RingSurfaces(vec![ground]),
-            ))
+            .spawn((seed_ring_at(x, 0.151), RingSurfaces(vec![ground])))
             .id();
         (ring, ground)
     };
@@ -452,15 +483,16 @@ fn faults_are_recovered_or_refused_and_the_other_rings_never_notice() {
         let world = app.world_mut();
         let mut body = world.get_mut::<RingBody>(nan_ring).unwrap();
         body.simulation_mut().unwrap().state.velocities[3].x = f64::NAN;
-        let mut body = world.get_mut::<RingBody>(refused).unwrap();
-        assert!(!body.set_force(DVec2::new(f64::NAN, 0.0)));
-        assert!(!body.set_node_force(2, DVec2::new(0.0, f64::INFINITY)));
-        assert!(!body.apply_impulse(DVec2::new(f64::NAN, 1.0)));
-        assert!(!body.apply_node_impulse(1, DVec2::new(1.0, f64::NEG_INFINITY)));
-        assert!(!body.translate(DVec2::new(f64::NAN, 0.0)));
-        world.get_mut::<SoftRing>(refused).unwrap().pressure = f64::NAN;
-        let mut body = world.get_mut::<RingBody>(teleported).unwrap();
-        assert!(body.translate(DVec2::new(0.0, -0.1)));
+        world.entity_mut(refused).insert((
+            RingForce(DVec2::new(f64::NAN, 0.0)),
+            NodeForces(vec![(2, DVec2::new(0.0, f64::INFINITY))]),
+            RingImpulse::linear(DVec2::new(f64::NAN, 1.0)),
+            NodeImpulses(vec![(1, DVec2::new(1.0, f64::NEG_INFINITY))]),
+            RingGas::ideal(f64::NAN),
+        ));
+        world.get_mut::<RingVelocity>(refused).unwrap().angular = f64::INFINITY;
+        world.get_mut::<Transform>(refused).unwrap().translation.x = f32::NAN;
+        world.get_mut::<Transform>(teleported).unwrap().translation.y -= 0.1;
         world.get_mut::<SoftSurface>(lifted_ground).unwrap().point.y = 0.05;
     }
     run_ticks(&mut alone, 64);

@@ -74,9 +74,12 @@ fn each_ring_touches_only_the_surfaces_it_lists() {
 fn surface_edits_and_filters_reach_the_rings_at_runtime() {
     let mut app = app(1.0 / HZ);
     let ground = app.world_mut().spawn(SoftSurface::ground(0.0, 0.0)).id();
-    let ring = SoftRing::circle(DVec2::new(0.0, 0.15), 0.15, 32)
-        .with_pressure(10.0)
-        .with_velocity(DVec2::new(2.0, 0.0));
+    let ring = (
+        SoftRing::circle(0.15, 32),
+        RingGas::ideal(10.0),
+        RingVelocity::linear(DVec2::new(2.0, 0.0)),
+        Transform::from_xyz(0.0, 0.15, 0.0),
+    );
     let ring = app.world_mut().spawn(ring).id();
     let run = |app: &mut App, ticks: usize| (0..ticks).for_each(|_| app.update());
     run(&mut app, 32);
@@ -135,9 +138,10 @@ fn the_ring_mesh_and_the_camera_follow_the_interpolated_nodes() {
     let ring = app
         .world_mut()
         .spawn((
-            SoftRing::circle(DVec2::new(0.0, 0.6), 0.15, 32)
-                .with_pressure(10.0)
-                .with_velocity(DVec2::new(1.0, 0.0)),
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingVelocity::linear(DVec2::new(1.0, 0.0)),
+            Transform::from_xyz(0.0, 0.6, 0.0),
             RingMesh::default(),
         ))
         .id();

@@ -93,6 +93,7 @@ pub fn simulate(scene: &Scene) -> Result<(Summary, Option<Failure>), softring::s
         stats.accepted += s.steps_accepted;
         stats.rejected += s.steps_rejected;
         stats.newton_iterations += s.newton_iterations;
+        stats.factorizations += s.factorizations;
         stats.rounds += s.rounds;
         simulated = simulated.max(s.time);
         per_ring.push(s.summary);

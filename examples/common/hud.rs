@@ -107,7 +107,7 @@ fn update_hud(
     time: Res<Time<Virtual>>,
     controls: Res<Controls>,
     scene: Option<Res<ExampleScene>>,
-    rings: Query<(&SoftRing, &RingStats)>,
+    rings: Query<(&RingGas, &RingStats, &RingNodes)>,
     mut texts: ParamSet<(
         Query<&mut Text, With<Header>>,
         Query<(&RingLine, &mut Text)>,
@@ -127,25 +127,29 @@ fn update_hud(
         .rings
         .first()
         .and_then(|&e| rings.get(e).ok())
-        .map_or(0.0, |(_, s)| s.time);
+        .map_or(0.0, |(_, s, _)| s.time);
     if let Ok(mut text) = texts.p0().single_mut() {
         text.0 = format!("t = {t:.3} s{state}");
     }
     for (line, mut text) in &mut texts.p1() {
-        let Some(Ok((ring, stats))) = scene.rings.get(line.0).map(|&e| rings.get(e)) else {
+        let Some(Ok((gas, stats, nodes))) = scene.rings.get(line.0).map(|&e| rings.get(e)) else {
             text.0 = format!("ring {}: removed", line.0);
             continue;
         };
         let label = scene.labels.get(line.0).copied().unwrap_or("ring");
         let steps = stats.steps_accepted.max(1) as f64;
         text.0 = format!(
-            "{label}: p = {:.2} N/m ({:?}), A/A0 = {:.3}, dt = {:.1e} s, {:.2} Newton its/step, {} nodes",
+            "{label}: p = {:.2} N/m ({}), A/A0 = {:.3}, dt = {:.1e} s, {:.2} Newton its/step, {} nodes",
             stats.pressure,
-            ring.gas_law,
+            match gas.0 {
+                Pressure::None => "no gas",
+                Pressure::Constant(_) => "constant",
+                Pressure::IdealGas(_) => "ideal gas",
+            },
             stats.area_ratio,
             stats.last_dt_max,
             stats.newton_iterations as f64 / steps,
-            ring.nodes,
+            nodes.current.len(),
         );
     }
     if controls.is_changed()

@@ -120,6 +120,24 @@ pub enum BuildError {
     },
 }
 
+impl BuildError {
+    /// The parameter the error is about, where it names one (`nodes` for
+    /// too few nodes, `dt_min` for inverted step limits, `pressure` for a
+    /// pressure with no equilibrium).
+    pub fn field(&self) -> Option<&'static str> {
+        match self {
+            BuildError::NonFinite { field, .. }
+            | BuildError::NotPositive { field, .. }
+            | BuildError::Negative { field, .. }
+            | BuildError::OutOfRange { field, .. } => Some(field),
+            BuildError::TooFewNodes { .. } => Some("nodes"),
+            BuildError::InvertedDtLimits { .. } => Some("dt_min"),
+            BuildError::NoEquilibrium { .. } | BuildError::PressureOnOpenRod => Some("pressure"),
+            _ => None,
+        }
+    }
+}
+
 /// Why one time step failed. The state keeps its last good value.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum StepError {

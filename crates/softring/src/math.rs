@@ -37,6 +37,12 @@ pub fn prev(i: usize, n: usize) -> usize {
     if i == 0 { n - 1 } else { i - 1 }
 }
 
+/// `a` rotated counter-clockwise by the angle whose sine and cosine are given.
+#[inline]
+pub fn rotate(a: Vec2, sin: f64, cos: f64) -> Vec2 {
+    Vec2::new(cos * a.x - sin * a.y, sin * a.x + cos * a.y)
+}
+
 /// Signed polygon area by the shoelace formula, `A = ½ Σ x_i × x_{i+1}`
 /// (DESIGN §2): positive for counter-clockwise nodes.
 pub fn polygon_area(x: &[Vec2]) -> f64 {

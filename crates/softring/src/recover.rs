@@ -4,7 +4,7 @@
 //! a game does with a ring that would otherwise freeze.
 
 use crate::contact::{Contact, Surface};
-use crate::math::{Vec2, all_finite, cross, perp, weighted_mean};
+use crate::math::{Vec2, all_finite, cross, perp, rotate, weighted_mean};
 use crate::rod::Rod;
 use crate::state::RodState;
 
@@ -57,7 +57,7 @@ pub fn recover_rigid(
     let mut inertia = 0.0;
     for ((x, r0), m) in state.positions.iter_mut().zip(rod.rest_positions()).zip(masses) {
         let a = r0 - rest_c;
-        let r = Vec2::new(cos * a.x - sin * a.y, sin * a.x + cos * a.y);
+        let r = rotate(a, sin, cos);
         *x = c + r;
         inertia += m * r.norm_squared();
     }

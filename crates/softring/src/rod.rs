@@ -6,6 +6,8 @@ use crate::math::{Vec2, cross, first_crossing, polygon_area};
 
 /// Material of the rod's circular cross-section.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "bevy_reflect", derive(bevy_reflect::Reflect))]
 pub struct Material {
     /// Young's modulus E, Pa.
     pub youngs_modulus: f64,
@@ -20,6 +22,22 @@ impl Material {
     pub const SEED: Material = Material {
         youngs_modulus: 1e7,
         density: 1000.0,
+        rod_radius: 3.25e-3,
+    };
+
+    /// A soft silicone rubber tube (E = 1 MPa, ρ = 1100 kg/m³, the seed's
+    /// r0 = 3.25 mm): a tenth of the seed's stiffness, it dents visibly.
+    pub const SILICONE: Material = Material {
+        youngs_modulus: 1e6,
+        density: 1100.0,
+        rod_radius: 3.25e-3,
+    };
+
+    /// A very soft foam tube (E = 0.1 MPa, ρ = 300 kg/m³, r0 = 3.25 mm):
+    /// it needs gas to keep its shape under its own weight.
+    pub const FOAM: Material = Material {
+        youngs_modulus: 1e5,
+        density: 300.0,
         rod_radius: 3.25e-3,
     };
 
@@ -47,6 +65,8 @@ impl Material {
 
 /// Inflation pressure of a closed ring (2D: force per unit length, N/m).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "bevy_reflect", derive(bevy_reflect::Reflect))]
 pub enum Pressure {
     /// No gas.
     #[default]
@@ -61,6 +81,7 @@ pub enum Pressure {
 /// Velocity damping, rate γ in 1/s (DESIGN §2).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "bevy_reflect", derive(bevy_reflect::Reflect))]
 pub enum Damping {
     /// No damping.
     #[default]

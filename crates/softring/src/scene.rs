@@ -20,7 +20,6 @@
 use crate::advance::Simulation;
 use crate::contact::Surface;
 use crate::error::BuildError;
-use crate::linalg::LinearSolverKind;
 use crate::math::Vec2;
 use crate::rod::{Damping, Material, Pressure, Rod};
 use crate::settings::{Environment, SolverSettings};
@@ -40,9 +39,12 @@ pub struct Scene {
     /// Time between output frames, s (default 0.01).
     #[serde(default = "default_output_interval")]
     pub output_interval: f64,
-    /// Solver settings (defaults: see [`Solver`]).
+    /// Solver settings; each field defaults to [`SolverSettings`]'s
+    /// default (dt_max 5 ms, dt_min 1 µs, impulse_limit 1 mN·s, newton_tol
+    /// 1e-7, newton_max_iter 25, theta 1, max_contact_rounds 8,
+    /// linear_solver Banded, jacobian_reuse true).
     #[serde(default)]
-    pub solver: Solver,
+    pub solver: SolverSettings,
     /// Rigid surfaces.
     #[serde(default)]
     pub surfaces: Vec<SurfaceSpec>,
@@ -52,67 +54,6 @@ pub struct Scene {
     /// Open rods.
     #[serde(default)]
     pub rods: Vec<OpenRod>,
-}
-
-/// Solver settings of a scene; each field defaults to [`SolverSettings`]'s
-/// default (dt_max 5 ms, dt_min 1 µs, impulse_limit 1 mN·s, newton_tol 1e-7,
-/// newton_max_iter 25, theta 1, max_contact_rounds 8, linear_solver Banded,
-/// jacobian_reuse true).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Solver {
-    /// Largest step, s.
-    pub dt_max: f64,
-    /// Smallest step, s.
-    pub dt_min: f64,
-    /// Contact impulse limit per step, N·s (`None` turns it off).
-    pub impulse_limit: Option<f64>,
-    /// Newton tolerance relative to the weight.
-    pub newton_tol: f64,
-    /// Newton iteration cap.
-    pub newton_max_iter: usize,
-    /// θ of the implicit scheme, in [½, 1].
-    pub theta: f64,
-    /// Active-set rounds per step.
-    pub max_contact_rounds: usize,
-    /// Sparse solver.
-    pub linear_solver: LinearSolverKind,
-    /// Reuse the factorised Newton matrix while it converges fast
-    /// (default true; see [`SolverSettings::jacobian_reuse`]).
-    pub jacobian_reuse: bool,
-}
-
-impl Default for Solver {
-    fn default() -> Self {
-        let s = SolverSettings::default();
-        Solver {
-            dt_max: s.dt_max,
-            dt_min: s.dt_min,
-            impulse_limit: s.impulse_limit,
-            newton_tol: s.newton_tol,
-            newton_max_iter: s.newton_max_iter,
-            theta: s.theta,
-            max_contact_rounds: s.max_contact_rounds,
-            linear_solver: s.linear_solver,
-            jacobian_reuse: s.jacobian_reuse,
-        }
-    }
-}
-
-impl From<Solver> for SolverSettings {
-    fn from(s: Solver) -> SolverSettings {
-        SolverSettings {
-            dt_max: s.dt_max,
-            dt_min: s.dt_min,
-            newton_tol: s.newton_tol,
-            newton_max_iter: s.newton_max_iter,
-            theta: s.theta,
-            linear_solver: s.linear_solver,
-            impulse_limit: s.impulse_limit,
-            max_contact_rounds: s.max_contact_rounds,
-            jacobian_reuse: s.jacobian_reuse,
-        }
-    }
 }
 
 /// A surface in a scene file.
@@ -276,29 +217,24 @@ impl SceneError {
 
 /// The field a build error names and the rest of its message.
 fn describe(e: &BuildError) -> (Option<&'static str>, String) {
-    match e {
-        BuildError::NonFinite { field, value } => (Some(*field), format!("must be finite, got {value}")),
-        BuildError::NotPositive { field, value } => (Some(*field), format!("must be > 0, got {value}")),
-        BuildError::Negative { field, value } => (Some(*field), format!("must be >= 0, got {value}")),
-        BuildError::OutOfRange { field, range, value } => {
-            (Some(*field), format!("must lie in {range}, got {value}"))
+    let message = match e {
+        BuildError::NonFinite { value, .. } => format!("must be finite, got {value}"),
+        BuildError::NotPositive { value, .. } => format!("must be > 0, got {value}"),
+        BuildError::Negative { value, .. } => format!("must be >= 0, got {value}"),
+        BuildError::OutOfRange { range, value, .. } => format!("must lie in {range}, got {value}"),
+        BuildError::TooFewNodes { nodes } => format!("must be at least 3, got {nodes}"),
+        BuildError::InvertedDtLimits { dt_min, dt_max } => {
+            format!("({dt_min:e} s) must not exceed dt_max ({dt_max:e} s)")
         }
-        BuildError::TooFewNodes { nodes } => (Some("nodes"), format!("must be at least 3, got {nodes}")),
-        BuildError::InvertedDtLimits { dt_min, dt_max } => (
-            Some("dt_min"),
-            format!("({dt_min:e} s) must not exceed dt_max ({dt_max:e} s)"),
-        ),
-        BuildError::NoEquilibrium { pressure, limit } => (
-            Some("pressure"),
-            format!(
-                "{pressure} N/m has no equilibrium with constant pressure: the rod holds at most {limit:.1} N/m (use IdealGas or a stiffer rod)"
-            ),
+        BuildError::NoEquilibrium { pressure, limit } => format!(
+            "{pressure} N/m has no equilibrium with constant pressure: the rod holds at most {limit:.1} N/m (use IdealGas or a stiffer rod)"
         ),
         BuildError::NodeOutOfRange { node, nodes } => {
-            (None, format!("names node {node}, but the rod has {nodes} nodes"))
+            format!("names node {node}, but the rod has {nodes} nodes")
         }
-        other => (None, other.to_string()),
-    }
+        other => return (None, other.to_string()),
+    };
+    (e.field(), message)
 }
 
 impl Scene {
@@ -334,7 +270,7 @@ impl Scene {
 
     /// Validated solver settings.
     pub fn settings(&self) -> Result<SolverSettings, SceneError> {
-        let settings = SolverSettings::from(self.solver);
+        let settings = self.solver;
         settings
             .validate()
             .map_err(|e| SceneError::invalid("solver", e))?;
@@ -419,20 +355,28 @@ impl Scene {
 }
 
 impl Ring {
-    /// The rod and its initial state.
-    pub fn build(&self) -> Result<(Rod, RodState), BuildError> {
-        let material = Material {
+    /// The ring's material.
+    pub fn material(&self) -> Material {
+        Material {
             youngs_modulus: self.youngs_modulus,
             density: self.density,
             rod_radius: self.rod_radius,
-        };
-        let pressure = match (self.pressure, self.pressure_law) {
+        }
+    }
+
+    /// The ring's gas: `pressure` under `pressure_law` (none at 0).
+    pub fn gas(&self) -> Pressure {
+        match (self.pressure, self.pressure_law) {
             (0.0, _) => Pressure::None,
             (p, PressureLaw::Constant) => Pressure::Constant(p),
             (p, PressureLaw::IdealGas) => Pressure::IdealGas(p),
-        };
-        let rod = Rod::circle(v(self.center), self.radius, self.nodes, material)?
-            .with_pressure(pressure)?
+        }
+    }
+
+    /// The rod and its initial state.
+    pub fn build(&self) -> Result<(Rod, RodState), BuildError> {
+        let rod = Rod::circle(v(self.center), self.radius, self.nodes, self.material())?
+            .with_pressure(self.gas())?
             .with_damping(self.damping)?;
         let state =
             RodState::at_rest(&rod).with_rigid_velocity(&rod, v(self.velocity), self.angular_velocity)?;

@@ -10,8 +10,14 @@ use crate::rod::positive;
 /// gravity is off.
 pub const STANDARD_GRAVITY: f64 = 9.80665;
 
-/// Settings of the implicit step and of the time step controller.
+/// Settings of the implicit step and of the time step controller: one type
+/// for the library, the scene files' `solver` block (every field optional,
+/// defaulting to [`SolverSettings::default`]) and the Bevy plugin's
+/// resource.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+#[cfg_attr(feature = "bevy_reflect", derive(bevy_reflect::Reflect))]
 pub struct SolverSettings {
     /// Largest time step, s.
     pub dt_max: f64,

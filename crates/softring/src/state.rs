@@ -3,7 +3,7 @@
 
 use crate::contact::Contact;
 use crate::error::BuildError;
-use crate::math::{Vec2, perp, polygon_area, weighted_mean};
+use crate::math::{Vec2, cross, perp, polygon_area, rotate, weighted_mean};
 use crate::rod::{Pressure, Rod, finite};
 
 /// What constrains a node's velocity in the Baraff–Witkin filter (DESIGN §3).
@@ -109,6 +109,19 @@ impl RodState {
         velocity: Vec2,
         angular_velocity: f64,
     ) -> Result<RodState, BuildError> {
+        self.add_rigid_velocity(rod, velocity, angular_velocity)?;
+        Ok(self)
+    }
+
+    /// Adds `velocity` + `angular_velocity` × (x − x_cm) to every node's
+    /// velocity (the shape's own motion is kept). Errors, changing nothing,
+    /// for a non-finite value.
+    pub fn add_rigid_velocity(
+        &mut self,
+        rod: &Rod,
+        velocity: Vec2,
+        angular_velocity: f64,
+    ) -> Result<(), BuildError> {
         finite("velocity.x", velocity.x)?;
         finite("velocity.y", velocity.y)?;
         finite("angular_velocity", angular_velocity)?;
@@ -116,7 +129,62 @@ impl RodState {
         for (v, x) in self.velocities.iter_mut().zip(&self.positions) {
             *v += velocity + angular_velocity * perp(x - c);
         }
-        Ok(self)
+        Ok(())
+    }
+
+    /// The rod's rigid motion: the centre-of-mass velocity (m/s) and the
+    /// angular velocity `ω = L/I` (rad/s), with L and I the angular
+    /// momentum and the moment of inertia about the centre of mass in the
+    /// current shape (0 for a rod of no extent).
+    pub fn rigid_velocity(&self, rod: &Rod) -> (Vec2, f64) {
+        let masses = rod.masses();
+        let c = weighted_mean(masses, &self.positions);
+        let v = weighted_mean(masses, &self.velocities);
+        let (mut momentum, mut inertia) = (0.0, 0.0);
+        for ((m, x), u) in masses.iter().zip(&self.positions).zip(&self.velocities) {
+            let r = x - c;
+            momentum += m * cross(r, u - v);
+            inertia += m * r.norm_squared();
+        }
+        (v, if inertia > 0.0 { momentum / inertia } else { 0.0 })
+    }
+
+    /// Moves the rod rigidly: turns it by `angle` (rad, counter-clockwise)
+    /// about its centre of mass and shifts it by `offset` (m). The
+    /// centre-of-mass velocity is kept, the velocities relative to it turn
+    /// with the shape; contacts end (the next step finds them again).
+    /// Errors, changing nothing, for a non-finite value.
+    pub fn move_rigidly(&mut self, rod: &Rod, offset: Vec2, angle: f64) -> Result<(), BuildError> {
+        finite("offset.x", offset.x)?;
+        finite("offset.y", offset.y)?;
+        finite("angle", angle)?;
+        let masses = rod.masses();
+        let c = weighted_mean(masses, &self.positions);
+        let v = weighted_mean(masses, &self.velocities);
+        let (sin, cos) = angle.sin_cos();
+        for (x, u) in self.positions.iter_mut().zip(&mut self.velocities) {
+            *x = c + offset + rotate(*x - c, sin, cos);
+            *u = v + rotate(*u - v, sin, cos);
+        }
+        self.contacts.fill(Contact::Free);
+        self.normal_forces.fill(0.0);
+        Ok(())
+    }
+
+    /// The rod at rest in its rest shape turned by `angle` (rad,
+    /// counter-clockwise) about the origin of the rest shape's frame and
+    /// then shifted by `position` (m): the pose of an entity whose local
+    /// frame holds the rest shape.
+    pub fn at_pose(rod: &Rod, position: Vec2, angle: f64) -> Result<RodState, BuildError> {
+        finite("position.x", position.x)?;
+        finite("position.y", position.y)?;
+        finite("angle", angle)?;
+        let mut state = RodState::at_rest(rod);
+        let (sin, cos) = angle.sin_cos();
+        for x in &mut state.positions {
+            *x = position + rotate(*x, sin, cos);
+        }
+        Ok(state)
     }
 
     /// Fixes node `node` in place (both directions): a clamp.

@@ -219,6 +219,7 @@ pub enum FactorError {
 /// Which solver factors the sparse part of the Newton matrix.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "bevy_reflect", derive(bevy_reflect::Reflect))]
 pub enum LinearSolverKind {
     /// Band LDLᵀ of the symmetric Newton matrix after the zig-zag
     /// reordering of the ring (0, N−1, 1, N−2, …), which turns the cyclic

@@ -1,0 +1,343 @@
+//! The `Prepare` and `Pressure` sets: building rings, and taking what the
+//! user wrote into their components (pose, velocity, forces, impulses,
+//! gas) over into the simulations.
+
+use crate::body::{RingBody, RingStats};
+use crate::components::{
+    NodeForces, NodeImpulses, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial, RingVelocity,
+    SoftRing, component_of,
+};
+use crate::messages::RingInvalid;
+use crate::{SoftRingGravity, SoftRingSolver};
+use bevy::ecs::entity::Entity;
+use bevy::log::error;
+use bevy::math::{DVec2, Quat};
+use bevy::prelude::{DetectChanges, MessageWriter, Mut, Query, Ref, Res, Transform};
+use softring::{BuildError, Environment, Gas, Pressure, RodState, Simulation, Vec2};
+
+/// The angle about z of a rotation, rad: the twist about z of its
+/// swing–twist decomposition, `2 atan2(q_z, q_w)`, in (−π, π]. Worked out
+/// in f64 and independent of the quaternion's norm, so that a rotation
+/// made from an f32 angle gives that angle to 1e-16.
+pub(crate) fn angle_of(rotation: Quat) -> f64 {
+    let a = 2.0 * (rotation.z as f64).atan2(rotation.w as f64);
+    if a > std::f64::consts::PI {
+        a - std::f64::consts::TAU
+    } else if a <= -std::f64::consts::PI {
+        a + std::f64::consts::TAU
+    } else {
+        a
+    }
+}
+
+fn v(p: DVec2) -> Vec2 {
+    Vec2::new(p.x, p.y)
+}
+
+/// Reports an invalid input of a ring.
+fn report(invalid: &mut MessageWriter<RingInvalid>, ring: Entity, reason: String) {
+    error!("ring {entity}: {reason}", entity = ring);
+    invalid.write(RingInvalid { ring, reason });
+}
+
+/// The components a ring is built from.
+type Spec<'a> = (
+    Ref<'a, SoftRing>,
+    Ref<'a, RingMaterial>,
+    Ref<'a, RingDamping>,
+    Ref<'a, RingGas>,
+);
+
+/// How a ring is (re)built.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Build {
+    /// At the spawn pose and motion.
+    Spawn,
+    /// A new shape at the old pose and rigid motion.
+    Reshape,
+    /// The same shape: the material or damping changed, the state is kept.
+    Rematerial,
+}
+
+/// `Prepare` (first): builds new rings, rebuilds edited ones, passes
+/// changed gravity and solver settings on.
+///
+/// - A new ring (or one reset, or one whose build failed and whose
+///   components changed since) starts at its `Transform`'s pose with its
+///   [`RingVelocity`].
+/// - A [`SoftRing`] edit rebuilds the ring at its current centre of mass,
+///   rotation and rigid motion.
+/// - A [`RingMaterial`] or [`RingDamping`] edit keeps the ring's state.
+pub(crate) fn prepare(
+    mut rings: Query<(
+        Entity,
+        Spec,
+        &Transform,
+        &mut RingVelocity,
+        &mut RingBody,
+        &mut RingStats,
+    )>,
+    gravity: Res<SoftRingGravity>,
+    solver: Res<SoftRingSolver>,
+    mut invalid: MessageWriter<RingInvalid>,
+) {
+    let settings_changed = gravity.is_changed() || solver.is_changed();
+    let settings = solver.0;
+    let g = v(gravity.0);
+    for (entity, (shape, material, damping, gas), transform, mut velocity, mut body, mut stats) in &mut rings
+    {
+        body.rebuilt = false;
+        let edited = shape.is_changed() || material.is_changed() || damping.is_changed();
+        let fresh =
+            body.reset_requested || (body.sim.is_none() && (!body.failed || edited || gas.is_changed()));
+        if !fresh && !edited {
+            if settings_changed && let Some(sim) = body.sim.as_deref_mut() {
+                sim.env.gravity = g;
+                if let Err(e) = sim.set_settings(settings) {
+                    error!("SoftRingSolver: {e}");
+                }
+            }
+            continue;
+        }
+        let mode = match () {
+            _ if fresh => Build::Spawn,
+            _ if body.shape.as_ref() != Some(&*shape) => Build::Reshape,
+            _ => Build::Rematerial,
+        };
+        let built = shape.rod(material.0, gas.0, damping.0).and_then(|rod| {
+            let state = initial_state(mode, &rod, &mut body, transform, &mut velocity)?;
+            let env = Environment {
+                gravity: g,
+                surfaces: Vec::new(),
+            };
+            Simulation::new(rod, state, env, settings)
+        });
+        body.reset_requested = false;
+        match built {
+            Ok(sim) => {
+                if mode == Build::Spawn {
+                    *stats = RingStats::default();
+                    body.written = None;
+                }
+                body.sim = Some(Box::new(sim));
+                body.failed = false;
+            }
+            Err(e) => {
+                report(&mut invalid, entity, format!("{}.{e}", component_of(&e)));
+                body.sim = None;
+                body.failed = true;
+            }
+        }
+        body.shape = Some(SoftRing::clone(&shape));
+        body.rebuilt = true;
+        body.synced = None;
+        body.revision += 1;
+    }
+}
+
+/// The state a ring is built with (see [`Build`]).
+fn initial_state(
+    mode: Build,
+    rod: &softring::Rod,
+    body: &mut RingBody,
+    transform: &Transform,
+    velocity: &mut RingVelocity,
+) -> Result<RodState, BuildError> {
+    let old = body.sim.as_deref().filter(|_| mode != Build::Spawn);
+    match old {
+        Some(old) if mode == Build::Rematerial => Ok(RodState {
+            gas: RodState::at_rest(rod).gas,
+            ..old.state.clone()
+        }),
+        Some(old) => {
+            let c = old.center_of_mass();
+            let angle = old.rod.rotation_of(&old.state.positions, c);
+            let (linear, angular) = old.state.rigid_velocity(&old.rod);
+            let mut state = RodState::at_pose(rod, Vec2::zeros(), angle)?;
+            let shift = c - state.center_of_mass(rod);
+            state.move_rigidly(rod, shift, 0.0)?;
+            state.add_rigid_velocity(rod, linear, angular)?;
+            state.time = old.state.time;
+            Ok(state)
+        }
+        None => {
+            let (position, angle, motion) = match body.spawn {
+                Some(spawn) if body.reset_requested => spawn,
+                _ => {
+                    let t = transform.translation;
+                    let spawn = (
+                        DVec2::new(t.x as f64, t.y as f64),
+                        angle_of(transform.rotation),
+                        *velocity,
+                    );
+                    body.spawn = Some(spawn);
+                    spawn
+                }
+            };
+            *velocity = motion;
+            RodState::at_pose(rod, v(position), angle)?.with_rigid_velocity(
+                rod,
+                v(motion.linear),
+                motion.angular,
+            )
+        }
+    }
+}
+
+/// The force and impulse components of a ring.
+type Pushes<'a> = (
+    Option<Ref<'a, RingForce>>,
+    Option<Ref<'a, NodeForces>>,
+    Option<Mut<'a, RingImpulse>>,
+    Option<Mut<'a, NodeImpulses>>,
+);
+
+/// `Prepare` (second): what the user wrote since the last tick, in this
+/// order: a moved `Transform` moves the ring rigidly (a teleport: contacts
+/// end, the velocity is kept); a written [`RingVelocity`] sets the rigid
+/// motion (the deformation is kept); [`RingImpulse`] and [`NodeImpulses`]
+/// are applied once and cleared; [`RingForce`] and [`NodeForces`] set the
+/// external forces. A non-finite value is refused with a [`RingInvalid`]
+/// and changes nothing.
+pub(crate) fn motion(
+    mut rings: Query<(Entity, &Transform, &mut RingVelocity, &mut RingBody, Pushes)>,
+    mut invalid: MessageWriter<RingInvalid>,
+) {
+    for (entity, transform, mut velocity, mut body, (force, node_forces, impulse, node_impulses)) in
+        &mut rings
+    {
+        let body = &mut *body;
+        let Some(sim) = body.sim.as_deref_mut() else {
+            continue;
+        };
+        let mut refuse = |reason: String| report(&mut invalid, entity, reason);
+        if let Some(written) = body.written {
+            let moved = transform.translation.truncate() - written.translation;
+            if moved != bevy::math::Vec2::ZERO || transform.rotation != written.rotation {
+                body.revision += 1;
+                let offset = Vec2::new(moved.x as f64, moved.y as f64);
+                let turn = angle_of(transform.rotation) - angle_of(written.rotation);
+                if let Err(e) = sim.state.move_rigidly(&sim.rod, offset, turn) {
+                    refuse(format!("Transform: {e}; the ring stays where it was"));
+                }
+            }
+            if *velocity != written.velocity {
+                body.revision += 1;
+                let (linear, angular) = sim.state.rigid_velocity(&sim.rod);
+                let change = sim.state.add_rigid_velocity(
+                    &sim.rod,
+                    v(velocity.linear) - linear,
+                    velocity.angular - angular,
+                );
+                if let Err(e) = change {
+                    refuse(format!("RingVelocity.{e}; the motion is unchanged"));
+                    *velocity = written.velocity;
+                }
+            }
+        }
+        if let Some(mut impulse) = impulse.filter(|i| **i != RingImpulse::default()) {
+            body.revision += 1;
+            let mass = sim.rod.total_mass();
+            let c = sim.center_of_mass();
+            let inertia: f64 = (sim.rod.masses().iter().zip(&sim.state.positions))
+                .map(|(m, x)| m * (x - c).norm_squared())
+                .sum();
+            let spin = if inertia > 0.0 {
+                impulse.angular / inertia
+            } else {
+                0.0
+            };
+            if let Err(e) = sim
+                .state
+                .add_rigid_velocity(&sim.rod, v(impulse.linear) / mass, spin)
+            {
+                refuse(format!("RingImpulse.{e}; not applied"));
+            }
+            *impulse = RingImpulse::default();
+        }
+        if let Some(mut impulses) = node_impulses.filter(|i| !i.0.is_empty()) {
+            body.revision += 1;
+            for &(node, j) in &impulses.0 {
+                match sim.rod.masses().get(node) {
+                    Some(m) if j.is_finite() => sim.state.velocities[node] += v(j) / *m,
+                    Some(_) => refuse(format!("NodeImpulses: node {node}: {j} is not finite; skipped")),
+                    None => refuse(format!(
+                        "NodeImpulses: node {node} out of range (the ring has {}); skipped",
+                        sim.rod.nodes()
+                    )),
+                }
+            }
+            impulses.0.clear();
+        }
+        let wanted = force.is_some() || node_forces.is_some();
+        let changed = force.as_ref().is_some_and(|f| f.is_changed())
+            || node_forces.as_ref().is_some_and(|f| f.is_changed());
+        if changed || (wanted && body.rebuilt) || (body.forced && !wanted) {
+            body.revision += 1;
+            body.forced = wanted;
+            let total = force.map_or(DVec2::ZERO, |f| f.0);
+            if !total.is_finite() {
+                refuse(format!(
+                    "RingForce: {total} is not finite; the forces are unchanged"
+                ));
+                continue;
+            }
+            let mass = sim.rod.total_mass();
+            let forces = &mut sim.state.external_forces;
+            for (f, m) in forces.iter_mut().zip(sim.rod.masses()) {
+                *f = v(total) * (m / mass);
+            }
+            for &(node, f) in node_forces.as_ref().map_or(&[][..], |n| &n.0[..]) {
+                match forces.get_mut(node) {
+                    Some(slot) if f.is_finite() => *slot += v(f),
+                    Some(_) => refuse(format!("NodeForces: node {node}: {f} is not finite; skipped")),
+                    None => refuse(format!(
+                        "NodeForces: node {node} out of range (the ring has {}); skipped",
+                        forces.len()
+                    )),
+                }
+            }
+        }
+    }
+}
+
+/// `Pressure`: a changed [`RingGas`] re-pressurises the ring in place
+/// (ideal gas: the pressure at the rest area, `C = p·A0`). A pressure that
+/// is negative or not finite, or a constant one the rod cannot hold (see
+/// `softring::Rod::constant_pressure_limit`), is reported as
+/// [`RingInvalid`] and the gas stays as it was.
+pub(crate) fn pressure(
+    mut rings: Query<(Entity, Ref<RingGas>, &mut RingBody)>,
+    mut invalid: MessageWriter<RingInvalid>,
+) {
+    for (entity, gas, mut body) in &mut rings {
+        if !gas.is_changed() || body.rebuilt {
+            continue;
+        }
+        let Some(sim) = body.sim.as_deref_mut() else {
+            continue;
+        };
+        let checked = match gas.0 {
+            Pressure::None => Ok(Gas::None),
+            Pressure::Constant(p) if !(p >= 0.0 && p.is_finite()) => Err(BuildError::Negative {
+                field: "pressure",
+                value: p,
+            }),
+            Pressure::IdealGas(p) if !(p > 0.0 && p.is_finite()) => Err(BuildError::NotPositive {
+                field: "pressure",
+                value: p,
+            }),
+            Pressure::Constant(p) => sim
+                .rod
+                .check_constant_pressure(p)
+                .map(|()| Gas::Constant { pressure: p }),
+            Pressure::IdealGas(p) => Ok(Gas::IdealGas {
+                pv: p * sim.rod.rest_area(),
+            }),
+        };
+        match checked {
+            Ok(gas) => sim.state.gas = gas,
+            Err(e) => report(&mut invalid, entity, format!("RingGas.{e}; the gas is unchanged")),
+        }
+    }
+}
