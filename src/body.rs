@@ -21,7 +21,10 @@ pub struct RingBody {
     pub(crate) sim: Option<Box<Simulation>>,
     /// The shape the simulation was built from.
     #[reflect(ignore)]
-    pub(crate) shape: Option<crate::SoftRing>,
+    pub(crate) shape: Option<crate::components::BuiltShape>,
+    /// The pinned nodes: node, entity, offset in the entity's frame.
+    #[reflect(ignore)]
+    pub(crate) pins: Vec<(usize, Entity, DVec2)>,
     /// The spawn pose (position, angle) and motion, for [`RingBody::reset`].
     #[reflect(ignore)]
     pub(crate) spawn: Option<(DVec2, f64, RingVelocity)>,

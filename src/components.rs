@@ -81,6 +81,60 @@ impl SoftRing {
     }
 }
 
+/// An open rod (a rope, hair, an antenna): spawn this with a `Transform`
+/// like a [`SoftRing`]. Its rest shape is any polyline in the entity's
+/// local frame; `clamped` nodes stay where they spawn, and [`NodePins`]
+/// carry nodes with other entities. It touches surfaces like a ring, has
+/// no gas, and takes the same [`RingMaterial`], [`RingDamping`],
+/// [`RingVelocity`], force and impulse components. (An entity is a ring or
+/// a rod, not both.)
+#[derive(Component, Reflect, Debug, Clone, PartialEq, Default)]
+#[reflect(Component, Default)]
+#[require(
+    RingMaterial,
+    RingDamping,
+    RingVelocity,
+    RingBody,
+    RingNodes,
+    RingStats,
+    Transform
+)]
+pub struct SoftRod {
+    /// Node positions of the rest shape in the local frame, m (≥ 3 nodes).
+    pub points: Vec<DVec2>,
+    /// Nodes fixed where they spawn (a clamped end fixes two).
+    pub clamped: Vec<usize>,
+}
+
+impl SoftRod {
+    /// A straight rod of `nodes` nodes from `from` to `to` (local frame).
+    pub fn straight(from: DVec2, to: DVec2, nodes: usize) -> SoftRod {
+        let step = (to - from) / (nodes.max(2) - 1) as f64;
+        SoftRod {
+            points: (0..nodes).map(|k| from + k as f64 * step).collect(),
+            clamped: Vec::new(),
+        }
+    }
+
+    /// With these nodes clamped.
+    pub fn with_clamped(self, clamped: impl IntoIterator<Item = usize>) -> SoftRod {
+        SoftRod {
+            clamped: clamped.into_iter().collect(),
+            ..self
+        }
+    }
+}
+
+/// Pins nodes of a rod or ring to other entities: `(node, entity)`. A
+/// pinned node keeps the offset it has in the entity's frame (its
+/// `Transform`: use it on top-level entities) when the pin is first seen,
+/// and is carried with the entity: over each tick it moves at the velocity
+/// that brings it to the entity's pose at the tick's end. Removing an
+/// entry frees the node; a pin to a despawned entity holds the node still.
+#[derive(Component, Reflect, Debug, Clone, PartialEq, Default)]
+#[reflect(Component, Default)]
+pub struct NodePins(pub Vec<(usize, Entity)>);
+
 /// The rod's material (required by [`SoftRing`]; default
 /// [`Material::SEED`]). Editing it keeps the ring's motion.
 #[derive(Component, Reflect, Debug, Clone, Copy, PartialEq, Deref, DerefMut)]
@@ -239,12 +293,70 @@ impl SoftSurface {
 
 /// The component a build error is about, for its message: the material's
 /// fields belong to [`RingMaterial`], the pressure to [`RingGas`], the
-/// damping rate to [`RingDamping`], the rest to [`SoftRing`].
-pub(crate) fn component_of(e: &BuildError) -> &'static str {
+/// damping rate to [`RingDamping`], the rest to the shape (`shape`).
+pub(crate) fn component_of(e: &BuildError, shape: &'static str) -> &'static str {
     match e.field() {
         Some("youngs_modulus" | "density" | "rod_radius") => "RingMaterial",
         Some("pressure") => "RingGas",
         Some("damping") => "RingDamping",
-        _ => "SoftRing",
+        _ => shape,
+    }
+}
+
+/// A rest shape the plugin builds a body from: [`SoftRing`] or [`SoftRod`].
+pub(crate) trait RestShape: Component + Clone + PartialEq + Into<BuiltShape> {
+    /// The component's name, for messages.
+    const NAME: &'static str;
+
+    /// The validated rod in the local frame.
+    fn build_rod(&self, material: Material, gas: Pressure, damping: Damping) -> Result<Rod, BuildError>;
+
+    /// Constrains a newly built state (clamps).
+    fn constrain(&self, state: &mut softring::RodState) -> Result<(), BuildError>;
+}
+
+/// The shape a body was built from.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum BuiltShape {
+    Ring(SoftRing),
+    Rod(SoftRod),
+}
+
+impl From<SoftRing> for BuiltShape {
+    fn from(s: SoftRing) -> BuiltShape {
+        BuiltShape::Ring(s)
+    }
+}
+
+impl From<SoftRod> for BuiltShape {
+    fn from(s: SoftRod) -> BuiltShape {
+        BuiltShape::Rod(s)
+    }
+}
+
+impl RestShape for SoftRing {
+    const NAME: &'static str = "SoftRing";
+
+    fn build_rod(&self, material: Material, gas: Pressure, damping: Damping) -> Result<Rod, BuildError> {
+        self.rod(material, gas, damping)
+    }
+
+    fn constrain(&self, _: &mut softring::RodState) -> Result<(), BuildError> {
+        Ok(())
+    }
+}
+
+impl RestShape for SoftRod {
+    const NAME: &'static str = "SoftRod";
+
+    fn build_rod(&self, material: Material, gas: Pressure, damping: Damping) -> Result<Rod, BuildError> {
+        let points: Vec<Vec2> = self.points.iter().map(|p| Vec2::new(p.x, p.y)).collect();
+        Rod::open(&points, material)?
+            .with_pressure(gas)?
+            .with_damping(damping)
+    }
+
+    fn constrain(&self, state: &mut softring::RodState) -> Result<(), BuildError> {
+        self.clamped.iter().try_for_each(|&node| state.clamp(node))
     }
 }

@@ -53,8 +53,8 @@ mod systems;
 
 pub use body::{RingBody, RingNodes, RingStats};
 pub use components::{
-    NodeForces, NodeImpulses, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial, RingSurfaces,
-    RingVelocity, SoftRing, SoftSurface,
+    NodeForces, NodeImpulses, NodePins, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial,
+    RingSurfaces, RingVelocity, SoftRing, SoftRod, SoftSurface,
 };
 pub use messages::{ContactEnded, ContactStarted, RingInvalid, RingRecovered, StepFailed};
 pub use softring;
@@ -76,9 +76,9 @@ pub mod prelude {
     #[cfg(feature = "render")]
     pub use crate::render::{CameraFollow, RingMesh, SoftRingRenderPlugin};
     pub use crate::{
-        ContactEnded, ContactStarted, NodeForces, NodeImpulses, RingBody, RingDamping, RingForce, RingGas,
-        RingImpulse, RingInvalid, RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces,
-        RingVelocity, SoftRing, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems,
+        ContactEnded, ContactStarted, NodeForces, NodeImpulses, NodePins, RingBody, RingDamping, RingForce,
+        RingGas, RingImpulse, RingInvalid, RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces,
+        RingVelocity, SoftRing, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftRod,
         SoftSurface, StepFailed,
     };
     pub use bevy::math::DVec2;
@@ -130,24 +130,19 @@ impl Default for SoftRingGravity {
 #[reflect(Resource, Default)]
 pub struct SoftRingSolver(pub softring::SolverSettings);
 
-/// Spawns a scene file's surfaces and rings (and sets gravity and the
-/// solver settings from it); returns the ring entities in scene order.
+/// Spawns a scene file's surfaces, rings and rods (and sets gravity and
+/// the solver settings from it); returns the body entities in the order of
+/// [`Scene::build`](softring::scene::Scene::build): rings, then rods.
 /// Each ring is a [`SoftRing`] with its [`RingMaterial`], [`RingGas`],
 /// [`RingDamping`], [`RingVelocity`] and a `Transform` at its centre
 /// (`Transform` is f32: a centre that f32 does not hold exactly is rounded
-/// to it). Open rods are not spawned by the plugin yet: a scene with rods
-/// is an error here.
+/// to it); each rod a [`SoftRod`] through its points (identity
+/// `Transform`) with its clamps, and its loads as [`NodeForces`].
 pub fn spawn_scene(
     commands: &mut bevy::prelude::Commands,
     scene: &softring::scene::Scene,
 ) -> Result<Vec<bevy::ecs::entity::Entity>, softring::scene::SceneError> {
     scene.build()?;
-    if !scene.rods.is_empty() {
-        return Err(softring::scene::SceneError::Invalid {
-            path: "rods".into(),
-            message: "are not supported by the Bevy plugin yet (rings only)".into(),
-        });
-    }
     commands.insert_resource(SoftRingGravity(DVec2::new(scene.gravity.0, scene.gravity.1)));
     commands.insert_resource(SoftRingSolver(scene.solver));
     let mut surfaces = Vec::with_capacity(scene.surfaces.len());
@@ -169,7 +164,12 @@ pub fn spawn_scene(
                 .id(),
         );
     }
-    Ok(scene
+    let touching = |touched: &Option<Vec<usize>>| {
+        touched
+            .as_ref()
+            .map(|t| RingSurfaces(t.iter().map(|&k| surfaces[k]).collect()))
+    };
+    let rings = scene
         .rings
         .iter()
         .map(|r| {
@@ -184,12 +184,27 @@ pub fn spawn_scene(
                 },
                 Transform::from_xyz(r.center.0 as f32, r.center.1 as f32, 0.0),
             ));
-            if let Some(touched) = &r.surfaces {
-                ring.insert(RingSurfaces(touched.iter().map(|&k| surfaces[k]).collect()));
+            if let Some(only) = touching(&r.surfaces) {
+                ring.insert(only);
             }
             ring.id()
         })
-        .collect())
+        .collect::<Vec<_>>();
+    let rods = scene.rods.iter().map(|r| {
+        commands
+            .spawn((
+                SoftRod {
+                    points: r.points.iter().map(|&(x, y)| DVec2::new(x, y)).collect(),
+                    clamped: r.clamped.clone(),
+                },
+                RingMaterial(r.material()),
+                RingDamping(r.damping),
+                RingVelocity::linear(DVec2::new(r.velocity.0, r.velocity.1)),
+                NodeForces(r.loads.iter().map(|&(k, (x, y))| (k, DVec2::new(x, y))).collect()),
+            ))
+            .id()
+    });
+    Ok(rings.into_iter().chain(rods).collect())
 }
 
 /// The plugin. Its systems run in `schedule` (default [`FixedUpdate`]), in
@@ -231,6 +246,8 @@ impl Plugin for SoftRingPlugin {
             .register_type::<NodeForces>()
             .register_type::<RingImpulse>()
             .register_type::<NodeImpulses>()
+            .register_type::<SoftRod>()
+            .register_type::<NodePins>()
             .register_type::<RingSurfaces>()
             .register_type::<SoftSurface>()
             .register_type::<RingBody>()
@@ -256,7 +273,12 @@ impl Plugin for SoftRingPlugin {
             )
             .add_systems(
                 self.schedule,
-                (prepare::prepare, prepare::motion)
+                (
+                    prepare::prepare::<SoftRing>,
+                    prepare::prepare::<SoftRod>,
+                    prepare::motion,
+                    prepare::pins,
+                )
                     .chain()
                     .in_set(SoftRingSystems::Prepare),
             )

@@ -3,17 +3,19 @@
 //! gas) over into the simulations.
 
 use crate::body::{RingBody, RingStats};
+#[cfg(doc)]
+use crate::components::SoftRing;
 use crate::components::{
-    NodeForces, NodeImpulses, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial, RingVelocity,
-    SoftRing, component_of,
+    BuiltShape, NodeForces, NodeImpulses, NodePins, RestShape, RingDamping, RingForce, RingGas, RingImpulse,
+    RingMaterial, RingVelocity, component_of,
 };
 use crate::messages::RingInvalid;
 use crate::{SoftRingGravity, SoftRingSolver};
 use bevy::ecs::entity::Entity;
 use bevy::log::error;
 use bevy::math::{DVec2, Quat};
-use bevy::prelude::{DetectChanges, MessageWriter, Mut, Query, Ref, Res, Transform};
-use softring::{BuildError, Environment, Gas, Pressure, RodState, Simulation, Vec2};
+use bevy::prelude::{DetectChanges, MessageWriter, Mut, Query, Ref, Res, Time, Transform};
+use softring::{BuildError, Environment, Gas, NodeConstraint, Pressure, RodState, Simulation, Vec2};
 
 /// The angle about z of a rotation, rad: the twist about z of its
 /// swing–twist decomposition, `2 atan2(q_z, q_w)`, in (−π, π]. Worked out
@@ -40,13 +42,16 @@ fn report(invalid: &mut MessageWriter<RingInvalid>, ring: Entity, reason: String
     invalid.write(RingInvalid { ring, reason });
 }
 
-/// The components a ring is built from.
-type Spec<'a> = (
-    Ref<'a, SoftRing>,
+/// The components a body is built from (rods have no gas).
+type Spec<'a, S> = (
+    Ref<'a, S>,
     Ref<'a, RingMaterial>,
     Ref<'a, RingDamping>,
-    Ref<'a, RingGas>,
+    Option<Ref<'a, RingGas>>,
 );
+
+/// What a build writes.
+type Built<'a> = (&'a mut RingVelocity, &'a mut RingBody, &'a mut RingStats);
 
 /// How a ring is (re)built.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -59,24 +64,18 @@ enum Build {
     Rematerial,
 }
 
-/// `Prepare` (first): builds new rings, rebuilds edited ones, passes
-/// changed gravity and solver settings on.
+/// `Prepare` (first, once for rings and once for rods): builds new
+/// bodies, rebuilds edited ones, passes changed gravity and solver
+/// settings on.
 ///
-/// - A new ring (or one reset, or one whose build failed and whose
+/// - A new body (or one reset, or one whose build failed and whose
 ///   components changed since) starts at its `Transform`'s pose with its
 ///   [`RingVelocity`].
-/// - A [`SoftRing`] edit rebuilds the ring at its current centre of mass,
-///   rotation and rigid motion.
-/// - A [`RingMaterial`] or [`RingDamping`] edit keeps the ring's state.
-pub(crate) fn prepare(
-    mut rings: Query<(
-        Entity,
-        Spec,
-        &Transform,
-        &mut RingVelocity,
-        &mut RingBody,
-        &mut RingStats,
-    )>,
+/// - A shape edit ([`SoftRing`], [`SoftRod`](crate::SoftRod)) rebuilds the
+///   body at its current centre of mass, rotation and rigid motion.
+/// - A [`RingMaterial`] or [`RingDamping`] edit keeps the body's state.
+pub(crate) fn prepare<S: RestShape>(
+    mut rings: Query<(Entity, Spec<S>, &Transform, Built)>,
     gravity: Res<SoftRingGravity>,
     solver: Res<SoftRingSolver>,
     mut invalid: MessageWriter<RingInvalid>,
@@ -84,12 +83,13 @@ pub(crate) fn prepare(
     let settings_changed = gravity.is_changed() || solver.is_changed();
     let settings = solver.0;
     let g = v(gravity.0);
-    for (entity, (shape, material, damping, gas), transform, mut velocity, mut body, mut stats) in &mut rings
+    for (entity, (shape, material, damping, gas), transform, (mut velocity, mut body, mut stats)) in
+        &mut rings
     {
         body.rebuilt = false;
         let edited = shape.is_changed() || material.is_changed() || damping.is_changed();
-        let fresh =
-            body.reset_requested || (body.sim.is_none() && (!body.failed || edited || gas.is_changed()));
+        let gas_changed = gas.as_ref().is_some_and(|g| g.is_changed());
+        let fresh = body.reset_requested || (body.sim.is_none() && (!body.failed || edited || gas_changed));
         if !fresh && !edited {
             if settings_changed && let Some(sim) = body.sim.as_deref_mut() {
                 sim.env.gravity = g;
@@ -99,13 +99,18 @@ pub(crate) fn prepare(
             }
             continue;
         }
+        let built_from: BuiltShape = S::clone(&shape).into();
         let mode = match () {
             _ if fresh => Build::Spawn,
-            _ if body.shape.as_ref() != Some(&*shape) => Build::Reshape,
+            _ if body.shape.as_ref() != Some(&built_from) => Build::Reshape,
             _ => Build::Rematerial,
         };
-        let built = shape.rod(material.0, gas.0, damping.0).and_then(|rod| {
-            let state = initial_state(mode, &rod, &mut body, transform, &mut velocity)?;
+        let gas = gas.map_or(Pressure::None, |g| g.0);
+        let built = shape.build_rod(material.0, gas, damping.0).and_then(|rod| {
+            let mut state = initial_state(mode, &rod, &mut body, transform, &mut velocity)?;
+            if mode != Build::Rematerial {
+                shape.constrain(&mut state)?;
+            }
             let env = Environment {
                 gravity: g,
                 surfaces: Vec::new(),
@@ -123,12 +128,13 @@ pub(crate) fn prepare(
                 body.failed = false;
             }
             Err(e) => {
-                report(&mut invalid, entity, format!("{}.{e}", component_of(&e)));
+                report(&mut invalid, entity, format!("{}.{e}", component_of(&e, S::NAME)));
                 body.sim = None;
                 body.failed = true;
             }
         }
-        body.shape = Some(SoftRing::clone(&shape));
+        body.shape = Some(built_from);
+        body.pins.clear();
         body.rebuilt = true;
         body.synced = None;
         body.revision += 1;
@@ -338,6 +344,78 @@ pub(crate) fn pressure(
         match checked {
             Ok(gas) => sim.state.gas = gas,
             Err(e) => report(&mut invalid, entity, format!("RingGas.{e}; the gas is unchanged")),
+        }
+    }
+}
+
+/// `Prepare` (last): [`NodePins`]. A pin seen for the first time keeps
+/// its node's offset in the pinned entity's frame; every tick, the node
+/// gets the velocity that takes it to that offset in the entity's pose at
+/// the tick's end. Nodes no longer pinned are freed (a rod's clamped
+/// nodes stay clamped).
+pub(crate) fn pins(
+    time: Res<Time>,
+    mut bodies: Query<(Entity, &mut RingBody, Option<&NodePins>, Option<&crate::SoftRod>)>,
+    poses: Query<&Transform>,
+    mut invalid: MessageWriter<RingInvalid>,
+) {
+    let dt = time.delta_secs_f64();
+    for (entity, mut body, pins, rod) in &mut bodies {
+        let body = &mut *body;
+        let wanted = pins.map_or(&[][..], |p| &p.0[..]);
+        if body.pins.is_empty() && wanted.is_empty() {
+            continue;
+        }
+        let Some(sim) = body.sim.as_deref_mut() else {
+            continue;
+        };
+        let pose = |e: Entity| {
+            poses.get(e).ok().map(|t| {
+                let (sin, cos) = angle_of(t.rotation).sin_cos();
+                (
+                    Vec2::new(t.translation.x as f64, t.translation.y as f64),
+                    sin,
+                    cos,
+                )
+            })
+        };
+        // Pins that went away free their nodes.
+        let clamped = |node: usize| rod.is_some_and(|r| r.clamped.contains(&node));
+        body.pins.retain(|&(node, e, _)| {
+            let keep = wanted.contains(&(node, e));
+            if !keep && !clamped(node) && node < sim.state.nodes() {
+                sim.state.constraints[node] = NodeConstraint::Free;
+            }
+            keep
+        });
+        for &(node, e) in wanted {
+            if body.pins.iter().any(|p| p.0 == node && p.1 == e) {
+                continue;
+            }
+            let Some(&x) = sim.state.positions.get(node) else {
+                let nodes = sim.state.nodes();
+                let reason = format!("NodePins: node {node} out of range (the body has {nodes}); skipped");
+                report(&mut invalid, entity, reason);
+                continue;
+            };
+            let Some((t, sin, cos)) = pose(e) else {
+                let reason = format!("NodePins: node {node}: entity {e} has no Transform; skipped");
+                report(&mut invalid, entity, reason);
+                continue;
+            };
+            let local = softring::math::rotate(x - t, -sin, cos);
+            body.pins.push((node, e, DVec2::new(local.x, local.y)));
+        }
+        body.revision += 1;
+        for &(node, e, local) in &body.pins {
+            let velocity = match pose(e) {
+                Some((t, sin, cos)) if dt > 0.0 => {
+                    let target = t + softring::math::rotate(v(local), sin, cos);
+                    (target - sim.state.positions[node]) / dt
+                }
+                _ => Vec2::zeros(),
+            };
+            sim.state.constraints[node] = NodeConstraint::Fixed(velocity);
         }
     }
 }

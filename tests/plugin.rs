@@ -9,6 +9,8 @@ use std::time::Duration;
 
 #[path = "plugin/components.rs"]
 mod components;
+#[path = "plugin/rods.rs"]
+mod rods;
 
 const HZ: f64 = 64.0;
 

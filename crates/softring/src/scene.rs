@@ -385,15 +385,19 @@ impl Ring {
 }
 
 impl OpenRod {
-    /// The rod and its initial state.
-    pub fn build(&self) -> Result<(Rod, RodState), BuildError> {
-        let material = Material {
+    /// The rod's material.
+    pub fn material(&self) -> Material {
+        Material {
             youngs_modulus: self.youngs_modulus,
             density: self.density,
             rod_radius: self.rod_radius,
-        };
+        }
+    }
+
+    /// The rod and its initial state.
+    pub fn build(&self) -> Result<(Rod, RodState), BuildError> {
         let points: Vec<Vec2> = self.points.iter().map(|&p| v(p)).collect();
-        let rod = Rod::open(&points, material)?.with_damping(self.damping)?;
+        let rod = Rod::open(&points, self.material())?.with_damping(self.damping)?;
         let mut state = RodState::at_rest(&rod).with_rigid_velocity(&rod, v(self.velocity), 0.0)?;
         for &node in &self.clamped {
             state.clamp(node)?;
