@@ -85,13 +85,21 @@ impl Plugin for SoftRingRenderPlugin {
 
 /// Draws a ring: a filled body and an outline along its nodes, both from
 /// the nodes interpolated between the last two fixed ticks (so motion is
-/// smooth at any frame rate). Put it on a [`SoftRing`](crate::SoftRing)
-/// entity; the mesh and a vertex-colour material are added for it.
+/// smooth at any frame rate). The body is cut into wedges of the rod's arc
+/// length, alternately `fill` and `stripe`: they are carried by the
+/// material, so a rolling ring visibly turns and a sliding one does not.
+/// Put it on a [`SoftRing`](crate::SoftRing) entity; the mesh and a
+/// vertex-colour material are added for it.
 #[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
 #[reflect(Component, Default)]
 pub struct RingMesh {
     /// Colour of the body.
     pub fill: Color,
+    /// Colour of every other wedge of the body.
+    pub stripe: Color,
+    /// Wedges of the body, each `1/wedges` of the rod's nodes (0 or 1: one
+    /// plain body).
+    pub wedges: u32,
     /// Colour of the outline.
     pub outline: Color,
     /// Outline width, m (0: none).
@@ -105,6 +113,8 @@ impl Default for RingMesh {
     fn default() -> Self {
         RingMesh {
             fill: Color::srgb(0.95, 0.45, 0.2),
+            stripe: Color::srgb(0.98, 0.68, 0.5),
+            wedges: 8,
             outline: Color::srgb(0.35, 0.12, 0.05),
             outline_width: 0.008,
             interpolate: true,
@@ -113,11 +123,13 @@ impl Default for RingMesh {
 }
 
 impl RingMesh {
-    /// A ring drawn in `fill` with a darker outline.
+    /// A ring drawn in `fill`, with lighter wedges and a darker outline.
     pub fn colored(fill: Color) -> RingMesh {
         let l = fill.to_linear();
+        let lighter = |c: f32| c + 0.45 * (1.0 - c);
         RingMesh {
             fill,
+            stripe: Color::LinearRgba(LinearRgba::rgb(lighter(l.red), lighter(l.green), lighter(l.blue))),
             outline: Color::LinearRgba(LinearRgba::rgb(0.3 * l.red, 0.3 * l.green, 0.3 * l.blue)),
             ..Default::default()
         }
@@ -226,10 +238,11 @@ fn drawable(nodes: &RingNodes) -> bool {
     nodes.current.len() >= 3 && nodes.previous.len() == nodes.current.len()
 }
 
-/// Writes the body (a fan around the centre of mass) and the outline (a
-/// band along the nodes) into `mesh`, in the frame of `transform`, with
-/// the nodes `alpha` of the way between the ticks. False if the ring has
-/// no nodes yet. No allocation once the buffers have grown.
+/// Writes the body (a fan around the centre of mass, one triangle of its
+/// own per edge so that each wedge has one colour) and the outline (a band
+/// along the nodes) into `mesh`, in the frame of `transform`, with the
+/// nodes `alpha` of the way between the ticks. False if the ring has no
+/// nodes yet. No allocation once the buffers have grown.
 fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &Transform, a: f64) -> bool {
     if !drawable(nodes) {
         return false;
@@ -240,14 +253,16 @@ fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &T
     let origin = transform.translation;
     let local =
         |p: DVec2, z: f32| inverse * (Vec3::new(p.x as f32, p.y as f32, origin.z) - origin) + z * Vec3::Z;
-    let center = nodes.center(a);
+    let center = local(nodes.center(a), 0.0).to_array();
     let width = style.outline_width.max(0.0) as f64;
     let outlined = width > 0.0;
-    let count = 1 + n + if outlined { 2 * n } else { 0 };
+    let count = 3 * n + if outlined { 2 * n } else { 0 };
     if let Some(VertexAttributeValues::Float32x3(positions)) = mesh.attribute_mut(Mesh::ATTRIBUTE_POSITION) {
         positions.clear();
-        positions.push(local(center, 0.0).to_array());
-        positions.extend((0..n).map(|i| local(nodes.interpolated(i, a), 0.0).to_array()));
+        for i in 0..n {
+            let (p, q) = (nodes.interpolated(i, a), nodes.interpolated((i + 1) % n, a));
+            positions.extend([center, local(p, 0.0).to_array(), local(q, 0.0).to_array()]);
+        }
         if outlined {
             for i in 0..n {
                 let p = nodes.interpolated(i, a);
@@ -261,25 +276,31 @@ fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &T
             }
         }
     }
-    let (fill, line) = (
+    let (fill, stripe, line) = (
         style.fill.to_linear().to_f32_array(),
+        style.stripe.to_linear().to_f32_array(),
         style.outline.to_linear().to_f32_array(),
     );
+    let wedges = style.wedges.max(1) as usize;
     if let Some(VertexAttributeValues::Float32x4(colors)) = mesh.attribute_mut(Mesh::ATTRIBUTE_COLOR) {
         colors.clear();
-        colors.extend(std::iter::repeat_n(fill, 1 + n));
-        colors.extend(std::iter::repeat_n(line, count - 1 - n));
+        for i in 0..n {
+            let color = if (i * wedges / n).is_multiple_of(2) {
+                fill
+            } else {
+                stripe
+            };
+            colors.extend([color; 3]);
+        }
+        colors.extend(std::iter::repeat_n(line, count - 3 * n));
     }
     // The triangles change only with the node count.
     let triangles = 3 * n + if outlined { 6 * n } else { 0 };
     if mesh.indices().is_none_or(|ix| ix.len() != triangles) {
         let mut ix = Vec::with_capacity(triangles);
-        for i in 0..n as u32 {
-            let j = (i + 1) % n as u32;
-            ix.extend([0, 1 + i, 1 + j]);
-        }
+        ix.extend(0..3 * n as u32);
         if outlined {
-            let base = 1 + n as u32;
+            let base = 3 * n as u32;
             for i in 0..n as u32 {
                 let j = (i + 1) % n as u32;
                 let (a0, a1, b0, b1) = (base + 2 * i, base + 2 * i + 1, base + 2 * j, base + 2 * j + 1);

@@ -171,17 +171,35 @@ fn the_ring_mesh_and_the_camera_follow_the_interpolated_nodes() {
         panic!("no positions");
     };
     let n = 32;
-    assert_eq!(v.len(), 1 + n + 2 * n);
+    assert_eq!(v.len(), 3 * n + 2 * n);
     assert_eq!(mesh.indices().unwrap().len(), 3 * n + 6 * n);
     let world_of = |p: [f32; 3]| transform.transform_point(Vec3::from_array(p)).truncate();
     let expect = |p: DVec2| Vec2::new(p.x as f32, p.y as f32);
-    assert!(world_of(v[0]).distance(expect(nodes.center(alpha))) < 1e-5);
+    let Some(VertexAttributeValues::Float32x4(colors)) = mesh.attribute(Mesh::ATTRIBUTE_COLOR) else {
+        panic!("no colours");
+    };
+    let style = RingMesh::default();
+    let (fill, stripe) = (
+        style.fill.to_linear().to_f32_array(),
+        style.stripe.to_linear().to_f32_array(),
+    );
     for i in 0..n {
-        let got = world_of(v[1 + i]);
+        // Edge i's wedge: the centre and nodes i, i+1, in one colour that
+        // alternates every n/8 edges (so the stripes turn with the nodes).
+        assert!(world_of(v[3 * i]).distance(expect(nodes.center(alpha))) < 1e-5);
+        let got = world_of(v[3 * i + 1]);
         let want = expect(nodes.interpolated(i, alpha));
         assert!(got.distance(want) < 1e-5, "node {i}: {got} vs {want}");
+        let next = expect(nodes.interpolated((i + 1) % n, alpha));
+        assert!(world_of(v[3 * i + 2]).distance(next) < 1e-5);
+        let wanted = if (i / (n / 8)).is_multiple_of(2) {
+            fill
+        } else {
+            stripe
+        };
+        assert!(colors[3 * i..3 * i + 3].iter().all(|c| *c == wanted), "wedge {i}");
         // The outline straddles the node, half its width to each side.
-        let (inner, outer) = (world_of(v[1 + n + 2 * i]), world_of(v[2 + n + 2 * i]));
+        let (inner, outer) = (world_of(v[3 * n + 2 * i]), world_of(v[3 * n + 1 + 2 * i]));
         assert!(((outer - inner).length() - 0.008).abs() < 1e-5);
         assert!(outer.distance(expect(nodes.center(alpha))) > inner.distance(expect(nodes.center(alpha))));
     }
