@@ -194,6 +194,9 @@ pub struct RingStats {
     pub area_ratio: f64,
     /// Active-set rounds (Newton solves) over all accepted steps.
     pub rounds: usize,
+    /// The last tick's step statistics alone.
+    #[reflect(ignore)]
+    pub tick: softring::AdvanceStats,
     /// The run's figures as the `softring` command reports them (first
     /// contact, highest centre of mass after it, smallest area ratio,
     /// largest impulse), over every accepted step.

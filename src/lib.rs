@@ -45,6 +45,7 @@
 
 mod body;
 mod components;
+mod diagnostics;
 mod messages;
 mod prepare;
 #[cfg(feature = "render")]
@@ -56,6 +57,7 @@ pub use components::{
     NodeForces, NodeImpulses, NodePins, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial,
     RingSurfaces, RingVelocity, SoftRing, SoftRod, SoftSurface,
 };
+pub use diagnostics::SoftRingDiagnosticsPlugin;
 pub use messages::{ContactEnded, ContactStarted, RingInvalid, RingRecovered, StepFailed};
 pub use softring;
 
@@ -78,8 +80,8 @@ pub mod prelude {
     pub use crate::{
         ContactEnded, ContactStarted, NodeForces, NodeImpulses, NodePins, RingBody, RingDamping, RingForce,
         RingGas, RingImpulse, RingInvalid, RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces,
-        RingVelocity, SoftRing, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftRod,
-        SoftSurface, StepFailed,
+        RingVelocity, SoftRing, SoftRingDiagnosticsPlugin, SoftRingGravity, SoftRingPlugin, SoftRingSolver,
+        SoftRingSystems, SoftRod, SoftSurface, StepFailed,
     };
     pub use bevy::math::DVec2;
     pub use softring::{Damping, LinearSolverKind, Material, Pressure, SolverSettings};
@@ -209,6 +211,7 @@ pub fn spawn_scene(
 
 /// The plugin. Its systems run in `schedule` (default [`FixedUpdate`]), in
 /// the order of [`SoftRingSystems`].
+#[derive(Debug, Clone, Copy)]
 pub struct SoftRingPlugin {
     /// The schedule the systems run in.
     pub schedule: Interned<dyn ScheduleLabel>,
@@ -234,6 +237,7 @@ impl SoftRingPlugin {
 impl Plugin for SoftRingPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<SoftRingGravity>()
+            .init_resource::<diagnostics::StepTime>()
             .init_resource::<SoftRingSolver>()
             .register_type::<SoftRingGravity>()
             .register_type::<SoftRingSolver>()

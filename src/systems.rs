@@ -4,12 +4,13 @@
 
 use crate::body::{ContactEvent, RingBody, RingNodes, RingStats, Staged, Written};
 use crate::components::{RingSurfaces, RingVelocity, SoftSurface};
+use crate::diagnostics::StepTime;
 use crate::messages::{ContactEnded, ContactStarted, RingRecovered, StepFailed};
 use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::entity::Entity;
 use bevy::log::{error, warn};
 use bevy::math::{DVec2, Quat, Vec3};
-use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, Time, Transform};
+use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, ResMut, Time, Transform};
 use softring::{Contact, Simulation, Vec2};
 
 /// `Contacts`: every ring may touch every surface (half-planes are
@@ -84,11 +85,16 @@ pub(crate) fn contacts(
 /// in `FixedUpdate`) with adaptive substeps, rings in parallel on the task
 /// pool. Each ring's result depends on its own data only, so the thread
 /// count never changes it.
-pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingStats, &RingNodes)>) {
+pub(crate) fn step(
+    time: Res<Time>,
+    mut rings: Query<(&mut RingBody, &mut RingStats, &RingNodes)>,
+    mut wall: ResMut<StepTime>,
+) {
     let dt = time.delta_secs_f64();
     if dt.is_nan() || dt <= 0.0 {
         return;
     }
+    let started = std::time::Instant::now();
     // Many small batches: rings cost from one to several Newton solves a
     // substep (flight, landing, rolling), and with one batch per thread the
     // thread with the harder half keeps the others waiting (512 rings on 2
@@ -152,6 +158,7 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
             stats.newton_iterations += totals.newton_iterations;
             stats.factorizations += totals.factorizations;
             stats.rounds += totals.rounds;
+            stats.tick = totals;
             stats.last_dt_min = totals.dt_smallest;
             stats.last_dt_max = totals.dt_largest;
             stats.last_max_impulse = totals.max_impulse;
@@ -168,6 +175,7 @@ pub(crate) fn step(time: Res<Time>, mut rings: Query<(&mut RingBody, &mut RingSt
             work_out_figures(body);
             body.staged.revision = Some(body.revision);
         });
+    wall.0 = started.elapsed().as_secs_f64();
 }
 
 /// How far below its `dt_min` a ring whose advance failed is retried.

@@ -108,6 +108,7 @@ fn update_hud(
     controls: Res<Controls>,
     scene: Option<Res<ExampleScene>>,
     rings: Query<(&RingGas, &RingStats, &RingNodes)>,
+    diagnostics: Res<bevy::diagnostic::DiagnosticsStore>,
     mut texts: ParamSet<(
         Query<&mut Text, With<Header>>,
         Query<(&RingLine, &mut Text)>,
@@ -129,7 +130,14 @@ fn update_hud(
         .and_then(|&e| rings.get(e).ok())
         .map_or(0.0, |(_, s, _)| s.time);
     if let Ok(mut text) = texts.p0().single_mut() {
-        text.0 = format!("t = {t:.3} s{state}");
+        let value = |path| diagnostics.get(&path).and_then(|d| d.smoothed()).unwrap_or(0.0);
+        text.0 = format!(
+            "t = {t:.3} s{state}   step {:.2} ms/tick, {:.1} substeps/ring, {:.0} rejected, {:.2} Newton its/solve",
+            value(SoftRingDiagnosticsPlugin::STEP_TIME),
+            value(SoftRingDiagnosticsPlugin::SUBSTEPS),
+            value(SoftRingDiagnosticsPlugin::REJECTIONS),
+            value(SoftRingDiagnosticsPlugin::NEWTON_ITERATIONS),
+        );
     }
     for (line, mut text) in &mut texts.p1() {
         let Some(Ok((gas, stats, nodes))) = scene.rings.get(line.0).map(|&e| rings.get(e)) else {

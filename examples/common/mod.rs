@@ -117,7 +117,8 @@ pub fn run(example: Example) -> ExitCode {
 
 fn windowed(example: Example, scene: Scene, args: &Args) -> ExitCode {
     // A display that cannot be opened (DISPLAY set, no server) makes winit
-    // panic while the app is built: one line instead of a backtrace.
+    // panic while the app is built, and a machine without a Vulkan (or GL)
+    // driver makes the renderer panic: one line each instead of a backtrace.
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
         let payload = info.payload();
@@ -128,6 +129,12 @@ fn windowed(example: Example, scene: Scene, args: &Args) -> ExitCode {
         if message.is_some_and(|m| m.contains("Failed to build event loop")) {
             eprintln!(
                 "error: cannot open a window on this display; run with --headless to simulate without one"
+            );
+            std::process::exit(1);
+        }
+        if message.is_some_and(|m| m.contains("Unable to find a GPU")) {
+            eprintln!(
+                "error: no GPU driver found; install one (Debian: the mesa-vulkan-drivers package gives a software Vulkan driver) or run with --headless"
             );
             std::process::exit(1);
         }
@@ -142,7 +149,11 @@ fn windowed(example: Example, scene: Scene, args: &Args) -> ExitCode {
         }),
         ..default()
     }))
-    .add_plugins((SoftRingPlugin::default(), SoftRingRenderPlugin))
+    .add_plugins((
+        SoftRingPlugin::default(),
+        SoftRingRenderPlugin,
+        SoftRingDiagnosticsPlugin::default(),
+    ))
     .insert_resource(ClearColor(Color::srgb(0.96, 0.96, 0.94)))
     .insert_resource(Time::<Fixed>::from_hz(64.0))
     .insert_resource(Pending(Some((scene, example))))

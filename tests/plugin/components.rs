@@ -325,3 +325,39 @@ fn a_rest_shape_edit_rebuilds_the_ring_at_its_pose_and_velocity() {
         "rebuilt undeformed"
     );
 }
+
+#[test]
+fn the_diagnostics_plugin_measures_every_tick() {
+    use bevy::diagnostic::DiagnosticsStore;
+    let mut app = app();
+    app.add_plugins(SoftRingDiagnosticsPlugin::default());
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::default(),
+            RingGas::ideal(10.0),
+            Transform::from_xyz(0.0, 0.5, 0.0),
+        ))
+        .id();
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
+    run_ticks(&mut app, 30);
+    let stats = *app.world().get::<RingStats>(ring).unwrap();
+    let store = app.world().resource::<DiagnosticsStore>();
+    let last = |path| store.get(&path).and_then(|d| d.value()).unwrap();
+    assert_eq!(last(SoftRingDiagnosticsPlugin::BODIES), 1.0);
+    assert_eq!(
+        last(SoftRingDiagnosticsPlugin::SUBSTEPS),
+        stats.tick.accepted as f64
+    );
+    assert_eq!(
+        last(SoftRingDiagnosticsPlugin::REJECTIONS),
+        stats.tick.rejected as f64
+    );
+    let per_solve = stats.tick.newton_iterations as f64 / stats.tick.rounds as f64;
+    assert_eq!(last(SoftRingDiagnosticsPlugin::NEWTON_ITERATIONS), per_solve);
+    assert!(per_solve >= 1.0 && stats.tick.accepted >= 3, "{:?}", stats.tick);
+    let ms = last(SoftRingDiagnosticsPlugin::STEP_TIME);
+    assert!(ms > 0.0 && ms < 1e3, "step time {ms} ms");
+    let history = store.get(&SoftRingDiagnosticsPlugin::SUBSTEPS).unwrap();
+    assert!(history.history_len() >= 20, "one measurement a tick");
+}
