@@ -45,6 +45,8 @@
 
 mod body;
 mod components;
+#[cfg(feature = "render")]
+pub mod debug;
 mod diagnostics;
 mod messages;
 mod prepare;
@@ -75,6 +77,8 @@ struct ReadmeDoctests;
 
 /// The common imports.
 pub mod prelude {
+    #[cfg(feature = "render")]
+    pub use crate::debug::{SoftRingDebugConfig, SoftRingDebugPlugin};
     #[cfg(feature = "render")]
     pub use crate::render::{CameraFollow, RingMesh, SoftRingRenderPlugin};
     pub use crate::{

@@ -1,13 +1,14 @@
 //! The HUD (time, dt, Newton iterations, pressure and area ratio per ring)
 //! and the keys every example has: pause, single step, reset, slow motion,
-//! camera tracking.
+//! camera tracking, debug drawing.
 
 use super::{ExampleScene, PALETTE};
 use bevy::prelude::*;
 use bevy_softring::prelude::*;
 
 /// The keys, shown at the bottom of the window.
-pub const KEYS: &str = "Space pause | . single step (paused) | R reset | S slow motion | T camera tracking";
+pub const KEYS: &str =
+    "Space pause | . single step (paused) | R reset | S slow motion | T camera tracking | D debug drawing";
 
 /// HUD, keys and their state.
 pub struct HudPlugin;
@@ -178,6 +179,7 @@ fn keys(
     mut controls: ResMut<Controls>,
     mut bodies: Query<&mut RingBody>,
     mut cameras: Query<&mut CameraFollow>,
+    mut debug: ResMut<SoftRingDebugConfig>,
 ) {
     if input.just_pressed(KeyCode::Space) {
         if time.is_paused() {
@@ -200,5 +202,8 @@ fn keys(
     }
     if input.just_pressed(KeyCode::KeyT) {
         cameras.iter_mut().for_each(|mut c| c.enabled = !c.enabled);
+    }
+    if input.just_pressed(KeyCode::KeyD) {
+        debug.enabled = !debug.enabled;
     }
 }

@@ -42,6 +42,10 @@ pub struct Args {
     /// Frames to render before the screenshot.
     #[arg(long, default_value_t = 300)]
     pub frames: u32,
+    /// Start with the debug drawing on (nodes by contact state, contact
+    /// normals and forces, centre of mass and velocity; D toggles it).
+    #[arg(long, conflicts_with = "headless")]
+    pub debug: bool,
 }
 
 /// What makes one example.
@@ -153,7 +157,13 @@ fn windowed(example: Example, scene: Scene, args: &Args) -> ExitCode {
         SoftRingPlugin::default(),
         SoftRingRenderPlugin,
         SoftRingDiagnosticsPlugin::default(),
+        SoftRingDebugPlugin,
     ))
+    // Off until D is pressed (`--debug` starts with it on).
+    .insert_resource(SoftRingDebugConfig {
+        enabled: args.debug,
+        ..default()
+    })
     .insert_resource(ClearColor(Color::srgb(0.96, 0.96, 0.94)))
     .insert_resource(Time::<Fixed>::from_hz(64.0))
     .insert_resource(Pending(Some((scene, example))))

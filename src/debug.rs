@@ -1,0 +1,112 @@
+//! [`SoftRingDebugPlugin`] (cargo feature `render`): gizmos over the rings
+//! in the way of avian's `PhysicsDebugPlugin`: nodes coloured by contact
+//! state, contact normals and reaction forces to scale, the centre of mass
+//! and its velocity. Needs an app that renders gizmos (`bevy_gizmos_render`).
+
+use crate::body::RingBody;
+use bevy::app::{App, Plugin, PostUpdate};
+use bevy::color::Color;
+use bevy::gizmos::gizmos::Gizmos;
+use bevy::math::{Isometry2d, Vec2};
+use bevy::prelude::{Query, Reflect, ReflectResource, Res, Resource};
+use softring::Contact;
+
+/// Draws [`SoftRingDebugConfig`]'s figures every frame while it is enabled.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct SoftRingDebugPlugin;
+
+/// What the debug drawing shows, and at what scale.
+#[derive(Resource, Reflect, Debug, Clone, Copy, PartialEq)]
+#[reflect(Resource)]
+pub struct SoftRingDebugConfig {
+    /// Draw at all (toggle it from a key).
+    pub enabled: bool,
+    /// Radius of the node markers, m.
+    pub node_radius: f32,
+    /// Length of the contact normals, m.
+    pub normal_length: f32,
+    /// Reaction force arrows, m per N.
+    pub force_scale: f32,
+    /// Centre-of-mass velocity arrow, m per m/s.
+    pub velocity_scale: f32,
+    /// A free node.
+    pub free: Color,
+    /// A node sliding on a surface.
+    pub sliding: Color,
+    /// A node sticking to a surface.
+    pub sticking: Color,
+    /// Contact normals.
+    pub normal: Color,
+    /// Reaction forces.
+    pub force: Color,
+    /// The centre of mass and its velocity.
+    pub center: Color,
+}
+
+impl Default for SoftRingDebugConfig {
+    fn default() -> Self {
+        SoftRingDebugConfig {
+            enabled: true,
+            node_radius: 0.005,
+            normal_length: 0.03,
+            force_scale: 0.5,
+            velocity_scale: 0.1,
+            free: Color::srgb(0.35, 0.35, 0.4),
+            sliding: Color::srgb(0.95, 0.7, 0.1),
+            sticking: Color::srgb(0.1, 0.7, 0.25),
+            normal: Color::srgb(0.2, 0.4, 0.95),
+            force: Color::srgb(0.85, 0.1, 0.1),
+            center: Color::srgb(0.1, 0.1, 0.1),
+        }
+    }
+}
+
+impl Plugin for SoftRingDebugPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<SoftRingDebugConfig>()
+            .register_type::<SoftRingDebugConfig>()
+            .add_systems(PostUpdate, draw);
+    }
+}
+
+fn f(v: softring::Vec2) -> Vec2 {
+    Vec2::new(v.x as f32, v.y as f32)
+}
+
+fn draw(config: Res<SoftRingDebugConfig>, bodies: Query<&RingBody>, mut gizmos: Gizmos) {
+    if !config.enabled {
+        return;
+    }
+    for body in &bodies {
+        let Some(sim) = body.simulation() else { continue };
+        let state = &sim.state;
+        for ((x, contact), reaction) in state.positions.iter().zip(&state.contacts).zip(&state.reactions) {
+            let p = f(*x);
+            let color = match contact {
+                Contact::Free => config.free,
+                Contact::Sliding(_) => config.sliding,
+                Contact::Sticking(_) => config.sticking,
+            };
+            gizmos.circle_2d(Isometry2d::from_translation(p), config.node_radius, color);
+            let Some(surface) = contact.surface().and_then(|k| sim.env.surfaces.get(k)) else {
+                continue;
+            };
+            let n = f(surface.normal(*x));
+            gizmos.line_2d(p, p + config.normal_length * n, config.normal);
+            let r = config.force_scale * f(*reaction);
+            if r.length() > config.node_radius {
+                gizmos.arrow_2d(p, p + r, config.force);
+            }
+        }
+        let c = f(sim.center_of_mass());
+        let v = config.velocity_scale * f(state.center_of_mass_velocity(&sim.rod));
+        gizmos.circle_2d(
+            Isometry2d::from_translation(c),
+            2.0 * config.node_radius,
+            config.center,
+        );
+        if v.length() > config.node_radius {
+            gizmos.arrow_2d(c, c + v, config.center);
+        }
+    }
+}
