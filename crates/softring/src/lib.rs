@@ -8,7 +8,11 @@
 //!   [`advance()`](advance::advance): adaptive steps covering a duration
 //!   (DESIGN §5); [`Simulation`] bundles all of it.
 //! - [`terms`]: the physical terms, one file each, with value, gradient and
-//!   Hessian; [`linalg`]: the Newton matrix and its solvers.
+//!   Hessian. The Newton iteration (`newton`), its scratch memory
+//!   (`workspace`) and the linear-algebra kernels (`linalg`) are public for
+//!   the benchmarks and tests only, and hidden from these docs; their
+//!   settings ([`LinearSolverKind`], [`Workspace`] for [`step()`](step::step))
+//!   are re-exported here.
 //!
 //! ```
 //! use softring::{Material, Pressure, Rod, Simulation, SolverSettings, Vec2};
@@ -31,8 +35,10 @@
 pub mod advance;
 pub mod contact;
 pub mod error;
+#[doc(hidden)]
 pub mod linalg;
 pub mod math;
+#[doc(hidden)]
 pub mod newton;
 pub mod recover;
 pub mod rod;
@@ -43,6 +49,7 @@ pub mod state;
 pub mod step;
 pub mod summary;
 pub mod terms;
+#[doc(hidden)]
 pub mod workspace;
 
 pub use advance::{AdvanceStats, Simulation, TimeStepController, advance, advance_with, step_budget};
