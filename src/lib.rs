@@ -43,6 +43,8 @@
 //! `TaskPoolOptions::compute.min_threads` to the core count (the tick
 //! benchmark does: 1.8× the rings per tick on 2 cores).
 
+#![warn(missing_docs)]
+
 mod body;
 mod components;
 #[cfg(feature = "render")]

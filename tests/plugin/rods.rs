@@ -122,3 +122,43 @@ fn a_scene_with_rods_spawns_them_and_they_step_as_in_the_solver() {
     let tip = sims[1].state.positions[4];
     assert!(tip.y < 0.5 - 1e-3, "the loaded tip bends down: {tip}");
 }
+
+/// A rod touches surfaces like a ring: dropped flat onto the ground it
+/// lands (a contact message names it), rests on it and stays out of it.
+#[test]
+fn a_dropped_rod_lands_on_the_ground_and_rests_there() {
+    let mut app = app();
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
+    let rod = app
+        .world_mut()
+        .spawn((
+            SoftRod::straight(DVec2::new(-0.2, 0.0), DVec2::new(0.2, 0.0), 12),
+            RingDamping(Damping::Absolute(5.0)),
+            Transform::from_xyz(0.0, 0.3, 0.0),
+        ))
+        .id();
+    run_ticks(&mut app, 2 * HZ as usize);
+    let sim = app.world().get::<RingBody>(rod).unwrap().simulation().unwrap();
+    let lowest = sim
+        .state
+        .positions
+        .iter()
+        .map(|x| x.y)
+        .fold(f64::INFINITY, f64::min);
+    let highest = sim
+        .state
+        .positions
+        .iter()
+        .map(|x| x.y)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(lowest > -1e-9, "a node {lowest:e} m in the ground");
+    assert!(highest < 1e-3, "lying on the ground: highest node at {highest} m");
+    let speed = sim.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    assert!(speed < 1e-3, "at rest: {speed} m/s");
+    let log = app.world().resource::<Log>();
+    assert!(
+        log.1.iter().any(|e| e.0 == rod && e.2),
+        "a ContactStarted for the rod"
+    );
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}
