@@ -1,13 +1,14 @@
 //! Adaptive time stepping (DESIGN §5) and [`Simulation`], which bundles one
 //! rod with its state, workspace, settings and controller.
 
-use crate::error::{AdvanceError, BuildError, StepError};
+use crate::error::{BuildError, StepError};
 use crate::math::Vec2;
 use crate::rod::Rod;
 use crate::settings::{Environment, SolverSettings};
 use crate::state::RodState;
 use crate::step::{StepReport, step, step_limited};
 use crate::workspace::Workspace;
+use thiserror::Error;
 
 /// A remainder this small relative to dt is merged into the step before it.
 const SLIVER: f64 = 1e-6;
@@ -451,4 +452,22 @@ impl Simulation {
     pub fn heap_bytes(&self) -> usize {
         self.rod.heap_bytes() + self.state.heap_bytes() + self.workspace.heap_bytes()
     }
+}
+
+/// An `advance` that stopped early: the step at `time` failed at the
+/// smallest allowed time step (or the advance used up its step budget).
+/// The state holds the last accepted step.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("step failed at t = {time} s with dt = {dt:e} s: {source}")]
+pub struct AdvanceError {
+    /// What the advance did before it stopped (its accepted steps and the
+    /// rejections, the failed one included).
+    /// (Boxed: the error stays small.)
+    pub stats: Box<AdvanceStats>,
+    /// Simulated time of the last good state.
+    pub time: f64,
+    /// The time step of the failed attempt (the controller's minimum).
+    pub dt: f64,
+    /// Why the step failed.
+    pub source: StepError,
 }

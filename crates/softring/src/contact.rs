@@ -1,125 +1,11 @@
-//! Contact with rigid surfaces (DESIGN §3): half-planes with Coulomb
-//! friction, per-node contact states, the Baraff–Witkin filter they set and
-//! the active-set rules that refine them after each solve.
+//! The active-set rules of contact with rigid surfaces (DESIGN §3): the
+//! Baraff–Witkin filter a node's contact state sets, the prediction of the
+//! states before a solve and their refinement after it (Coulomb friction).
+//! The surfaces and states themselves are [`collider`](crate::collider)'s.
 
-use crate::error::BuildError;
-use crate::math::{Mat2, Vec2, perp};
-use crate::rod::{finite, non_negative};
+use crate::collider::{Contact, Surface, tangent};
+use crate::math::{Mat2, Vec2};
 use crate::state::NodeConstraint;
-
-/// A rigid, static surface a rod can touch.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Surface {
-    /// The shape.
-    pub shape: Shape,
-    /// Static friction coefficient μs ≥ 0.
-    pub static_friction: f64,
-    /// Dynamic (kinetic) friction coefficient μk ≥ 0.
-    pub dynamic_friction: f64,
-}
-
-/// The geometry of a [`Surface`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Shape {
-    /// The half-plane `n·(x − point) ≤ 0` is solid; `normal` is unit length
-    /// and points out of it.
-    HalfPlane {
-        /// A point on the boundary, m.
-        point: Vec2,
-        /// Outward unit normal.
-        normal: Vec2,
-    },
-}
-
-impl Surface {
-    /// A half-plane through `point` whose solid side lies opposite `normal`
-    /// (normalised here).
-    pub fn half_plane(
-        point: Vec2,
-        normal: Vec2,
-        static_friction: f64,
-        dynamic_friction: f64,
-    ) -> Result<Surface, BuildError> {
-        finite("point.x", point.x)?;
-        finite("point.y", point.y)?;
-        finite("normal.x", normal.x)?;
-        finite("normal.y", normal.y)?;
-        let len = normal.norm();
-        if !(len > 0.0) {
-            return Err(BuildError::NotPositive {
-                field: "normal",
-                value: len,
-            });
-        }
-        non_negative("static_friction", static_friction)?;
-        non_negative("dynamic_friction", dynamic_friction)?;
-        Ok(Surface {
-            shape: Shape::HalfPlane {
-                point,
-                normal: normal / len,
-            },
-            static_friction,
-            dynamic_friction,
-        })
-    }
-
-    /// Flat ground through `point`, tilted by `angle` radians
-    /// (counter-clockwise positive: a negative angle descends towards +x).
-    pub fn ground(
-        point: Vec2,
-        angle: f64,
-        static_friction: f64,
-        dynamic_friction: f64,
-    ) -> Result<Surface, BuildError> {
-        finite("angle", angle)?;
-        Surface::half_plane(
-            point,
-            Vec2::new(-angle.sin(), angle.cos()),
-            static_friction,
-            dynamic_friction,
-        )
-    }
-
-    /// Signed distance of `x` from the surface (negative inside), m.
-    #[inline]
-    pub fn signed_distance(&self, x: Vec2) -> f64 {
-        match self.shape {
-            Shape::HalfPlane { point, normal } => normal.dot(&(x - point)),
-        }
-    }
-
-    /// Outward unit normal at (the closest point to) `x`.
-    #[inline]
-    pub fn normal(&self, _x: Vec2) -> Vec2 {
-        match self.shape {
-            Shape::HalfPlane { normal, .. } => normal,
-        }
-    }
-}
-
-/// A node's contact state: which surface constrains it, and how.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Contact {
-    /// Not in contact.
-    #[default]
-    Free,
-    /// On surface k, sliding: the normal velocity is prescribed, kinetic
-    /// friction acts along the surface (filter `I − nnᵀ`).
-    Sliding(usize),
-    /// On surface k, stuck: both velocity components are prescribed
-    /// (filter 0).
-    Sticking(usize),
-}
-
-impl Contact {
-    /// The surface index, if in contact.
-    pub fn surface(&self) -> Option<usize> {
-        match *self {
-            Contact::Free => None,
-            Contact::Sliding(k) | Contact::Sticking(k) => Some(k),
-        }
-    }
-}
 
 /// The filter S and the prescribed velocity change z of one node
 /// (DESIGN §3): `z = (I − S)(v* − v)`, where the normal part of v* puts the
@@ -165,12 +51,6 @@ pub fn filter(
 /// in contact in the usual way start the step on the surface to rounding,
 /// far below this bound, so it changes nothing for them.
 pub const PUSH_OUT_SPEED: f64 = 1.0;
-
-/// A unit tangent of surface normal `n` (n rotated by +90°).
-#[inline]
-pub fn tangent(n: Vec2) -> Vec2 {
-    perp(n)
-}
 
 /// How much an active-set round changed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]

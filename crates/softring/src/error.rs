@@ -223,20 +223,33 @@ pub enum StepError {
     },
 }
 
-/// An `advance` that stopped early: the step at `time` failed at the
-/// smallest allowed time step (or the advance used up its step budget).
-/// The state holds the last accepted step.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("step failed at t = {time} s with dt = {dt:e} s: {source}")]
-pub struct AdvanceError {
-    /// What the advance did before it stopped (its accepted steps and the
-    /// rejections, the failed one included).
-    /// (Boxed: the error stays small.)
-    pub stats: Box<crate::advance::AdvanceStats>,
-    /// Simulated time of the last good state.
-    pub time: f64,
-    /// The time step of the failed attempt (the controller's minimum).
-    pub dt: f64,
-    /// Why the step failed.
-    pub source: StepError,
+// Checks every constructor uses; each error names the field.
+
+/// `value` is finite.
+pub(crate) fn finite(field: &'static str, value: f64) -> Result<(), BuildError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(BuildError::NonFinite { field, value })
+    }
+}
+
+/// `value` is finite and > 0.
+pub(crate) fn positive(field: &'static str, value: f64) -> Result<(), BuildError> {
+    finite(field, value)?;
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(BuildError::NotPositive { field, value })
+    }
+}
+
+/// `value` is finite and ≥ 0.
+pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<(), BuildError> {
+    finite(field, value)?;
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(BuildError::Negative { field, value })
+    }
 }

@@ -33,6 +33,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod advance;
+pub mod collider;
 pub mod contact;
 pub mod error;
 #[doc(hidden)]
@@ -52,9 +53,11 @@ pub mod terms;
 #[doc(hidden)]
 pub mod workspace;
 
-pub use advance::{AdvanceStats, Simulation, TimeStepController, advance, advance_with, step_budget};
-pub use contact::{Contact, Surface};
-pub use error::{AdvanceError, BuildError, StepError};
+pub use advance::{
+    AdvanceError, AdvanceStats, Simulation, TimeStepController, advance, advance_with, step_budget,
+};
+pub use collider::{Contact, Surface};
+pub use error::{BuildError, StepError};
 pub use linalg::LinearSolverKind;
 pub use math::{Mat2, Vec2};
 pub use rod::{Damping, Material, Pressure, Rod};

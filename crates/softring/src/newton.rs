@@ -431,14 +431,14 @@ fn forces_at_iterate(
 fn kinetic_friction<'a>(
     rod: &'a Rod,
     state: &RodState,
-    contacts: &'a [crate::contact::Contact],
+    contacts: &'a [crate::collider::Contact],
     normal_forces: &'a [f64],
     env: &'a Environment,
     dt: f64,
 ) -> Option<KineticFriction<'a>> {
     contacts
         .iter()
-        .any(|c| matches!(c, crate::contact::Contact::Sliding(_)))
+        .any(|c| matches!(c, crate::collider::Contact::Sliding(_)))
         .then(|| KineticFriction {
             contacts,
             surfaces: &env.surfaces,

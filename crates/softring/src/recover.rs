@@ -3,7 +3,7 @@
 //! with its linear and angular momentum, pushed out of the surfaces. What
 //! a game does with a ring that would otherwise freeze.
 
-use crate::contact::{Contact, Surface};
+use crate::collider::{Contact, Surface};
 use crate::math::{Vec2, all_finite, cross, perp, rotate, weighted_mean};
 use crate::rod::Rod;
 use crate::state::RodState;

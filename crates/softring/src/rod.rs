@@ -2,6 +2,7 @@
 //! (DESIGN §2). Built once, validated, immutable while stepping.
 
 use crate::error::BuildError;
+pub(crate) use crate::error::{finite, non_negative, positive};
 use crate::math::{Vec2, cross, first_crossing, polygon_area};
 
 /// Material of the rod's circular cross-section.
@@ -425,31 +426,5 @@ fn check_points(pts: &[Vec2]) -> Result<(), BuildError> {
     match pts.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
         Some(node) => Err(BuildError::NonFinitePosition { node }),
         None => Ok(()),
-    }
-}
-
-pub(crate) fn finite(field: &'static str, value: f64) -> Result<(), BuildError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(BuildError::NonFinite { field, value })
-    }
-}
-
-pub(crate) fn positive(field: &'static str, value: f64) -> Result<(), BuildError> {
-    finite(field, value)?;
-    if value > 0.0 {
-        Ok(())
-    } else {
-        Err(BuildError::NotPositive { field, value })
-    }
-}
-
-pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<(), BuildError> {
-    finite(field, value)?;
-    if value >= 0.0 {
-        Ok(())
-    } else {
-        Err(BuildError::Negative { field, value })
     }
 }

@@ -18,7 +18,7 @@
 //! ```
 
 use crate::advance::Simulation;
-use crate::contact::Surface;
+use crate::collider::Surface;
 use crate::error::BuildError;
 use crate::math::Vec2;
 use crate::rod::{Damping, Material, Pressure, Rod};

@@ -1,6 +1,6 @@
 //! Solver settings and the environment a rod moves in.
 
-use crate::contact::Surface;
+use crate::collider::Surface;
 use crate::error::BuildError;
 use crate::linalg::LinearSolverKind;
 use crate::math::Vec2;

@@ -1,7 +1,7 @@
 //! The dynamic state of one rod: positions, velocities, node constraints,
 //! external loads and the gas.
 
-use crate::contact::Contact;
+use crate::collider::Contact;
 use crate::error::BuildError;
 use crate::math::{Vec2, cross, perp, polygon_area, rotate, weighted_mean};
 use crate::rod::{Pressure, Rod, finite};

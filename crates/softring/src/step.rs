@@ -2,7 +2,8 @@
 //! the same start state until no node changes, around the Newton solve of
 //! [`crate::newton`]; then the impulse check and the commit.
 
-use crate::contact::{self, Contact};
+use crate::collider::Contact;
+use crate::contact;
 use crate::error::StepError;
 use crate::math::{Vec2, all_finite, all_finite_values};
 use crate::newton::solve;
@@ -234,7 +235,7 @@ fn predicted_impulse(
     rod: &Rod,
     state: &RodState,
     ws: &Workspace,
-    surfaces: &[crate::contact::Surface],
+    surfaces: &[crate::collider::Surface],
     dt: f64,
     first_round: bool,
 ) -> f64 {

@@ -1,7 +1,7 @@
 //! Per-rod buffers of the step: everything a Newton solve touches lives
 //! here, so a steady-state step allocates nothing.
 
-use crate::contact::Contact;
+use crate::collider::Contact;
 use crate::linalg::woodbury::Woodbury;
 use crate::linalg::{AnySolver, BlockBand, LinearSolverKind, LowRank, MAX_RANK, SparseSolver};
 use crate::math::{Mat2, Vec2};

@@ -9,7 +9,7 @@
 //! matrix, which keeps Newton converging through the kink of the Coulomb
 //! law.
 
-use crate::contact::{Contact, Surface, tangent};
+use crate::collider::{Contact, Surface, tangent};
 use crate::linalg::MatrixSink;
 use crate::math::Vec2;
 
