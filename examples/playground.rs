@@ -16,7 +16,7 @@ fn main() -> std::process::ExitCode {
     run(Example {
         title: "playground",
         scene: "playground.ron",
-        labels: &["player", "ring"],
+        labels: &["player", "ring", "rope"],
         follow: true,
         replay: false,
         setup: |app| {

@@ -82,7 +82,7 @@ pub mod prelude {
     #[cfg(feature = "render")]
     pub use crate::debug::{SoftRingDebugConfig, SoftRingDebugPlugin};
     #[cfg(feature = "render")]
-    pub use crate::render::{CameraFollow, RingMesh, SoftRingRenderPlugin};
+    pub use crate::render::{CameraFollow, RingMesh, RodMesh, SoftRingRenderPlugin};
     pub use crate::{
         ContactEnded, ContactStarted, NodeForces, NodeImpulses, NodePins, RingBody, RingDamping, RingForce,
         RingGas, RingImpulse, RingInvalid, RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces,

@@ -55,9 +55,10 @@ pub struct SoftRingRenderPlugin;
 /// The systems of [`SoftRingRenderPlugin`], in order.
 #[derive(bevy::ecs::schedule::SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SoftRingRenderSystems {
-    /// Give new [`RingMesh`] rings their mesh and material.
+    /// Give new [`RingMesh`] rings and [`RodMesh`] rods their mesh and
+    /// material.
     Attach,
-    /// Rebuild ring meshes from the interpolated nodes.
+    /// Rebuild their meshes from the interpolated nodes.
     Meshes,
     /// Move following cameras.
     Camera,
@@ -66,6 +67,7 @@ pub enum SoftRingRenderSystems {
 impl Plugin for SoftRingRenderPlugin {
     fn build(&self, app: &mut App) {
         app.register_type::<RingMesh>()
+            .register_type::<RodMesh>()
             .register_type::<CameraFollow>()
             .configure_sets(
                 PostUpdate,
@@ -77,8 +79,14 @@ impl Plugin for SoftRingRenderPlugin {
                     .chain()
                     .before(TransformSystems::Propagate),
             )
-            .add_systems(PostUpdate, attach_meshes.in_set(SoftRingRenderSystems::Attach))
-            .add_systems(PostUpdate, update_meshes.in_set(SoftRingRenderSystems::Meshes))
+            .add_systems(
+                PostUpdate,
+                (attach_meshes::<RingMesh>, attach_meshes::<RodMesh>).in_set(SoftRingRenderSystems::Attach),
+            )
+            .add_systems(
+                PostUpdate,
+                (update_meshes::<RingMesh>, update_meshes::<RodMesh>).in_set(SoftRingRenderSystems::Meshes),
+            )
             .add_systems(PostUpdate, follow.in_set(SoftRingRenderSystems::Camera));
     }
 }
@@ -136,6 +144,70 @@ impl RingMesh {
     }
 }
 
+/// Draws an open rod ([`SoftRod`](crate::SoftRod)): a band of `width`
+/// along its nodes interpolated between the last two fixed ticks. Put it on
+/// the rod's entity; the mesh and material are added for it.
+#[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
+#[reflect(Component, Default)]
+pub struct RodMesh {
+    /// Colour of the band.
+    pub color: Color,
+    /// Width of the band, m (the rod's diameter looks right).
+    pub width: f32,
+    /// Interpolate between fixed ticks (see [`RingMesh::interpolate`]).
+    pub interpolate: bool,
+}
+
+impl Default for RodMesh {
+    fn default() -> Self {
+        RodMesh {
+            color: Color::srgb(0.35, 0.12, 0.05),
+            width: 0.008,
+            interpolate: true,
+        }
+    }
+}
+
+impl RodMesh {
+    /// A rod drawn in `color`.
+    pub fn colored(color: Color) -> RodMesh {
+        RodMesh {
+            color,
+            ..Default::default()
+        }
+    }
+}
+
+/// A component that draws a body's nodes into a mesh.
+trait Drawing: Component {
+    /// Whether it interpolates between fixed ticks.
+    fn interpolates(&self) -> bool;
+
+    /// Writes the vertices, colours and (when the node count changed) the
+    /// triangles; false if there is nothing to draw yet.
+    fn fill(&self, mesh: &mut Mesh, nodes: &RingNodes, transform: &Transform, alpha: f64) -> bool;
+}
+
+impl Drawing for RingMesh {
+    fn interpolates(&self) -> bool {
+        self.interpolate
+    }
+
+    fn fill(&self, mesh: &mut Mesh, nodes: &RingNodes, transform: &Transform, alpha: f64) -> bool {
+        fill_mesh(mesh, nodes, self, transform, alpha)
+    }
+}
+
+impl Drawing for RodMesh {
+    fn interpolates(&self) -> bool {
+        self.interpolate
+    }
+
+    fn fill(&self, mesh: &mut Mesh, nodes: &RingNodes, transform: &Transform, alpha: f64) -> bool {
+        fill_rod_mesh(mesh, nodes, self, transform, alpha)
+    }
+}
+
 /// Moves its camera toward a ring's interpolated centre of mass.
 #[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
 #[reflect(Component)]
@@ -165,14 +237,14 @@ impl CameraFollow {
     }
 }
 
-/// The one vertex-colour material every ring mesh uses.
+/// The one vertex-colour material every ring and rod mesh uses.
 #[derive(Resource)]
 struct RingMaterial(Handle<ColorMaterial>);
 
-fn attach_meshes(
+fn attach_meshes<D: Drawing>(
     mut commands: Commands,
     time: Res<Time<Fixed>>,
-    rings: Query<(Entity, &RingNodes, &RingMesh, &Transform), Without<Mesh2d>>,
+    rings: Query<(Entity, &RingNodes, &D, &Transform), Without<Mesh2d>>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<ColorMaterial>>,
     material: Option<Res<RingMaterial>>,
@@ -186,13 +258,7 @@ fn attach_meshes(
         let mut mesh = Mesh::new(PrimitiveTopology::TriangleList, RenderAssetUsages::default())
             .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, Vec::<[f32; 3]>::new())
             .with_inserted_attribute(Mesh::ATTRIBUTE_COLOR, Vec::<[f32; 4]>::new());
-        if !fill_mesh(
-            &mut mesh,
-            nodes,
-            style,
-            transform,
-            alpha(&time, style.interpolate),
-        ) {
+        if !style.fill(&mut mesh, nodes, transform, alpha(&time, style.interpolates())) {
             continue;
         }
         let material = material.get_or_insert_with(|| {
@@ -215,20 +281,14 @@ fn alpha(time: &Time<Fixed>, interpolate: bool) -> f64 {
     }
 }
 
-fn update_meshes(
+fn update_meshes<D: Drawing>(
     time: Res<Time<Fixed>>,
-    rings: Query<(&RingNodes, &RingMesh, &Transform, &Mesh2d)>,
+    rings: Query<(&RingNodes, &D, &Transform, &Mesh2d)>,
     mut meshes: ResMut<Assets<Mesh>>,
 ) {
     for (nodes, style, transform, mesh) in &rings {
         if let Some(mut mesh) = meshes.get_mut(&mesh.0) {
-            fill_mesh(
-                &mut mesh,
-                nodes,
-                style,
-                transform,
-                alpha(&time, style.interpolate),
-            );
+            style.fill(&mut mesh, nodes, transform, alpha(&time, style.interpolates()));
         }
     }
 }
@@ -306,6 +366,48 @@ fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &T
                 let (a0, a1, b0, b1) = (base + 2 * i, base + 2 * i + 1, base + 2 * j, base + 2 * j + 1);
                 ix.extend([a0, a1, b1, a0, b1, b0]);
             }
+        }
+        mesh.insert_indices(Indices::U32(ix));
+    }
+    true
+}
+
+/// Writes a rod's band (two vertices per node, half the width to each side
+/// of the polyline, the normal from the neighbouring nodes) into `mesh`, in
+/// the frame of `transform`. False if the rod has no nodes yet. No
+/// allocation once the buffers have grown.
+fn fill_rod_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RodMesh, transform: &Transform, a: f64) -> bool {
+    if !drawable(nodes) {
+        return false;
+    }
+    let n = nodes.current.len();
+    let inverse = transform.rotation.inverse();
+    let origin = transform.translation;
+    let local = |p: DVec2| inverse * (Vec3::new(p.x as f32, p.y as f32, origin.z) - origin);
+    let half = 0.5 * style.width.max(0.0) as f64;
+    if let Some(VertexAttributeValues::Float32x3(positions)) = mesh.attribute_mut(Mesh::ATTRIBUTE_POSITION) {
+        positions.clear();
+        for i in 0..n {
+            let p = nodes.interpolated(i, a);
+            let before = nodes.interpolated(i.saturating_sub(1), a);
+            let after = nodes.interpolated((i + 1).min(n - 1), a);
+            let t = (after - before).normalize_or_zero();
+            let normal = DVec2::new(-t.y, t.x);
+            positions.push(local(p - half * normal).to_array());
+            positions.push(local(p + half * normal).to_array());
+        }
+    }
+    let color = style.color.to_linear().to_f32_array();
+    if let Some(VertexAttributeValues::Float32x4(colors)) = mesh.attribute_mut(Mesh::ATTRIBUTE_COLOR) {
+        colors.clear();
+        colors.extend(std::iter::repeat_n(color, 2 * n));
+    }
+    let triangles = 6 * (n - 1);
+    if mesh.indices().is_none_or(|ix| ix.len() != triangles) {
+        let mut ix = Vec::with_capacity(triangles);
+        for i in 0..n as u32 - 1 {
+            let (a0, a1, b0, b1) = (2 * i, 2 * i + 1, 2 * i + 2, 2 * i + 3);
+            ix.extend([a0, b0, b1, a0, b1, a1]);
         }
         mesh.insert_indices(Indices::U32(ix));
     }

@@ -146,6 +146,15 @@ fn the_ring_mesh_and_the_camera_follow_the_interpolated_nodes() {
         ))
         .id();
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
+    // A rod hung from its first node, swinging: a band along its nodes.
+    let rod = app
+        .world_mut()
+        .spawn((
+            SoftRod::straight(DVec2::ZERO, DVec2::new(0.3, 0.0), 10).with_clamped([0]),
+            Transform::from_xyz(1.0, 1.0, 0.0),
+            RodMesh::default(),
+        ))
+        .id();
     let camera = app
         .world_mut()
         .spawn((
@@ -208,4 +217,20 @@ fn the_ring_mesh_and_the_camera_follow_the_interpolated_nodes() {
         cam.distance(expect(nodes.center(alpha))) < 1e-5,
         "camera at {cam}"
     );
+    let rod_nodes = world.get::<RingNodes>(rod).unwrap();
+    let rod_transform = *world.get::<Transform>(rod).unwrap();
+    let handle = &world.get::<Mesh2d>(rod).expect("a rod mesh was attached").0;
+    let mesh = world.resource::<Assets<Mesh>>().get(handle).unwrap();
+    let Some(VertexAttributeValues::Float32x3(v)) = mesh.attribute(Mesh::ATTRIBUTE_POSITION) else {
+        panic!("no positions");
+    };
+    assert_eq!(v.len(), 2 * 10);
+    assert_eq!(mesh.indices().unwrap().len(), 6 * 9);
+    let world_of = |p: [f32; 3]| rod_transform.transform_point(Vec3::from_array(p)).truncate();
+    for i in 0..10 {
+        let (a, b) = (world_of(v[2 * i]), world_of(v[2 * i + 1]));
+        let node = expect(rod_nodes.interpolated(i, alpha));
+        assert!(((a + b) / 2.0).distance(node) < 1e-5, "rod node {i}");
+        assert!(((b - a).length() - 0.008).abs() < 1e-5, "band width at node {i}");
+    }
 }

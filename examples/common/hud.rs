@@ -108,7 +108,7 @@ fn update_hud(
     time: Res<Time<Virtual>>,
     controls: Res<Controls>,
     scene: Option<Res<ExampleScene>>,
-    rings: Query<(&RingGas, &RingStats, &RingNodes)>,
+    rings: Query<(Option<&RingGas>, &RingStats, &RingNodes)>,
     diagnostics: Res<bevy::diagnostic::DiagnosticsStore>,
     mut texts: ParamSet<(
         Query<&mut Text, With<Header>>,
@@ -147,19 +147,26 @@ fn update_hud(
         };
         let label = scene.labels.get(line.0).copied().unwrap_or("ring");
         let steps = stats.steps_accepted.max(1) as f64;
-        text.0 = format!(
-            "{label}: p = {:.2} N/m ({}), A/A0 = {:.3}, dt = {:.1e} s, {:.2} Newton its/step, {} nodes",
-            stats.pressure,
-            match gas.0 {
-                Pressure::None => "no gas",
-                Pressure::Constant(_) => "constant",
-                Pressure::IdealGas(_) => "ideal gas",
-            },
-            stats.area_ratio,
+        let solver = format!(
+            "dt = {:.1e} s, {:.2} Newton its/step, {} nodes",
             stats.last_dt_max,
             stats.newton_iterations as f64 / steps,
             nodes.current.len(),
         );
+        // Open rods have no gas and no area.
+        text.0 = match gas {
+            Some(gas) => format!(
+                "{label}: p = {:.2} N/m ({}), A/A0 = {:.3}, {solver}",
+                stats.pressure,
+                match gas.0 {
+                    Pressure::None => "no gas",
+                    Pressure::Constant(_) => "constant",
+                    Pressure::IdealGas(_) => "ideal gas",
+                },
+                stats.area_ratio,
+            ),
+            None => format!("{label}: open rod, {solver}"),
+        };
     }
     if controls.is_changed()
         && let Ok(mut text) = texts.p2().single_mut()

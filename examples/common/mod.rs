@@ -204,10 +204,14 @@ fn spawn(mut commands: Commands, mut pending: ResMut<Pending>) {
             return;
         }
     };
-    for (i, &ring) in rings.iter().enumerate() {
-        commands
-            .entity(ring)
-            .insert(RingMesh::colored(PALETTE[i % PALETTE.len()]));
+    // The bodies are the scene's rings, then its rods.
+    for (i, &body) in rings.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        if i < scene.rings.len() {
+            commands.entity(body).insert(RingMesh::colored(color));
+        } else {
+            commands.entity(body).insert(RodMesh::colored(color.darker(0.2)));
+        }
     }
     // A tracking camera shows the ring's neighbourhood, not its whole path
     // (which is then not simulated ahead for the framing).

@@ -37,8 +37,11 @@ fn every_example_scene_runs_headless_like_the_command() {
                     "{name} ring {i}: contact {a:?} vs {b:?}"
                 ),
             }
-            let (a, b) = (p.min_area_ratio.unwrap(), c.min_area_ratio.unwrap());
-            assert!((a - b).abs() < 0.02, "{name} ring {i}: min A/A0 {a} vs {b}");
+            match (p.min_area_ratio, c.min_area_ratio) {
+                (Some(a), Some(b)) => assert!((a - b).abs() < 0.02, "{name} ring {i}: min A/A0 {a} vs {b}"),
+                // Open rods have no area.
+                (a, b) => assert_eq!(a.is_some(), b.is_some(), "{name} body {i}"),
+            }
             if let (Some(a), Some(b)) = (p.max_com_height_after_contact, c.max_com_height_after_contact) {
                 assert!(
                     (a - b).abs() < 0.02 * b.abs().max(0.1),
