@@ -244,10 +244,7 @@ pub(crate) fn motion(
         if let Some(mut impulse) = impulse.filter(|i| **i != RingImpulse::default()) {
             body.revision += 1;
             let mass = sim.rod.total_mass();
-            let c = sim.center_of_mass();
-            let inertia: f64 = (sim.rod.masses().iter().zip(&sim.state.positions))
-                .map(|(m, x)| m * (x - c).norm_squared())
-                .sum();
+            let inertia = sim.state.moment_of_inertia(&sim.rod);
             let spin = if inertia > 0.0 {
                 impulse.angular / inertia
             } else {
@@ -308,10 +305,10 @@ pub(crate) fn motion(
 }
 
 /// `Pressure`: a changed [`RingGas`] re-pressurises the ring in place
-/// (ideal gas: the pressure at the rest area, `C = p·A0`). A pressure that
-/// is negative or not finite, or a constant one the rod cannot hold (see
-/// `softring::Rod::constant_pressure_limit`), is reported as
-/// [`RingInvalid`] and the gas stays as it was.
+/// (ideal gas: the pressure at the rest area, `C = p·A0`). A pressure the
+/// rod could not be built with (negative or not finite, constant beyond
+/// what the rod holds, any on an open rod: `softring::Gas::of`) is
+/// reported as [`RingInvalid`] and the gas stays as it was.
 pub(crate) fn pressure(
     mut rings: Query<(Entity, Ref<RingGas>, &mut RingBody)>,
     mut invalid: MessageWriter<RingInvalid>,
@@ -323,24 +320,7 @@ pub(crate) fn pressure(
         let Some(sim) = body.sim.as_deref_mut() else {
             continue;
         };
-        let checked = match gas.0 {
-            Pressure::None => Ok(Gas::None),
-            Pressure::Constant(p) if !(p >= 0.0 && p.is_finite()) => Err(BuildError::Negative {
-                field: "pressure",
-                value: p,
-            }),
-            Pressure::IdealGas(p) if !(p > 0.0 && p.is_finite()) => Err(BuildError::NotPositive {
-                field: "pressure",
-                value: p,
-            }),
-            Pressure::Constant(p) => sim
-                .rod
-                .check_constant_pressure(p)
-                .map(|()| Gas::Constant { pressure: p }),
-            Pressure::IdealGas(p) => Ok(Gas::IdealGas {
-                pv: p * sim.rod.rest_area(),
-            }),
-        };
+        let checked = Gas::of(&sim.rod, gas.0);
         match checked {
             Ok(gas) => sim.state.gas = gas,
             Err(e) => report(&mut invalid, entity, format!("RingGas.{e}; the gas is unchanged")),

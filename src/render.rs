@@ -308,12 +308,8 @@ fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &T
         return false;
     }
     let n = nodes.current.len();
-    // Vertices in the entity's frame (its Transform is the last tick's).
-    let inverse = transform.rotation.inverse();
-    let origin = transform.translation;
-    let local =
-        |p: DVec2, z: f32| inverse * (Vec3::new(p.x as f32, p.y as f32, origin.z) - origin) + z * Vec3::Z;
-    let center = local(nodes.center(a), 0.0).to_array();
+    let local = entity_frame(transform);
+    let center = local(nodes.center(a), 0.0);
     let width = style.outline_width.max(0.0) as f64;
     let outlined = width > 0.0;
     let count = 3 * n + if outlined { 2 * n } else { 0 };
@@ -321,18 +317,15 @@ fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &T
         positions.clear();
         for i in 0..n {
             let (p, q) = (nodes.interpolated(i, a), nodes.interpolated((i + 1) % n, a));
-            positions.extend([center, local(p, 0.0).to_array(), local(q, 0.0).to_array()]);
+            positions.extend([center, local(p, 0.0), local(q, 0.0)]);
         }
         if outlined {
             for i in 0..n {
-                let p = nodes.interpolated(i, a);
                 let before = nodes.interpolated((i + n - 1) % n, a);
                 let after = nodes.interpolated((i + 1) % n, a);
-                // Outward normal of a counter-clockwise ring: the tangent turned −90°.
-                let t = (after - before).normalize_or_zero();
-                let normal = DVec2::new(t.y, -t.x);
-                positions.push(local(p - 0.5 * width * normal, 0.01).to_array());
-                positions.push(local(p + 0.5 * width * normal, 0.01).to_array());
+                // A counter-clockwise ring's outside is on the right.
+                let [outer, inner] = band(before, nodes.interpolated(i, a), after, 0.5 * width);
+                positions.extend([local(inner, 0.01), local(outer, 0.01)]);
             }
         }
     }
@@ -372,6 +365,23 @@ fn fill_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RingMesh, transform: &T
     true
 }
 
+/// Maps a world point, lifted by `z`, into the frame of `transform` (the
+/// entity's: its Transform is the last tick's), as a mesh vertex.
+fn entity_frame(transform: &Transform) -> impl Fn(DVec2, f32) -> [f32; 3] {
+    let inverse = transform.rotation.inverse();
+    let origin = transform.translation;
+    move |p, z| (inverse * (Vec3::new(p.x as f32, p.y as f32, origin.z) - origin) + z * Vec3::Z).to_array()
+}
+
+/// The two edges of a band of half-width `half` across a polyline at `p`,
+/// its direction taken from the neighbours `before` and `after`: the point
+/// on the right of the direction of travel, then the one on the left.
+fn band(before: DVec2, p: DVec2, after: DVec2, half: f64) -> [DVec2; 2] {
+    let t = (after - before).normalize_or_zero();
+    let left = DVec2::new(-t.y, t.x);
+    [p - half * left, p + half * left]
+}
+
 /// Writes a rod's band (two vertices per node, half the width to each side
 /// of the polyline, the normal from the neighbouring nodes) into `mesh`, in
 /// the frame of `transform`. False if the rod has no nodes yet. No
@@ -381,20 +391,15 @@ fn fill_rod_mesh(mesh: &mut Mesh, nodes: &RingNodes, style: &RodMesh, transform:
         return false;
     }
     let n = nodes.current.len();
-    let inverse = transform.rotation.inverse();
-    let origin = transform.translation;
-    let local = |p: DVec2| inverse * (Vec3::new(p.x as f32, p.y as f32, origin.z) - origin);
+    let local = entity_frame(transform);
     let half = 0.5 * style.width.max(0.0) as f64;
     if let Some(VertexAttributeValues::Float32x3(positions)) = mesh.attribute_mut(Mesh::ATTRIBUTE_POSITION) {
         positions.clear();
         for i in 0..n {
-            let p = nodes.interpolated(i, a);
             let before = nodes.interpolated(i.saturating_sub(1), a);
             let after = nodes.interpolated((i + 1).min(n - 1), a);
-            let t = (after - before).normalize_or_zero();
-            let normal = DVec2::new(-t.y, t.x);
-            positions.push(local(p - half * normal).to_array());
-            positions.push(local(p + half * normal).to_array());
+            let [right, left] = band(before, nodes.interpolated(i, a), after, half);
+            positions.extend([local(right, 0.0), local(left, 0.0)]);
         }
     }
     let color = style.color.to_linear().to_f32_array();

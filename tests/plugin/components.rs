@@ -224,10 +224,7 @@ fn a_persistent_force_accelerates_by_f_over_m_and_an_impulse_acts_once() {
     let kick = mass * (v2 - v1 - expected / 64.0);
     assert!((kick - j).length() < 1e-12, "momentum changed by {kick}, J = {j}");
     let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
-    let c = sim.center_of_mass();
-    let inertia: f64 = (sim.rod.masses().iter().zip(&sim.state.positions))
-        .map(|(m, x)| m * (x - c).norm_squared())
-        .sum();
+    let inertia = sim.state.moment_of_inertia(&sim.rod);
     let w = sim.state.rigid_velocity(&sim.rod).1;
     assert!(
         ((w - l0) * inertia - spin).abs() < 1e-3 * spin,

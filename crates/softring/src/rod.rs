@@ -177,6 +177,16 @@ impl Rod {
     /// The same rod with a pressure law. Errors for open rods, a negative
     /// constant pressure or a non-positive ideal-gas `p0`.
     pub fn with_pressure(mut self, pressure: Pressure) -> Result<Rod, BuildError> {
+        self.check_pressure(pressure)?;
+        self.pressure = pressure;
+        Ok(self)
+    }
+
+    /// Whether this rod can take `pressure`: errors for an open rod, a
+    /// negative constant pressure, a non-positive ideal-gas `p0`, or a
+    /// constant pressure the rod cannot hold
+    /// ([`Rod::check_constant_pressure`]).
+    pub fn check_pressure(&self, pressure: Pressure) -> Result<(), BuildError> {
         match pressure {
             Pressure::None => {}
             Pressure::Constant(p) => non_negative("pressure", p)?,
@@ -188,8 +198,7 @@ impl Rod {
         if let Pressure::Constant(p) = pressure {
             self.check_constant_pressure(p)?;
         }
-        self.pressure = pressure;
-        Ok(self)
+        Ok(())
     }
 
     /// The largest constant pressure the ring can hold, N/m: an N-gon hoop

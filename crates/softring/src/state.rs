@@ -35,6 +35,25 @@ pub enum Gas {
 }
 
 impl Gas {
+    /// The gas of `rod` under the pressure law `pressure` (ideal gas:
+    /// `C = p0 · A_rest`), for changing a ring's gas at runtime. Errors as
+    /// [`Rod::with_pressure`] does ([`Rod::check_pressure`]).
+    pub fn of(rod: &Rod, pressure: Pressure) -> Result<Gas, BuildError> {
+        rod.check_pressure(pressure)?;
+        Ok(Gas::of_checked(rod, pressure))
+    }
+
+    /// [`Gas::of`] for a pressure the rod was built with (already checked).
+    fn of_checked(rod: &Rod, pressure: Pressure) -> Gas {
+        match pressure {
+            Pressure::None => Gas::None,
+            Pressure::Constant(p) => Gas::Constant { pressure: p },
+            Pressure::IdealGas(p0) => Gas::IdealGas {
+                pv: p0 * rod.rest_area(),
+            },
+        }
+    }
+
     /// The pressure at enclosed area `area`, N/m.
     pub fn pressure_at(&self, area: f64) -> f64 {
         match *self {
@@ -79,13 +98,7 @@ impl RodState {
     /// pressure law (ideal gas: `C = p0 · A_rest`).
     pub fn at_rest(rod: &Rod) -> RodState {
         let n = rod.nodes();
-        let gas = match rod.pressure() {
-            Pressure::None => Gas::None,
-            Pressure::Constant(p) => Gas::Constant { pressure: p },
-            Pressure::IdealGas(p0) => Gas::IdealGas {
-                pv: p0 * rod.rest_area(),
-            },
-        };
+        let gas = Gas::of_checked(rod, rod.pressure());
         RodState {
             time: 0.0,
             positions: rod.rest_positions().to_vec(),
@@ -140,13 +153,21 @@ impl RodState {
         let masses = rod.masses();
         let c = weighted_mean(masses, &self.positions);
         let v = weighted_mean(masses, &self.velocities);
-        let (mut momentum, mut inertia) = (0.0, 0.0);
-        for ((m, x), u) in masses.iter().zip(&self.positions).zip(&self.velocities) {
-            let r = x - c;
-            momentum += m * cross(r, u - v);
-            inertia += m * r.norm_squared();
-        }
+        let momentum: f64 = (masses.iter().zip(&self.positions).zip(&self.velocities))
+            .map(|((m, x), u)| m * cross(x - c, u - v))
+            .sum();
+        let inertia = self.moment_of_inertia(rod);
         (v, if inertia > 0.0 { momentum / inertia } else { 0.0 })
+    }
+
+    /// The moment of inertia about the centre of mass in the current
+    /// shape, `I = Σ m_i |x_i − x_cm|²`, kg·m².
+    pub fn moment_of_inertia(&self, rod: &Rod) -> f64 {
+        let masses = rod.masses();
+        let c = weighted_mean(masses, &self.positions);
+        (masses.iter().zip(&self.positions))
+            .map(|(m, x)| m * (x - c).norm_squared())
+            .sum()
     }
 
     /// Moves the rod rigidly: turns it by `angle` (rad, counter-clockwise)
