@@ -5,33 +5,123 @@
 //! the step.
 
 use crate::error::{BuildError, finite, non_negative};
-use crate::math::{Vec2, perp};
+use crate::math::{Vec2, perp, rotate};
 
-/// A rigid, static surface a rod can touch.
+pub mod broad;
+pub mod shape;
+
+pub use broad::{Nearby, Touch};
+pub use shape::{Aabb, Chain, Probe, Shape};
+
+/// Where a collider is: its origin and its rotation (radians,
+/// counter-clockwise) from its own frame to the world's.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Pose {
+    /// The shape's origin in the world, m.
+    pub position: Vec2,
+    /// The shape's rotation, rad.
+    pub angle: f64,
+}
+
+/// A collider at one moment: its pose with the rotation's sine and cosine
+/// worked out, and its rigid velocity (queries in the world frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    /// The shape's origin, m.
+    pub position: Vec2,
+    sin: f64,
+    cos: f64,
+    /// Linear velocity of the origin, m/s.
+    pub velocity: Vec2,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: f64,
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Placement {
+            position: Vec2::zeros(),
+            sin: 0.0,
+            cos: 1.0,
+            velocity: Vec2::zeros(),
+            angular_velocity: 0.0,
+        }
+    }
+}
+
+impl Placement {
+    /// World `x` in the shape's frame.
+    #[inline]
+    pub fn to_local(&self, x: Vec2) -> Vec2 {
+        rotate(x - self.position, -self.sin, self.cos)
+    }
+
+    /// A local direction in the world.
+    #[inline]
+    pub fn to_world_vector(&self, v: Vec2) -> Vec2 {
+        rotate(v, self.sin, self.cos)
+    }
+
+    /// The velocity of the collider's material point at world `x`.
+    #[inline]
+    pub fn velocity_at(&self, x: Vec2) -> Vec2 {
+        self.velocity + self.angular_velocity * perp(x - self.position)
+    }
+}
+
+/// A rigid surface a rod can touch: a shape, where it is, how it moves
+/// (static, or kinematic with a constant linear and angular velocity) and
+/// its friction.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Surface {
-    /// The shape.
+    /// The shape, in its own frame.
     pub shape: Shape,
+    /// The pose at time `epoch`.
+    pub pose: Pose,
+    /// Linear velocity of the shape's origin, m/s (kinematic if non-zero).
+    pub velocity: Vec2,
+    /// Angular velocity about the shape's origin, rad/s.
+    pub angular_velocity: f64,
+    /// The simulation time at which the surface is at `pose`, s: at time t
+    /// it is at `pose` moved by `velocity (t − epoch)` and turned by
+    /// `angular_velocity (t − epoch)`.
+    pub epoch: f64,
     /// Static friction coefficient μs ≥ 0.
     pub static_friction: f64,
     /// Dynamic (kinetic) friction coefficient μk ≥ 0.
     pub dynamic_friction: f64,
 }
 
-/// The geometry of a [`Surface`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Shape {
-    /// The half-plane `n·(x − point) ≤ 0` is solid; `normal` is unit length
-    /// and points out of it.
-    HalfPlane {
-        /// A point on the boundary, m.
-        point: Vec2,
-        /// Outward unit normal.
-        normal: Vec2,
-    },
-}
-
 impl Surface {
+    /// A static collider of `shape` at `pose`, checked finite.
+    pub fn new(shape: Shape, pose: Pose, static_friction: f64, dynamic_friction: f64) -> Result<Surface, BuildError> {
+        finite("position.x", pose.position.x)?;
+        finite("position.y", pose.position.y)?;
+        finite("angle", pose.angle)?;
+        non_negative("static_friction", static_friction)?;
+        non_negative("dynamic_friction", dynamic_friction)?;
+        Ok(Surface {
+            shape,
+            pose,
+            velocity: Vec2::zeros(),
+            angular_velocity: 0.0,
+            epoch: 0.0,
+            static_friction,
+            dynamic_friction,
+        })
+    }
+
+    /// The same collider moving (kinematic) at `velocity` and turning at
+    /// `angular_velocity` about its origin, at `pose` at time `epoch`.
+    pub fn moving(mut self, velocity: Vec2, angular_velocity: f64, epoch: f64) -> Result<Surface, BuildError> {
+        finite("velocity.x", velocity.x)?;
+        finite("velocity.y", velocity.y)?;
+        finite("angular_velocity", angular_velocity)?;
+        finite("epoch", epoch)?;
+        (self.velocity, self.angular_velocity, self.epoch) = (velocity, angular_velocity, epoch);
+        Ok(self)
+    }
+
     /// A half-plane through `point` whose solid side lies opposite `normal`
     /// (normalised here).
     pub fn half_plane(
@@ -51,16 +141,11 @@ impl Surface {
                 value: len,
             });
         }
-        non_negative("static_friction", static_friction)?;
-        non_negative("dynamic_friction", dynamic_friction)?;
-        Ok(Surface {
-            shape: Shape::HalfPlane {
-                point,
-                normal: normal / len,
-            },
-            static_friction,
-            dynamic_friction,
-        })
+        let shape = Shape::HalfPlane {
+            point,
+            normal: normal / len,
+        };
+        Surface::new(shape, Pose::default(), static_friction, dynamic_friction)
     }
 
     /// Flat ground through `point`, tilted by `angle` radians
@@ -80,22 +165,132 @@ impl Surface {
         )
     }
 
-    /// Signed distance of `x` from the surface (negative inside), m.
-    #[inline]
-    pub fn signed_distance(&self, x: Vec2) -> f64 {
-        match self.shape {
-            Shape::HalfPlane { point, normal } => normal.dot(&(x - point)),
+    /// Whether the surface moves.
+    pub fn is_kinematic(&self) -> bool {
+        self.velocity != Vec2::zeros() || self.angular_velocity != 0.0
+    }
+
+    /// Where the surface is at simulation time `t`.
+    pub fn placement(&self, t: f64) -> Placement {
+        let (position, angle) = if self.is_kinematic() {
+            let dt = t - self.epoch;
+            (self.pose.position + dt * self.velocity, self.pose.angle + dt * self.angular_velocity)
+        } else {
+            (self.pose.position, self.pose.angle)
+        };
+        let (sin, cos) = if angle == 0.0 { (0.0, 1.0) } else { angle.sin_cos() };
+        Placement {
+            position,
+            sin,
+            cos,
+            velocity: self.velocity,
+            angular_velocity: self.angular_velocity,
         }
     }
 
-    /// Outward unit normal at (the closest point to) `x`.
+    /// The point query at world `x` with the surface at `at`; `skin` (the
+    /// rod's radius) thickens thin shapes. The normal and point are in the
+    /// world frame.
     #[inline]
-    pub fn normal(&self, _x: Vec2) -> Vec2 {
-        match self.shape {
-            Shape::HalfPlane { normal, .. } => normal,
+    pub fn probe(&self, at: &Placement, x: Vec2, skin: f64) -> Probe {
+        let local = self.shape.probe(at.to_local(x), skin);
+        Probe {
+            distance: local.distance,
+            normal: at.to_world_vector(local.normal),
+            point: at.position + at.to_world_vector(local.point),
         }
     }
+
+    /// The world box the surface covers from `start` to `end` (its two
+    /// placements), grown by `margin`.
+    pub fn swept_bounds(&self, start: &Placement, end: &Placement, margin: f64) -> Aabb {
+        let local = self.shape.bounds();
+        if local.min.x == f64::NEG_INFINITY {
+            return Aabb::everything();
+        }
+        let world = |at: &Placement| {
+            if start.angular_velocity == 0.0 {
+                let corners = [
+                    local.min,
+                    local.max,
+                    Vec2::new(local.min.x, local.max.y),
+                    Vec2::new(local.max.x, local.min.y),
+                ];
+                corners[1..].iter().fold(Aabb::point(at.position + at.to_world_vector(corners[0])), |b, c| {
+                    b.with(at.position + at.to_world_vector(*c))
+                })
+            } else {
+                // Turning: the disc about the origin that holds the box.
+                let r = local.min.norm().max(local.max.norm()).max(Vec2::new(local.min.x, local.max.y).norm());
+                let r = r.max(Vec2::new(local.max.x, local.min.y).norm());
+                Aabb::point(at.position).inflated(r)
+            }
+        };
+        world(start).union(world(end)).inflated(margin)
+    }
+
+    /// Signed distance of `x` from the surface at its `epoch` pose (negative
+    /// inside; thin shapes without skin), m.
+    pub fn signed_distance(&self, x: Vec2) -> f64 {
+        self.probe(&self.placement(self.epoch), x, 0.0).distance
+    }
+
+    /// Outward unit normal at (the closest point to) `x`, at the `epoch` pose.
+    pub fn normal(&self, x: Vec2) -> Vec2 {
+        self.probe(&self.placement(self.epoch), x, 0.0).normal
+    }
+
+    /// Whether a node moving straight from `x0` (the surface at `start`)
+    /// to `x1` (the surface at `end`) touches it, and the fraction of the
+    /// step at which it first does: 0 if it starts inside and ends inside,
+    /// `None` if it ends outside without having touched it on the way (it
+    /// tunnelled through a thin wall otherwise). The path is taken in the
+    /// surface's frame, so a moving surface sweeps over a still node.
+    pub fn impact(&self, start: &Placement, end: &Placement, x0: Vec2, x1: Vec2, skin: f64) -> Option<f64> {
+        let (p0, p1) = (start.to_local(x0), end.to_local(x1));
+        let d0 = self.shape.probe(p0, skin).distance;
+        let d1 = self.shape.probe(p1, skin).distance;
+        if d0 <= 0.0 {
+            return (d1 <= 0.0).then_some(0.0);
+        }
+        if let Shape::HalfPlane { .. } = self.shape {
+            return (d1 <= 0.0).then(|| d0 / (d0 - d1));
+        }
+        let length = (p1 - p0).norm();
+        let tolerance = IMPACT_TOLERANCE * length.max(d0);
+        if d0 <= tolerance {
+            // On the surface at the start (a node that just came free):
+            // only its end decides.
+            return (d1 <= 0.0).then_some(0.0);
+        }
+        if d1 > 0.0 && length <= d0 {
+            return None;
+        }
+        // Conservative advancement along the path: the signed distance
+        // bounds how far the path can go before it touches.
+        let mut t = 0.0;
+        let mut d = d0;
+        for _ in 0..IMPACT_ITERATIONS {
+            t += d / length;
+            if t >= 1.0 {
+                return (d1 <= 0.0).then_some(1.0);
+            }
+            d = self.shape.probe(p0 + t * (p1 - p0), skin).distance;
+            if d <= tolerance {
+                return Some(t);
+            }
+        }
+        // A grazing path: it touched if it ends inside.
+        (d1 <= 0.0).then_some(t)
+    }
 }
+
+/// Steps of [`Surface::impact`]'s conservative advancement.
+const IMPACT_ITERATIONS: usize = 64;
+
+/// [`Surface::impact`] counts a path within this fraction of its length of
+/// the surface as touching it.
+const IMPACT_TOLERANCE: f64 = 1e-9;
 
 /// A node's contact state: which surface constrains it, and how.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

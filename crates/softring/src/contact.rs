@@ -3,45 +3,72 @@
 //! states before a solve and their refinement after it (Coulomb friction).
 //! The surfaces and states themselves are [`collider`](crate::collider)'s.
 
-use crate::collider::{Contact, Surface, tangent};
+use crate::collider::{Aabb, Contact, Surface, Touch, tangent};
 use crate::math::{Mat2, Vec2};
 use crate::state::NodeConstraint;
 
 /// The filter S and the prescribed velocity change z of one node
 /// (DESIGN §3): `z = (I − S)(v* − v)`, where the normal part of v* puts the
-/// node exactly on the surface at the end of the step, `v*·n = −d/dt`
-/// (at most [`PUSH_OUT_SPEED`] for a node that starts inside), and
-/// the tangential part of a sticking node is zero (static surfaces).
-pub fn filter(
-    constraint: NodeConstraint,
-    contact: Contact,
-    surfaces: &[Surface],
-    x: Vec2,
-    v: Vec2,
-    dt: f64,
-) -> (Mat2, Vec2) {
+/// node exactly on the surface at the end of the step,
+/// `v*·n = u·n − d/dt` with u the surface's velocity at the contact
+/// (the relative part at most [`PUSH_OUT_SPEED`] for a node that starts
+/// inside), and a sticking node moves with the surface, `v*·t = u·t`.
+pub fn filter(constraint: NodeConstraint, contact: Contact, touch: &Touch, v: Vec2, dt: f64) -> (Mat2, Vec2) {
     if let NodeConstraint::Fixed(target) = constraint {
         return (Mat2::zeros(), target - v);
     }
     match contact {
         Contact::Free => (Mat2::identity(), Vec2::zeros()),
-        Contact::Sliding(k) | Contact::Sticking(k) => {
-            let s = &surfaces[k];
-            let n = s.normal(x);
+        Contact::Sliding(_) | Contact::Sticking(_) => {
+            let (n, u) = (touch.normal, touch.velocity);
             // A node that starts inside (teleported, spawned or pushed
             // there) comes out at PUSH_OUT_SPEED at most, not in one step
             // at d/dt, which a short step would make a launch.
-            let target_normal = (-s.signed_distance(x) / dt).min(PUSH_OUT_SPEED);
+            let approach = (-touch.distance / dt).min(PUSH_OUT_SPEED);
             if let Contact::Sliding(_) = contact {
                 (
                     Mat2::identity() - n * n.transpose(),
-                    n * (target_normal - n.dot(&v)),
+                    n * (u.dot(&n) + approach - n.dot(&v)),
                 )
             } else {
-                (Mat2::zeros(), target_normal * n - v)
+                (Mat2::zeros(), u + approach * n - v)
             }
         }
     }
+}
+
+/// The contact frames (normal, surface velocity, distance) at the step's
+/// start of every node the trial active set puts in contact.
+pub(crate) fn touches(state: &crate::state::RodState, ws: &mut crate::workspace::Workspace, surfaces: &[Surface]) {
+    for ((touch, trial), &x) in ws.touches.iter_mut().zip(&ws.trial).zip(&state.positions) {
+        if let Some(k) = trial.surface() {
+            *touch = ws.nearby.touch(surfaces, k, x);
+        }
+    }
+}
+
+/// The broad phase of a step: places the surfaces over it and gathers
+/// those the rod can reach, from its nodes' start and predicted end
+/// positions.
+pub(crate) fn gather(
+    rod: &crate::rod::Rod,
+    state: &crate::state::RodState,
+    ws: &mut crate::workspace::Workspace,
+    surfaces: &[Surface],
+    dt: f64,
+) {
+    let region = swept_region(&state.positions, |i| {
+        state.positions[i] + dt * (state.velocities[i] + dt * state.accelerations[i])
+    });
+    ws.nearby.prepare(surfaces, state.time, dt, rod.material().rod_radius, region);
+}
+
+/// The box holding every node's start position and its `end(i)`.
+fn swept_region(start: &[Vec2], end: impl Fn(usize) -> Vec2) -> Aabb {
+    start
+        .iter()
+        .enumerate()
+        .fold(Aabb::point(start[0]), |b, (i, &x)| b.with(x).with(end(i)))
 }
 
 /// The fastest a node that starts a step inside a surface is moved out of
@@ -68,18 +95,6 @@ pub(crate) enum Change {
 /// round (its kinetic friction uses the lagged value).
 const LAG_TOLERANCE: f64 = 0.25;
 
-/// The surface `x` lies deepest inside, if any.
-fn deepest(surfaces: &[Surface], x: Vec2) -> Option<usize> {
-    let (mut deepest, mut depth) = (None, 0.0);
-    for (k, s) in surfaces.iter().enumerate() {
-        let d = s.signed_distance(x);
-        if d < depth {
-            (deepest, depth) = (Some(k), d);
-        }
-    }
-    deepest
-}
-
 /// A free node ending below a surface lands in this round only if it
 /// reaches the surface within this fraction of the step after the first
 /// node that does (by linear interpolation of its signed distance over the
@@ -89,13 +104,6 @@ fn deepest(surfaces: &[Surface], x: Vec2) -> Option<usize> {
 /// node on the surface and the gas with no area left). The later ones land
 /// in the next rounds if they still end below.
 const LANDING_WINDOW: f64 = 0.5;
-
-/// The fraction of the step at which a node moving from `x` to `x_new`
-/// reaches surface `s` (0 if it starts inside).
-fn impact_fraction(s: &Surface, x: Vec2, x_new: Vec2) -> f64 {
-    let (d0, d1) = (s.signed_distance(x), s.signed_distance(x_new));
-    if d0 <= 0.0 { 0.0 } else { d0 / (d0 - d1) }
-}
 
 /// The contact a node takes on landing on surface k: sticking, or sliding
 /// on a surface without static friction or after breaking loose earlier
@@ -116,12 +124,12 @@ fn slip_stops(slip_old: f64, slip_new: f64) -> bool {
 
 /// The tangential force (along `t`) a sliding node would need to have
 /// stuck instead: the kinetic friction it took (`lagged` normal force, at
-/// `v_theta`) and the force that takes its remaining slip out,
+/// the velocity `slip_theta` relative to the surface) and the force that takes its remaining slip out,
 /// `f_t − m s⁺/dt`.
-fn sticking_force(s: &Surface, lagged: f64, t: Vec2, v_theta: Vec2, slip_new: f64, m: f64, dt: f64) -> f64 {
+fn sticking_force(s: &Surface, lagged: f64, t: Vec2, slip_theta: Vec2, slip_new: f64, m: f64, dt: f64) -> f64 {
     use crate::terms::friction::{node_force, smoothing_speed};
     let mu = s.dynamic_friction;
-    let (f, _) = node_force(mu, lagged, t, v_theta, smoothing_speed(mu, lagged, dt, m));
+    let (f, _) = node_force(mu, lagged, t, slip_theta, smoothing_speed(mu, lagged, dt, m));
     f.dot(&t) - m * slip_new / dt
 }
 
@@ -157,22 +165,21 @@ fn breakaway_slip(s: &Surface, lambda: f64, r_t: f64, slip: f64, resistance: f64
 /// a millionfold (the Newton solve that follows takes it from there).
 const BREAKAWAY_BISECTIONS: usize = 20;
 
-/// The earliest impact fraction (see [`impact_fraction`]) of the free
-/// nodes that end (at `end(i)`) below a surface; ∞ if none does.
+/// The earliest impact fraction (see [`Surface::impact`]) of the free
+/// nodes that touch a surface on their way to `end(i)`; ∞ if none does.
 fn first_impact(
     state: &crate::state::RodState,
-    trial: &[Contact],
+    ws: &crate::workspace::Workspace,
     surfaces: &[Surface],
     end: impl Fn(usize) -> Vec2,
 ) -> f64 {
     let mut first = f64::INFINITY;
-    for (i, (&contact, &constraint)) in trial.iter().zip(&state.constraints).enumerate() {
+    for (i, (&contact, &constraint)) in ws.trial.iter().zip(&state.constraints).enumerate() {
         if contact != Contact::Free || constraint != NodeConstraint::Free {
             continue;
         }
-        let x_new = end(i);
-        if let Some(k) = deepest(surfaces, x_new) {
-            first = first.min(impact_fraction(&surfaces[k], state.positions[i], x_new));
+        if let Some((_, t)) = ws.nearby.first_hit(surfaces, state.positions[i], end(i)) {
+            first = first.min(t);
         }
     }
     first
@@ -194,7 +201,7 @@ pub(crate) fn predict(
 ) {
     let mass = rod.masses();
     let end = |i: usize| state.positions[i] + dt * (state.velocities[i] + dt * state.accelerations[i]);
-    let window = first_impact(state, &ws.trial, surfaces, end) + LANDING_WINDOW;
+    let window = first_impact(state, ws, surfaces, end) + LANDING_WINDOW;
     for i in 0..state.positions.len() {
         if state.constraints[i] != NodeConstraint::Free {
             continue;
@@ -203,18 +210,18 @@ pub(crate) fn predict(
         let v_end = v + dt * state.accelerations[i];
         match ws.trial[i] {
             Contact::Free => {
-                let x_end = end(i);
-                if let Some(k) = deepest(surfaces, x_end)
-                    && impact_fraction(&surfaces[k], x, x_end) <= window
+                if let Some((k, t)) = ws.nearby.first_hit(surfaces, x, end(i))
+                    && t <= window
                 {
                     // It sticks if stopping its slip takes a tangential
                     // impulse within μs of the normal one that lands it;
                     // sliding, its friction starts from the normal force
                     // that landing takes against the last step's force.
                     let s = &surfaces[k];
-                    let n = s.normal(x);
-                    let landing_dv = -s.signed_distance(x) / dt - n.dot(&v);
-                    let slip = tangent(n).dot(&v).abs();
+                    let touch = ws.nearby.touch(surfaces, k, x);
+                    let (n, u) = (touch.normal, touch.velocity);
+                    let landing_dv = -touch.distance / dt - n.dot(&(v - u));
+                    let slip = tangent(n).dot(&(v - u)).abs();
                     ws.trial[i] = if slip <= s.static_friction * landing_dv {
                         landing(s, k, false)
                     } else {
@@ -225,8 +232,9 @@ pub(crate) fn predict(
                 }
             }
             Contact::Sliding(k) if surfaces[k].static_friction > 0.0 => {
-                let t = tangent(surfaces[k].normal(x));
-                if slip_stops(t.dot(&v), t.dot(&v_end)) {
+                let touch = ws.nearby.touch(surfaces, k, x);
+                let t = tangent(touch.normal);
+                if slip_stops(t.dot(&(v - touch.velocity)), t.dot(&(v_end - touch.velocity))) {
                     ws.trial[i] = Contact::Sticking(k);
                 }
             }
@@ -256,20 +264,22 @@ pub(crate) fn refine(
     let force_floor = 1e-9 * rod.total_mass() * crate::settings::STANDARD_GRAVITY;
     let mut change = Change::None;
     let end = |i: usize| state.positions[i] + dt * ws.v_theta[i];
-    let window = first_impact(state, &ws.trial, surfaces, end) + LANDING_WINDOW;
+    ws.nearby.cover(surfaces, swept_region(&state.positions, end));
+    let window = first_impact(state, ws, surfaces, end) + LANDING_WINDOW;
     for i in 0..rod.nodes() {
         if state.constraints[i] != NodeConstraint::Free {
             ws.trial[i] = Contact::Free;
             ws.lambda[i] = 0.0;
             continue;
         }
-        let x_new = state.positions[i] + dt * ws.v_theta[i];
+        let x_new = end(i);
         // The reaction of a node in contact, `m Δv/dt − F`.
         let reaction = || mass[i] * ws.dv[i] / dt - ws.forces[i];
+        let (n, u) = (ws.touches[i].normal, ws.touches[i].velocity);
         match ws.trial[i] {
             Contact::Free => {
-                if let Some(k) = deepest(surfaces, x_new)
-                    && impact_fraction(&surfaces[k], state.positions[i], x_new) <= window
+                if let Some((k, t)) = ws.nearby.first_hit(surfaces, state.positions[i], x_new)
+                    && t <= window
                 {
                     ws.trial[i] = landing(&surfaces[k], k, ws.released[i]);
                     // Came free earlier in this step and sank again: it
@@ -280,7 +290,6 @@ pub(crate) fn refine(
                 }
             }
             Contact::Sticking(k) => {
-                let n = surfaces[k].normal(x_new);
                 let reaction = reaction();
                 let lambda = reaction.dot(&n);
                 let tangential = (reaction - lambda * n).norm();
@@ -294,10 +303,10 @@ pub(crate) fn refine(
                     // The next round starts from this one's solution: the
                     // node then slips at the speed its own balance gives.
                     let t = tangent(n);
-                    let slip = t.dot(&(state.velocities[i] + ws.dv[i]));
+                    let slip = t.dot(&(state.velocities[i] + ws.dv[i] - u));
                     let stiffness = t.dot(&(crate::terms::stretch::node_stiffness(rod, &ws.x_theta, i) * t));
                     let resistance = mass[i] / dt + theta * theta * dt * stiffness.max(0.0);
-                    let u = breakaway_slip(
+                    let slip_speed = breakaway_slip(
                         &surfaces[k],
                         lambda,
                         reaction.dot(&t),
@@ -306,7 +315,7 @@ pub(crate) fn refine(
                         mass[i],
                         dt,
                     );
-                    ws.dv[i] += (u - slip) * t;
+                    ws.dv[i] += (slip_speed - slip) * t;
                     change = Change::States;
                 } else {
                     ws.lambda[i] = lambda;
@@ -314,12 +323,11 @@ pub(crate) fn refine(
             }
             Contact::Sliding(k) => {
                 let s = &surfaces[k];
-                let n = s.normal(x_new);
                 let lambda = reaction().dot(&n);
                 let t = tangent(n);
                 let (slip_new, slip_old) = (
-                    t.dot(&(state.velocities[i] + ws.dv[i])),
-                    t.dot(&state.velocities[i]),
+                    t.dot(&(state.velocities[i] + ws.dv[i] - u)),
+                    t.dot(&(state.velocities[i] - u)),
                 );
                 if lambda < 0.0 && !ws.pinned[i] {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Free, 0.0);
@@ -328,7 +336,7 @@ pub(crate) fn refine(
                 } else if s.static_friction > 0.0
                     && !ws.released[i]
                     && slip_stops(slip_old, slip_new)
-                    && sticking_force(s, ws.lambda[i], t, ws.v_theta[i], slip_new, mass[i], dt).abs()
+                    && sticking_force(s, ws.lambda[i], t, ws.v_theta[i] - u, slip_new, mass[i], dt).abs()
                         <= s.static_friction * lambda
                 {
                     (ws.trial[i], ws.lambda[i]) = (Contact::Sticking(k), lambda);
@@ -408,6 +416,8 @@ mod tests {
             ws.v_theta[0] = state.velocities[0] + ws.dv[0];
             // Reaction (m Δv/dt − F)·n = 1 N.
             ws.forces[0] = Vec2::new(m * ws.dv[0].x / dt, -1.0);
+            gather(&rod, &state, &mut ws, &ground, dt);
+            touches(&state, &mut ws, &ground);
             refine(&rod, &state, &mut ws, &ground, dt, 1.0);
             let expected = if sticks {
                 Contact::Sticking(0)

@@ -110,6 +110,20 @@ pub enum BuildError {
         /// Node count.
         expected: usize,
     },
+    /// A shape has too few points.
+    #[error("needs at least {need} points, got {got}")]
+    TooFewPoints {
+        /// Points given.
+        got: usize,
+        /// Points needed.
+        need: usize,
+    },
+    /// A convex polygon is not convex.
+    #[error("the polygon is not convex at point {vertex} (or has three points in a line there)")]
+    NotConvex {
+        /// The vertex where it turns the wrong way.
+        vertex: usize,
+    },
     /// A node index is out of range.
     #[error("node index {node} is out of range (the rod has {nodes} nodes)")]
     NodeOutOfRange {
@@ -131,6 +145,7 @@ impl BuildError {
             | BuildError::Negative { field, .. }
             | BuildError::OutOfRange { field, .. } => Some(field),
             BuildError::TooFewNodes { .. } => Some("nodes"),
+            BuildError::TooFewPoints { .. } | BuildError::NotConvex { .. } => Some("points"),
             BuildError::InvertedDtLimits { .. } => Some("dt_min"),
             BuildError::NoEquilibrium { .. } | BuildError::PressureOnOpenRod => Some("pressure"),
             _ => None,

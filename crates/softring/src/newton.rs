@@ -280,7 +280,7 @@ pub fn evaluate_forces(
     };
     damping::accumulate(rod, x, v, forces, sink_v.as_mut());
     if let Some(kf) = friction {
-        friction::accumulate(kf, x, v, forces, sink_v.as_mut());
+        friction::accumulate(kf, v, forces, sink_v.as_mut());
     }
     if !crate::math::all_finite(forces) {
         return Err(StepError::NonFinite);
@@ -414,7 +414,7 @@ fn forces_at_iterate(
     dt: f64,
     matrix: Option<(f64, f64)>,
 ) -> Result<f64, StepError> {
-    let friction = kinetic_friction(rod, state, &ws.trial, &ws.lambda, env, dt);
+    let friction = kinetic_friction(rod, &ws.trial, &ws.touches, &ws.lambda, env, dt);
     evaluate_forces(
         rod,
         state,
@@ -430,8 +430,8 @@ fn forces_at_iterate(
 /// The friction term's view of the trial contacts, if any node slides.
 fn kinetic_friction<'a>(
     rod: &'a Rod,
-    state: &RodState,
     contacts: &'a [crate::collider::Contact],
+    touches: &'a [crate::collider::Touch],
     normal_forces: &'a [f64],
     env: &'a Environment,
     dt: f64,
@@ -442,8 +442,8 @@ fn kinetic_friction<'a>(
         .then(|| KineticFriction {
             contacts,
             surfaces: &env.surfaces,
+            touches,
             normal_forces,
-            origin: state.positions[0],
             masses: rod.masses(),
             dt,
         })

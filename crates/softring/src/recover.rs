@@ -67,15 +67,17 @@ pub fn recover_rigid(
     }
     let mut moved = 0.0;
     for _ in 0..PUSH_OUT_PASSES {
+        let skin = rod.material().rod_radius;
         let deepest = surfaces
             .iter()
             .filter_map(|surface| {
-                let depth = state
+                let at = surface.placement(state.time);
+                let probe = state
                     .positions
                     .iter()
-                    .map(|&x| surface.signed_distance(x))
-                    .fold(f64::INFINITY, f64::min);
-                (depth < 0.0).then(|| (depth, surface.normal(c)))
+                    .map(|&x| surface.probe(&at, x, skin))
+                    .min_by(|a, b| a.distance.total_cmp(&b.distance))?;
+                (probe.distance < 0.0).then_some((probe.distance, probe.normal))
             })
             .min_by(|a, b| a.0.total_cmp(&b.0));
         let Some((depth, n)) = deepest else { break };

@@ -327,7 +327,7 @@ impl Scene {
                         });
                     }
                 }
-                env.surfaces = touched.iter().map(|&k| env.surfaces[k]).collect();
+                env.surfaces = touched.iter().map(|&k| env.surfaces[k].clone()).collect();
             }
             sims.push(
                 Simulation::new(rod, state, env, settings).map_err(|e| SceneError::invalid(&prefix, e))?,

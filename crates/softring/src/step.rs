@@ -101,21 +101,23 @@ pub fn step_limited(
     ws.detached.fill(false);
     ws.pinned.fill(false);
     // The first round starts from the active set the warm start predicts.
+    contact::gather(rod, state, ws, surfaces, dt);
     contact::predict(rod, state, ws, surfaces, dt);
     let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;
     let solved = loop {
+        contact::touches(state, ws, surfaces);
         let nodes = ws
             .filter
             .iter_mut()
             .zip(&mut ws.z)
             .zip(ws.trial.iter().zip(&state.constraints))
-            .zip(state.positions.iter().zip(&state.velocities));
-        for (((s, z), (&trial, &constraint)), (&x, &v)) in nodes {
-            (*s, *z) = contact::filter(constraint, trial, surfaces, x, v, dt);
+            .zip(ws.touches.iter().zip(&state.velocities));
+        for (((s, z), (&trial, &constraint)), (touch, &v)) in nodes {
+            (*s, *z) = contact::filter(constraint, trial, touch, v, dt);
         }
         if let Some(limit) = limit {
-            let impulse = predicted_impulse(rod, state, ws, surfaces, dt, rounds == 0);
+            let impulse = predicted_impulse(rod, state, ws, dt, rounds == 0);
             if impulse > limit {
                 return Err(StepError::ImpulseTooLarge { impulse, limit });
             }
@@ -235,7 +237,6 @@ fn predicted_impulse(
     rod: &Rod,
     state: &RodState,
     ws: &Workspace,
-    surfaces: &[crate::collider::Surface],
     dt: f64,
     first_round: bool,
 ) -> f64 {
@@ -245,15 +246,15 @@ fn predicted_impulse(
         if state.constraints[i] != NodeConstraint::Free {
             continue;
         }
-        let Some(k) = ws.trial[i].surface() else {
+        if ws.trial[i] == Contact::Free {
             continue;
-        };
+        }
         let force = if first_round {
             state.last_force(i, mass[i])
         } else {
             ws.forces[i]
         };
-        let n = surfaces[k].normal(state.positions[i]);
+        let n = ws.touches[i].normal;
         // A first round's force is the last step's: a normal force that was
         // growing is taken to grow on at the same rate.
         let growth = if first_round {

@@ -1,7 +1,7 @@
 //! Per-rod buffers of the step: everything a Newton solve touches lives
 //! here, so a steady-state step allocates nothing.
 
-use crate::collider::Contact;
+use crate::collider::{Contact, Nearby, Touch};
 use crate::linalg::woodbury::Woodbury;
 use crate::linalg::{AnySolver, BlockBand, LinearSolverKind, LowRank, MAX_RANK, SparseSolver};
 use crate::math::{Mat2, Vec2};
@@ -67,6 +67,12 @@ pub struct Workspace {
     /// Edge order of the outline's crossing sweep (see
     /// [`first_crossing`](crate::math::first_crossing)).
     pub(crate) edge_order: Vec<usize>,
+    /// The step's broad phase: the surfaces' placements and those the rod
+    /// can reach.
+    pub(crate) nearby: Nearby,
+    /// Per node, its contact frame with the surface the trial active set
+    /// puts it on (meaningless for free nodes).
+    pub(crate) touches: Vec<Touch>,
 }
 
 impl Workspace {
@@ -108,6 +114,8 @@ impl Workspace {
             pinned: vec![false; n],
             normal_force_rates: vec![0.0; n],
             edge_order: Vec::with_capacity(n),
+            nearby: Nearby::default(),
+            touches: vec![Touch::default(); n],
         }
     }
 

@@ -139,7 +139,7 @@ fn resting_ring_carries_its_weight_and_never_sinks() {
     )
     .unwrap();
     let mut deepest: f64 = 0.0;
-    let probe = sim.env.surfaces[0];
+    let probe = sim.env.surfaces[0].clone();
     sim.advance_with(3.0, |state, _| {
         deepest = deepest.max(
             state

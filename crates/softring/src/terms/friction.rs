@@ -9,7 +9,7 @@
 //! matrix, which keeps Newton converging through the kink of the Coulomb
 //! law.
 
-use crate::collider::{Contact, Surface, tangent};
+use crate::collider::{Contact, Surface, Touch, tangent};
 use crate::linalg::MatrixSink;
 use crate::math::Vec2;
 
@@ -27,10 +27,10 @@ pub struct KineticFriction<'a> {
     pub contacts: &'a [Contact],
     /// The surfaces they refer to.
     pub surfaces: &'a [Surface],
+    /// Each contact's frame (normal, surface velocity) at the step's start.
+    pub touches: &'a [Touch],
     /// Lagged normal force per node, N.
     pub normal_forces: &'a [f64],
-    /// World position of the coordinates' origin (x is relative to it).
-    pub origin: Vec2,
     /// Node masses, kg.
     pub masses: &'a [f64],
     /// The time step, s.
@@ -53,11 +53,10 @@ pub fn node_force(mu: f64, normal_force: f64, t: Vec2, v: Vec2, eps: f64) -> (Ve
     (f * s / root * t, f * eps * eps / (root * root * root))
 }
 
-/// Adds the friction forces at (x, v) to `forces` and, if given, `scale ×`
+/// Adds the friction forces at velocities v to `forces` and, if given, `scale ×`
 /// their velocity Jacobian.
 pub fn accumulate(
     kf: &KineticFriction,
-    x: &[Vec2],
     v: &[Vec2],
     forces: &mut [Vec2],
     mut jac: Option<&mut MatrixSink>,
@@ -68,11 +67,12 @@ pub fn accumulate(
         if surface.dynamic_friction == 0.0 {
             continue;
         }
-        let t = tangent(surface.normal(x[i] + kf.origin));
+        let touch = &kf.touches[i];
+        let t = tangent(touch.normal);
         let mu = surface.dynamic_friction;
         let lambda = kf.normal_forces[i].max(0.0);
         let eps = smoothing_speed(mu, lambda, kf.dt, kf.masses[i]);
-        let (f, c) = node_force(mu, lambda, t, v[i], eps);
+        let (f, c) = node_force(mu, lambda, t, v[i] - touch.velocity, eps);
         forces[i] += f;
         if let Some(h) = jac.as_deref_mut() {
             h.band.add(i, 0, h.scale * c * t * t.transpose());

@@ -1,0 +1,132 @@
+//! The broad phase of one rod's step: where every collider is at the
+//! step's start and end, and which of them the rod can reach (their swept
+//! boxes overlap the rod's). The narrow phase (the point queries and the
+//! swept impact test) runs only on those.
+
+use super::{Aabb, Placement, Surface};
+use crate::math::Vec2;
+
+/// A node's contact frame with a surface at the start of a step: the
+/// outward normal at the closest point, the surface's velocity there and
+/// the node's signed distance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Touch {
+    /// Outward unit normal.
+    pub normal: Vec2,
+    /// The surface's velocity at the closest point, m/s.
+    pub velocity: Vec2,
+    /// Signed distance of the node, m.
+    pub distance: f64,
+}
+
+impl Default for Touch {
+    fn default() -> Self {
+        Touch {
+            normal: Vec2::y(),
+            velocity: Vec2::zeros(),
+            distance: 0.0,
+        }
+    }
+}
+
+/// The colliders one rod may touch over one step. Its buffers are reused
+/// from step to step, so a steady-state step allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Nearby {
+    /// Each surface's placement at the step's start.
+    pub start: Vec<Placement>,
+    /// Each surface's placement at the step's end.
+    pub end: Vec<Placement>,
+    /// How far the rod keeps its centre line from thin surfaces (its
+    /// radius), m.
+    pub skin: f64,
+    candidates: Vec<usize>,
+    bounds: Aabb,
+}
+
+impl Default for Nearby {
+    fn default() -> Self {
+        Nearby {
+            start: Vec::new(),
+            end: Vec::new(),
+            skin: 0.0,
+            candidates: Vec::new(),
+            bounds: Aabb::point(Vec2::zeros()),
+        }
+    }
+}
+
+impl Nearby {
+    /// Places every surface at the step from `time` to `time + dt` and
+    /// gathers those whose swept box meets `region` (the rod's, over the
+    /// step as predicted).
+    pub fn prepare(&mut self, surfaces: &[Surface], time: f64, dt: f64, skin: f64, region: Aabb) {
+        self.skin = skin;
+        self.start.clear();
+        self.end.clear();
+        for s in surfaces {
+            self.start.push(s.placement(time));
+            self.end.push(s.placement(time + dt));
+        }
+        self.gather(surfaces, region);
+    }
+
+    /// Gathers again if the rod's `region` has left the box the candidates
+    /// were gathered for.
+    pub fn cover(&mut self, surfaces: &[Surface], region: Aabb) {
+        if !self.bounds.contains(&region) {
+            self.gather(surfaces, region);
+        }
+    }
+
+    fn gather(&mut self, surfaces: &[Surface], region: Aabb) {
+        // Some slack, so that a rod moving on a little does not gather
+        // again in every round.
+        let size = (region.max - region.min).norm();
+        self.bounds = region.inflated(0.25 * size + 2.0 * self.skin);
+        self.candidates.clear();
+        for (k, s) in surfaces.iter().enumerate() {
+            if s.swept_bounds(&self.start[k], &self.end[k], self.skin).overlaps(&self.bounds) {
+                self.candidates.push(k);
+            }
+        }
+    }
+
+    /// The surfaces gathered.
+    pub fn candidates(&self) -> &[usize] {
+        &self.candidates
+    }
+
+    /// The surface a node moving from `x0` to `x1` over the step touches
+    /// first, with the fraction of the step at which it does (see
+    /// [`Surface::impact`]).
+    pub fn first_hit(&self, surfaces: &[Surface], x0: Vec2, x1: Vec2) -> Option<(usize, f64)> {
+        let mut first: Option<(usize, f64)> = None;
+        for &k in &self.candidates {
+            if let Some(t) = surfaces[k].impact(&self.start[k], &self.end[k], x0, x1, self.skin)
+                && first.is_none_or(|(_, f)| t < f)
+            {
+                first = Some((k, t));
+            }
+        }
+        first
+    }
+
+    /// The contact frame of a node at `x` (step start) with surface `k`.
+    #[inline]
+    pub fn touch(&self, surfaces: &[Surface], k: usize, x: Vec2) -> Touch {
+        let at = &self.start[k];
+        let probe = surfaces[k].probe(at, x, self.skin);
+        Touch {
+            normal: probe.normal,
+            velocity: at.velocity_at(probe.point),
+            distance: probe.distance,
+        }
+    }
+
+    /// The signed distance of `x` from surface `k` at the step's end.
+    #[inline]
+    pub fn end_distance(&self, surfaces: &[Surface], k: usize, x: Vec2) -> f64 {
+        surfaces[k].probe(&self.end[k], x, self.skin).distance
+    }
+}
