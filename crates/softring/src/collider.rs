@@ -94,7 +94,12 @@ pub struct Surface {
 
 impl Surface {
     /// A static collider of `shape` at `pose`, checked finite.
-    pub fn new(shape: Shape, pose: Pose, static_friction: f64, dynamic_friction: f64) -> Result<Surface, BuildError> {
+    pub fn new(
+        shape: Shape,
+        pose: Pose,
+        static_friction: f64,
+        dynamic_friction: f64,
+    ) -> Result<Surface, BuildError> {
         finite("position.x", pose.position.x)?;
         finite("position.y", pose.position.y)?;
         finite("angle", pose.angle)?;
@@ -113,7 +118,12 @@ impl Surface {
 
     /// The same collider moving (kinematic) at `velocity` and turning at
     /// `angular_velocity` about its origin, at `pose` at time `epoch`.
-    pub fn moving(mut self, velocity: Vec2, angular_velocity: f64, epoch: f64) -> Result<Surface, BuildError> {
+    pub fn moving(
+        mut self,
+        velocity: Vec2,
+        angular_velocity: f64,
+        epoch: f64,
+    ) -> Result<Surface, BuildError> {
         finite("velocity.x", velocity.x)?;
         finite("velocity.y", velocity.y)?;
         finite("angular_velocity", angular_velocity)?;
@@ -174,7 +184,10 @@ impl Surface {
     pub fn placement(&self, t: f64) -> Placement {
         let (position, angle) = if self.is_kinematic() {
             let dt = t - self.epoch;
-            (self.pose.position + dt * self.velocity, self.pose.angle + dt * self.angular_velocity)
+            (
+                self.pose.position + dt * self.velocity,
+                self.pose.angle + dt * self.angular_velocity,
+            )
         } else {
             (self.pose.position, self.pose.angle)
         };
@@ -216,12 +229,17 @@ impl Surface {
                     Vec2::new(local.min.x, local.max.y),
                     Vec2::new(local.max.x, local.min.y),
                 ];
-                corners[1..].iter().fold(Aabb::point(at.position + at.to_world_vector(corners[0])), |b, c| {
-                    b.with(at.position + at.to_world_vector(*c))
-                })
+                corners[1..].iter().fold(
+                    Aabb::point(at.position + at.to_world_vector(corners[0])),
+                    |b, c| b.with(at.position + at.to_world_vector(*c)),
+                )
             } else {
                 // Turning: the disc about the origin that holds the box.
-                let r = local.min.norm().max(local.max.norm()).max(Vec2::new(local.min.x, local.max.y).norm());
+                let r = local
+                    .min
+                    .norm()
+                    .max(local.max.norm())
+                    .max(Vec2::new(local.min.x, local.max.y).norm());
                 let r = r.max(Vec2::new(local.max.x, local.min.y).norm());
                 Aabb::point(at.position).inflated(r)
             }

@@ -39,7 +39,11 @@ pub fn filter(constraint: NodeConstraint, contact: Contact, touch: &Touch, v: Ve
 
 /// The contact frames (normal, surface velocity, distance) at the step's
 /// start of every node the trial active set puts in contact.
-pub(crate) fn touches(state: &crate::state::RodState, ws: &mut crate::workspace::Workspace, surfaces: &[Surface]) {
+pub(crate) fn touches(
+    state: &crate::state::RodState,
+    ws: &mut crate::workspace::Workspace,
+    surfaces: &[Surface],
+) {
     for ((touch, trial), &x) in ws.touches.iter_mut().zip(&ws.trial).zip(&state.positions) {
         if let Some(k) = trial.surface() {
             *touch = ws.nearby.touch(surfaces, k, x);
@@ -60,7 +64,8 @@ pub(crate) fn gather(
     let region = swept_region(&state.positions, |i| {
         state.positions[i] + dt * (state.velocities[i] + dt * state.accelerations[i])
     });
-    ws.nearby.prepare(surfaces, state.time, dt, rod.material().rod_radius, region);
+    ws.nearby
+        .prepare(surfaces, state.time, dt, rod.material().rod_radius, region);
 }
 
 /// The box holding every node's start position and its `end(i)`.
@@ -126,7 +131,15 @@ fn slip_stops(slip_old: f64, slip_new: f64) -> bool {
 /// stuck instead: the kinetic friction it took (`lagged` normal force, at
 /// the velocity `slip_theta` relative to the surface) and the force that takes its remaining slip out,
 /// `f_t − m s⁺/dt`.
-fn sticking_force(s: &Surface, lagged: f64, t: Vec2, slip_theta: Vec2, slip_new: f64, m: f64, dt: f64) -> f64 {
+fn sticking_force(
+    s: &Surface,
+    lagged: f64,
+    t: Vec2,
+    slip_theta: Vec2,
+    slip_new: f64,
+    m: f64,
+    dt: f64,
+) -> f64 {
     use crate::terms::friction::{node_force, smoothing_speed};
     let mu = s.dynamic_friction;
     let (f, _) = node_force(mu, lagged, t, slip_theta, smoothing_speed(mu, lagged, dt, m));

@@ -27,6 +27,10 @@ use crate::state::RodState;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+mod surfaces;
+
+pub use surfaces::SurfaceSpec;
+
 /// A whole scene: the world, the solver settings and the bodies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -54,25 +58,6 @@ pub struct Scene {
     /// Open rods.
     #[serde(default)]
     pub rods: Vec<OpenRod>,
-}
-
-/// A surface in a scene file.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub enum SurfaceSpec {
-    /// A half-plane: solid on the side opposite `normal`.
-    HalfPlane {
-        /// A point on the boundary, m.
-        point: (f64, f64),
-        /// Outward normal (normalised on load).
-        normal: (f64, f64),
-        /// μs (default 0).
-        #[serde(default)]
-        static_friction: f64,
-        /// μk (default 0).
-        #[serde(default)]
-        dynamic_friction: f64,
-    },
 }
 
 /// Which pressure law a ring's `pressure` follows.
@@ -282,15 +267,7 @@ impl Scene {
         self.surfaces
             .iter()
             .enumerate()
-            .map(|(i, s)| match *s {
-                SurfaceSpec::HalfPlane {
-                    point,
-                    normal,
-                    static_friction,
-                    dynamic_friction,
-                } => Surface::half_plane(v(point), v(normal), static_friction, dynamic_friction)
-                    .map_err(|e| SceneError::invalid(&format!("surfaces[{i}]"), e)),
-            })
+            .map(|(i, s)| s.build(&format!("surfaces[{i}]")))
             .collect()
     }
 
@@ -347,10 +324,15 @@ impl Scene {
     /// Angle of the first half-plane's boundary, degrees counter-clockwise
     /// from +x (0 for flat ground or none): the viewer's `groundAngle`.
     pub fn ground_angle_degrees(&self) -> f64 {
-        match self.surfaces.first() {
-            Some(SurfaceSpec::HalfPlane { normal, .. }) => (-normal.0).atan2(normal.1).to_degrees(),
-            None => 0.0,
-        }
+        self.surfaces
+            .iter()
+            .find_map(|s| match s {
+                SurfaceSpec::HalfPlane { normal, angle, .. } => {
+                    Some((-normal.0).atan2(normal.1).to_degrees() + angle.to_degrees())
+                }
+                _ => None,
+            })
+            .unwrap_or(0.0)
     }
 }
 

@@ -233,13 +233,7 @@ pub fn step_limited(
 /// rejections after a solve on the seed's bouncing ring, most missed the
 /// limit by a few per cent while the ring was still being compressed: the
 /// growth term catches them before the solve.)
-fn predicted_impulse(
-    rod: &Rod,
-    state: &RodState,
-    ws: &Workspace,
-    dt: f64,
-    first_round: bool,
-) -> f64 {
+fn predicted_impulse(rod: &Rod, state: &RodState, ws: &Workspace, dt: f64, first_round: bool) -> f64 {
     let mass = rod.masses();
     let mut largest: f64 = 0.0;
     for i in 0..rod.nodes() {

@@ -7,8 +7,10 @@ use super::{Aabb, Placement, Surface};
 use crate::math::Vec2;
 
 /// A node's contact frame with a surface at the start of a step: the
-/// outward normal at the closest point, the surface's velocity there and
-/// the node's signed distance.
+/// outward normal at the closest point, the surface's velocity there (the
+/// chord velocity of that material point over the step, so that a node
+/// moving with it ends where the point does, also on a turning collider)
+/// and the node's signed distance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Touch {
     /// Outward unit normal.
@@ -40,6 +42,8 @@ pub struct Nearby {
     /// How far the rod keeps its centre line from thin surfaces (its
     /// radius), m.
     pub skin: f64,
+    /// The step, s.
+    pub dt: f64,
     candidates: Vec<usize>,
     bounds: Aabb,
 }
@@ -50,6 +54,7 @@ impl Default for Nearby {
             start: Vec::new(),
             end: Vec::new(),
             skin: 0.0,
+            dt: 0.0,
             candidates: Vec::new(),
             bounds: Aabb::point(Vec2::zeros()),
         }
@@ -61,7 +66,7 @@ impl Nearby {
     /// gathers those whose swept box meets `region` (the rod's, over the
     /// step as predicted).
     pub fn prepare(&mut self, surfaces: &[Surface], time: f64, dt: f64, skin: f64, region: Aabb) {
-        self.skin = skin;
+        (self.skin, self.dt) = (skin, dt);
         self.start.clear();
         self.end.clear();
         for s in surfaces {
@@ -86,7 +91,9 @@ impl Nearby {
         self.bounds = region.inflated(0.25 * size + 2.0 * self.skin);
         self.candidates.clear();
         for (k, s) in surfaces.iter().enumerate() {
-            if s.swept_bounds(&self.start[k], &self.end[k], self.skin).overlaps(&self.bounds) {
+            if s.swept_bounds(&self.start[k], &self.end[k], self.skin)
+                .overlaps(&self.bounds)
+            {
                 self.candidates.push(k);
             }
         }
@@ -117,9 +124,16 @@ impl Nearby {
     pub fn touch(&self, surfaces: &[Surface], k: usize, x: Vec2) -> Touch {
         let at = &self.start[k];
         let probe = surfaces[k].probe(at, x, self.skin);
+        let velocity = if at.angular_velocity == 0.0 {
+            at.velocity
+        } else {
+            let end = &self.end[k];
+            let moved = end.position + end.to_world_vector(at.to_local(probe.point));
+            (moved - probe.point) / self.dt
+        };
         Touch {
             normal: probe.normal,
-            velocity: at.velocity_at(probe.point),
+            velocity,
             distance: probe.distance,
         }
     }

@@ -156,7 +156,11 @@ impl Chain {
     }
 
     fn edges(&self) -> usize {
-        if self.closed { self.points.len() } else { self.points.len() - 1 }
+        if self.closed {
+            self.points.len()
+        } else {
+            self.points.len() - 1
+        }
     }
 
     fn edge(&self, e: usize) -> (Vec2, Vec2) {
@@ -264,7 +268,11 @@ impl Chain {
     fn convex(&self) -> Result<(), BuildError> {
         let n = self.points.len();
         for v in 0..n {
-            let (a, b, c) = (self.points[(v + n - 1) % n], self.points[v], self.points[(v + 1) % n]);
+            let (a, b, c) = (
+                self.points[(v + n - 1) % n],
+                self.points[v],
+                self.points[(v + 1) % n],
+            );
             if cross(b - a, c - b) <= 1e-12 * (b - a).norm() * (c - b).norm() {
                 return Err(BuildError::NotConvex { vertex: v });
             }
@@ -398,7 +406,11 @@ impl Shape {
             Shape::Capsule { a, b, radius } => {
                 let ab = b - a;
                 let len2 = ab.norm_squared();
-                let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let t = if len2 > 0.0 {
+                    ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 let c = a + t * ab;
                 let r = (p - c).norm();
                 let normal = if r > ON_SURFACE * radius {
@@ -435,7 +447,10 @@ impl Shape {
 
 /// The box's signed distance, normal and closest point.
 fn probe_box(h: Vec2, p: Vec2) -> Probe {
-    let sign = Vec2::new(if p.x < 0.0 { -1.0 } else { 1.0 }, if p.y < 0.0 { -1.0 } else { 1.0 });
+    let sign = Vec2::new(
+        if p.x < 0.0 { -1.0 } else { 1.0 },
+        if p.y < 0.0 { -1.0 } else { 1.0 },
+    );
     let q = p.abs() - h;
     if q.x > 0.0 || q.y > 0.0 {
         let out = q.sup(&Vec2::zeros());

@@ -55,12 +55,7 @@ pub fn node_force(mu: f64, normal_force: f64, t: Vec2, v: Vec2, eps: f64) -> (Ve
 
 /// Adds the friction forces at velocities v to `forces` and, if given, `scale ×`
 /// their velocity Jacobian.
-pub fn accumulate(
-    kf: &KineticFriction,
-    v: &[Vec2],
-    forces: &mut [Vec2],
-    mut jac: Option<&mut MatrixSink>,
-) {
+pub fn accumulate(kf: &KineticFriction, v: &[Vec2], forces: &mut [Vec2], mut jac: Option<&mut MatrixSink>) {
     for (i, contact) in kf.contacts.iter().enumerate() {
         let Contact::Sliding(k) = *contact else { continue };
         let surface = &kf.surfaces[k];
