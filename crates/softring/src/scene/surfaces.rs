@@ -129,23 +129,7 @@ impl SurfaceSpec {
         let points = |p: &[(f64, f64)]| p.iter().map(|&p| v(p)).collect::<Vec<_>>();
         let shape = match self {
             SurfaceSpec::HalfPlane { point, normal, .. } => {
-                let (n, len) = (v(*normal), v(*normal).norm());
-                if !(len > 0.0 && len.is_finite()) {
-                    return Err(SceneError::Invalid {
-                        path: format!("{prefix}.normal"),
-                        message: format!("must be a non-zero direction, got ({}, {})", normal.0, normal.1),
-                    });
-                }
-                if !(point.0.is_finite() && point.1.is_finite()) {
-                    return Err(SceneError::Invalid {
-                        path: format!("{prefix}.point"),
-                        message: "must be finite".into(),
-                    });
-                }
-                Ok(Shape::HalfPlane {
-                    point: v(*point),
-                    normal: n / len,
-                })
+                Surface::half_plane(v(*point), v(*normal), 0.0, 0.0).map(|s| s.shape)
             }
             SurfaceSpec::Segment { a, b, .. } => Shape::segment(v(*a), v(*b)),
             SurfaceSpec::Polyline {
