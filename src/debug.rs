@@ -1,14 +1,15 @@
 //! [`SoftRingDebugPlugin`] (cargo feature `render`): gizmos over the rings
 //! in the way of avian's `PhysicsDebugPlugin`: nodes coloured by contact
 //! state, contact normals and reaction forces to scale, the centre of mass
-//! and its velocity. Needs an app that renders gizmos (`bevy_gizmos_render`).
+//! and its velocity, and every [`SoftCollider`]'s outline. Needs an app that renders gizmos (`bevy_gizmos_render`).
 
 use crate::body::RingBody;
+use crate::colliders::SoftCollider;
 use bevy::app::{App, Plugin, PostUpdate};
 use bevy::color::Color;
 use bevy::gizmos::gizmos::Gizmos;
 use bevy::math::{Isometry2d, Vec2};
-use bevy::prelude::{Query, Reflect, ReflectResource, Res, Resource};
+use bevy::prelude::{Query, Reflect, ReflectResource, Res, Resource, Transform};
 use softring::Contact;
 
 /// Draws [`SoftRingDebugConfig`]'s figures every frame while it is enabled.
@@ -41,6 +42,8 @@ pub struct SoftRingDebugConfig {
     pub force: Color,
     /// The centre of mass and its velocity.
     pub center: Color,
+    /// Collider outlines.
+    pub collider: Color,
 }
 
 impl Default for SoftRingDebugConfig {
@@ -57,6 +60,7 @@ impl Default for SoftRingDebugConfig {
             normal: Color::srgb(0.2, 0.4, 0.95),
             force: Color::srgb(0.85, 0.1, 0.1),
             center: Color::srgb(0.1, 0.1, 0.1),
+            collider: Color::srgb(0.9, 0.3, 0.8),
         }
     }
 }
@@ -65,7 +69,7 @@ impl Plugin for SoftRingDebugPlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<SoftRingDebugConfig>()
             .register_type::<SoftRingDebugConfig>()
-            .add_systems(PostUpdate, draw);
+            .add_systems(PostUpdate, (draw, draw_colliders));
     }
 }
 
@@ -91,7 +95,8 @@ fn draw(config: Res<SoftRingDebugConfig>, bodies: Query<&RingBody>, mut gizmos: 
             let Some(surface) = contact.surface().and_then(|k| sim.env.surfaces.get(k)) else {
                 continue;
             };
-            let n = f(surface.normal(*x));
+            let skin = sim.rod.material().rod_radius;
+            let n = f(surface.probe(&surface.placement(state.time), *x, skin).normal);
             gizmos.line_2d(p, p + config.normal_length * n, config.normal);
             let r = config.force_scale * f(*reaction);
             if r.length() > config.node_radius {
@@ -107,6 +112,70 @@ fn draw(config: Res<SoftRingDebugConfig>, bodies: Query<&RingBody>, mut gizmos: 
         );
         if v.length() > config.node_radius {
             gizmos.arrow_2d(c, c + v, config.center);
+        }
+    }
+}
+
+/// Each collider's outline, in its entity's frame.
+fn draw_colliders(
+    config: Res<SoftRingDebugConfig>,
+    colliders: Query<(&SoftCollider, &Transform)>,
+    mut gizmos: Gizmos,
+) {
+    if !config.enabled {
+        return;
+    }
+    for (collider, transform) in &colliders {
+        let at = |p: bevy::math::DVec2| {
+            let local = bevy::math::Vec3::new(p.x as f32, p.y as f32, 0.0);
+            (transform.translation + transform.rotation * local).truncate()
+        };
+        let color = config.collider;
+        match collider {
+            SoftCollider::HalfPlane { point, normal } => {
+                let (p, n) = (
+                    at(*point),
+                    (transform.rotation * normal.as_vec2().extend(0.0))
+                        .truncate()
+                        .normalize_or_zero(),
+                );
+                let t = Vec2::new(-n.y, n.x) * 1000.0;
+                gizmos.line_2d(p - t, p + t, color);
+            }
+            SoftCollider::Segment { a, b } => gizmos.line_2d(at(*a), at(*b), color),
+            SoftCollider::Polyline { points, closed } => {
+                let mut pts: Vec<Vec2> = points.iter().map(|&p| at(p)).collect();
+                if *closed && let Some(&first) = pts.first() {
+                    pts.push(first);
+                }
+                gizmos.linestrip_2d(pts, color);
+            }
+            SoftCollider::ConvexPolygon { points } => {
+                let mut pts: Vec<Vec2> = points.iter().map(|&p| at(p)).collect();
+                if let Some(&first) = pts.first() {
+                    pts.push(first);
+                }
+                gizmos.linestrip_2d(pts, color);
+            }
+            SoftCollider::Circle { radius } => {
+                gizmos.circle_2d(
+                    Isometry2d::from_translation(at(bevy::math::DVec2::ZERO)),
+                    *radius as f32,
+                    color,
+                );
+            }
+            SoftCollider::Capsule { a, b, radius } => {
+                let (a, b, r) = (at(*a), at(*b), *radius as f32);
+                let side = (b - a).normalize_or(Vec2::X).perp() * r;
+                gizmos.line_2d(a + side, b + side, color);
+                gizmos.line_2d(a - side, b - side, color);
+                gizmos.circle_2d(Isometry2d::from_translation(a), r, color);
+                gizmos.circle_2d(Isometry2d::from_translation(b), r, color);
+            }
+            SoftCollider::Box { half_extents: h } => {
+                let corners = [(-h.x, -h.y), (h.x, -h.y), (h.x, h.y), (-h.x, h.y), (-h.x, -h.y)];
+                gizmos.linestrip_2d(corners.map(|(x, y)| at(bevy::math::DVec2::new(x, y))), color);
+            }
         }
     }
 }

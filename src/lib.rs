@@ -46,6 +46,7 @@
 #![warn(missing_docs)]
 
 mod body;
+mod colliders;
 mod components;
 #[cfg(feature = "render")]
 pub mod debug;
@@ -57,6 +58,7 @@ pub mod render;
 mod systems;
 
 pub use body::{RingBody, RingNodes, RingStats};
+pub use colliders::{ColliderFriction, ColliderVelocity, SoftCollider};
 pub use components::{
     NodeForces, NodeImpulses, NodePins, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial,
     RingSurfaces, RingVelocity, SoftRing, SoftRod, SoftSurface,
@@ -84,10 +86,11 @@ pub mod prelude {
     #[cfg(feature = "render")]
     pub use crate::render::{CameraFollow, RingMesh, RodMesh, SoftRingRenderPlugin};
     pub use crate::{
-        ContactEnded, ContactStarted, NodeForces, NodeImpulses, NodePins, RingBody, RingDamping, RingForce,
-        RingGas, RingImpulse, RingInvalid, RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces,
-        RingVelocity, SoftRing, SoftRingDiagnosticsPlugin, SoftRingGravity, SoftRingPlugin, SoftRingSolver,
-        SoftRingSystems, SoftRod, SoftSurface, StepFailed,
+        ColliderFriction, ColliderVelocity, ContactEnded, ContactStarted, NodeForces, NodeImpulses, NodePins,
+        RingBody, RingDamping, RingForce, RingGas, RingImpulse, RingInvalid, RingMaterial, RingNodes,
+        RingRecovered, RingStats, RingSurfaces, RingVelocity, SoftCollider, SoftRing,
+        SoftRingDiagnosticsPlugin, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftRod,
+        SoftSurface, StepFailed,
     };
     pub use bevy::math::DVec2;
     pub use softring::{Damping, LinearSolverKind, Material, Pressure, SolverSettings};
@@ -153,25 +156,11 @@ pub fn spawn_scene(
     scene.build()?;
     commands.insert_resource(SoftRingGravity(DVec2::new(scene.gravity.0, scene.gravity.1)));
     commands.insert_resource(SoftRingSolver(scene.solver));
-    let mut surfaces = Vec::with_capacity(scene.surfaces.len());
-    for s in &scene.surfaces {
-        let softring::scene::SurfaceSpec::HalfPlane {
-            point,
-            normal,
-            static_friction,
-            dynamic_friction,
-        } = *s;
-        surfaces.push(
-            commands
-                .spawn(SoftSurface {
-                    point: DVec2::new(point.0, point.1),
-                    normal: DVec2::new(normal.0, normal.1),
-                    static_friction,
-                    dynamic_friction,
-                })
-                .id(),
-        );
-    }
+    let surfaces: Vec<_> = scene
+        .build_surfaces()?
+        .into_iter()
+        .map(|s| colliders::spawn_surface(commands, s))
+        .collect();
     let touching = |touched: &Option<Vec<usize>>| {
         touched
             .as_ref()
@@ -260,6 +249,9 @@ impl Plugin for SoftRingPlugin {
             .register_type::<NodePins>()
             .register_type::<RingSurfaces>()
             .register_type::<SoftSurface>()
+            .register_type::<SoftCollider>()
+            .register_type::<ColliderFriction>()
+            .register_type::<ColliderVelocity>()
             .register_type::<RingBody>()
             .register_type::<RingNodes>()
             .register_type::<RingStats>()
@@ -297,7 +289,7 @@ impl Plugin for SoftRingPlugin {
             .add_systems(self.schedule, systems::step.in_set(SoftRingSystems::Step))
             .add_systems(
                 self.schedule,
-                systems::writeback.in_set(SoftRingSystems::Writeback),
+                (systems::writeback, colliders::move_kinematic).in_set(SoftRingSystems::Writeback),
             );
     }
 }

@@ -3,7 +3,18 @@
 //! are in `prepare.rs`).
 
 use crate::body::{ContactEvent, RingBody, RingNodes, RingStats, Staged, Written};
+use crate::colliders::{BuiltCollider, ColliderFriction, ColliderVelocity, SoftCollider};
 use crate::components::{RingSurfaces, RingVelocity, SoftSurface};
+
+/// What the `Contacts` system reads of a collider entity.
+type ColliderParts = (
+    Entity,
+    Ref<'static, SoftCollider>,
+    &'static mut BuiltCollider,
+    &'static Transform,
+    &'static ColliderFriction,
+    Option<&'static ColliderVelocity>,
+);
 use crate::diagnostics::StepTime;
 use crate::messages::{ContactEnded, ContactStarted, RingRecovered, StepFailed};
 use bevy::ecs::batching::BatchingStrategy;
@@ -13,14 +24,17 @@ use bevy::math::{DVec2, Quat, Vec3};
 use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, ResMut, Time, Transform};
 use softring::{Contact, Simulation, Vec2};
 
-/// `Contacts`: every ring may touch every surface (half-planes are
-/// unbounded) or those its [`RingSurfaces`] names; the list is ordered by
-/// entity, and each node's contact state is carried over to the new list
-/// (contacts with a removed surface end). The list is rebuilt every tick
-/// but handed to the rings only when it changed (a surface spawned,
-/// despawned or edited) or a ring's own filter or simulation did.
+/// `Contacts`: every ring may touch every surface and collider (each
+/// ring's step gathers the ones it can reach) or those its
+/// [`RingSurfaces`] names; the list is ordered by entity, and each node's
+/// contact state is carried over to the new list (contacts with a removed
+/// surface end). The list is rebuilt every tick but handed to the rings
+/// only when it changed (a surface spawned, despawned, edited or moved) or
+/// a ring's own filter or simulation did; a kinematic collider's copy
+/// starts at the ring's clock.
 pub(crate) fn contacts(
     surfaces: Query<(Entity, &SoftSurface)>,
+    mut colliders: Query<ColliderParts>,
     mut rings: Query<(&mut RingBody, Option<Ref<RingSurfaces>>)>,
     mut all: Local<Vec<(Entity, softring::Surface)>>,
     mut current: Local<(u64, Vec<(Entity, softring::Surface)>)>,
@@ -32,6 +46,20 @@ pub(crate) fn contacts(
         match surface.to_solver() {
             Ok(s) => list.push((entity, s)),
             Err(e) => error!("surface {entity}: SoftSurface.{e}"),
+        }
+    }
+    for (entity, collider, mut built, transform, friction, velocity) in &mut colliders {
+        if built.0.is_none() || collider.is_changed() {
+            let shape = collider.shape();
+            if let Err(e) = &shape {
+                error!("collider {entity}: SoftCollider.{e}");
+            }
+            built.0 = Some(shape);
+        }
+        let Some(Ok(shape)) = &built.0 else { continue };
+        match crate::colliders::surface(shape.clone(), transform, friction, velocity) {
+            Ok(s) => list.push((entity, s)),
+            Err(e) => error!("collider {entity}: {e}"),
         }
     }
     list.sort_by_key(|(e, _)| *e);
@@ -54,7 +82,7 @@ pub(crate) fn contacts(
         let list: &[(Entity, softring::Surface)] = match only {
             Some(keep) => {
                 filtered.clear();
-                filtered.extend(list.iter().filter(|(e, _)| keep.0.contains(e)).copied());
+                filtered.extend(list.iter().filter(|(e, _)| keep.0.contains(e)).cloned());
                 &filtered
             }
             None => list,
@@ -74,7 +102,13 @@ pub(crate) fn contacts(
         body.surfaces.clear();
         body.surfaces.extend(list.iter().map(|(e, _)| *e));
         sim.env.surfaces.clear();
-        sim.env.surfaces.extend(list.iter().map(|(_, s)| *s));
+        let time = sim.state.time;
+        sim.env
+            .surfaces
+            .extend(list.iter().map(|(_, s)| softring::Surface {
+                epoch: time,
+                ..s.clone()
+            }));
         body.tick_impulse.clear();
         body.tick_impulse.resize(list.len(), 0.0);
         body.synced = Some(wanted);

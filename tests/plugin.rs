@@ -7,6 +7,8 @@ use bevy_softring::prelude::*;
 use softring::Vec2 as SVec2;
 use std::time::Duration;
 
+#[path = "plugin/colliders.rs"]
+mod colliders;
 #[path = "plugin/components.rs"]
 mod components;
 #[path = "plugin/rods.rs"]

@@ -1,0 +1,177 @@
+//! Colliders as entities: a [`SoftCollider`] posed by its `Transform`, a
+//! kinematic one moved by its [`ColliderVelocity`], scene files' shapes
+//! spawned as colliders that step as in the solver, and a despawned
+//! collider's contacts ending.
+
+use super::*;
+
+/// How deep the deepest node of `ring` lies in any of the ring's surfaces.
+fn depth(app: &App, ring: Entity) -> f64 {
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    let skin = sim.rod.material().rod_radius;
+    sim.env
+        .surfaces
+        .iter()
+        .flat_map(|s| {
+            let at = s.placement(sim.state.time);
+            sim.state
+                .positions
+                .iter()
+                .map(move |&x| -s.probe(&at, x, skin).distance)
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// A ring dropped onto a box turned by its `Transform` (standing upright in
+/// its own frame, lying flat in the world) lands on its top face (a
+/// contact message names the box), comes to rest there and never sinks in.
+#[test]
+fn a_ring_lands_on_a_posed_box_collider_and_rests_on_it() {
+    let mut app = app();
+    let plank = app
+        .world_mut()
+        .spawn((
+            SoftCollider::rectangle(0.1, 1.2),
+            ColliderFriction::new(0.8),
+            Transform::from_xyz(0.5, 0.2, 0.0)
+                .with_rotation(Quat::from_rotation_z(std::f32::consts::FRAC_PI_2)),
+        ))
+        .id();
+    let ring = app
+        .world_mut()
+        .spawn((seed_ring_at(0.5, 0.6), RingDamping(Damping::Absolute(5.0))))
+        .id();
+    let mut deepest = f64::NEG_INFINITY;
+    for _ in 0..3 * HZ as usize {
+        run_ticks(&mut app, 1);
+        deepest = deepest.max(depth(&app, ring));
+    }
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    let lowest = sim
+        .state
+        .positions
+        .iter()
+        .map(|x| x.y)
+        .fold(f64::INFINITY, f64::min);
+    let speed = sim.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    assert!(deepest <= 1e-6, "a node went {deepest:e} m into the box");
+    assert!(
+        (lowest - 0.25).abs() < 1e-6,
+        "rests on the top face at y = 0.25: lowest node at {lowest}"
+    );
+    assert!(speed < 1e-3, "at rest: {speed} m/s");
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+    let _ = plank;
+}
+
+/// A kinematic platform with a [`ColliderVelocity`] of 1 m/s moves its
+/// `Transform` by v·t (to f32 rounding), and a ring resting on it, started
+/// at its speed, rides along at that speed (within 1e-4 m/s) without
+/// sinking in; despawned, the platform's contacts end and the ring falls.
+#[test]
+fn a_kinematic_platform_carries_a_ring_and_its_despawn_ends_the_contacts() {
+    let mut app = app();
+    let platform = app
+        .world_mut()
+        .spawn((
+            SoftCollider::rectangle(1.2, 0.1),
+            ColliderFriction::new(0.8),
+            ColliderVelocity {
+                linear: DVec2::new(1.0, 0.0),
+                angular: 0.0,
+            },
+            Transform::from_xyz(0.0, -0.05, 0.0),
+        ))
+        .id();
+    let ring = app
+        .world_mut()
+        .spawn((
+            // Turned by half an edge: an edge at the bottom, not a node.
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            Transform::from_xyz(0.0, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
+                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
+            RingDamping(Damping::Deformation(20.0)),
+            RingVelocity::linear(DVec2::new(1.0, 0.0)),
+        ))
+        .id();
+    let mut deepest = f64::NEG_INFINITY;
+    for _ in 0..HZ as usize {
+        run_ticks(&mut app, 1);
+        deepest = deepest.max(depth(&app, ring));
+    }
+    let x = app.world().get::<Transform>(platform).unwrap().translation.x;
+    let v = app.world().get::<RingVelocity>(ring).unwrap().linear;
+    assert!((x - 1.0).abs() < 1e-4, "the platform moved to x = {x} in 1 s");
+    assert!((v.x - 1.0).abs() < 1e-4, "the ring rides at {v:?}");
+    assert!(deepest <= 1e-6, "a node went {deepest:e} m into the platform");
+    let on = |app: &App| {
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        sim.state
+            .contacts
+            .iter()
+            .filter(|c| c.surface().is_some())
+            .count()
+    };
+    assert!(on(&app) >= 2, "resting on {} nodes", on(&app));
+    app.world_mut().despawn(platform);
+    run_ticks(&mut app, 8);
+    assert_eq!(on(&app), 0, "contacts with the despawned platform remain");
+    let log = app.world().resource::<Log>();
+    assert!(log.1.iter().any(|e| e.0 == ring && !e.2), "no ContactEnded");
+    assert!(
+        app.world().get::<RingVelocity>(ring).unwrap().linear.y < -0.5,
+        "the ring falls"
+    );
+}
+
+/// A scene's box, disc and terrain become collider entities, and its rings
+/// step on them in the plugin as in the solver (to 1e-9 m, the static
+/// poses being exact in f32); a moving box becomes a kinematic collider,
+/// and a ring on it follows the solver's within f32 rounding of the box's
+/// `Transform` (1e-7 m; 2.3e-9 m measured).
+#[test]
+fn scene_colliders_step_in_the_plugin_as_in_the_solver() {
+    for (surfaces, tolerance) in [
+        (
+            "Box(half_extents: (1.0, 0.05), position: (0.0, 0.25), static_friction: 0.6, dynamic_friction: 0.5),
+             Circle(radius: 0.5, position: (2.0, -0.25)),
+             Polyline(points: [(-2.0, 1.0), (-1.0, 0.25), (1.0, 0.25)], static_friction: 0.5, dynamic_friction: 0.5)",
+            1e-9,
+        ),
+        (
+            "Box(half_extents: (1.0, 0.05), position: (0.0, 0.25), velocity: (0.5, 0.25), static_friction: 0.6, dynamic_friction: 0.5)",
+            1e-7,
+        ),
+    ] {
+        let text = format!(
+            "Scene(duration: 1.0, surfaces: [{surfaces}],
+               rings: [Ring(center: (0.0, 0.625), radius: 0.15, nodes: 32, pressure: 10.0),
+                       Ring(center: (2.0, 0.625), radius: 0.15, nodes: 32, pressure: 10.0)])"
+        );
+        let scene = softring::scene::Scene::from_ron(&text, "colliders.ron").unwrap();
+        let mut app = app();
+        let mut commands = app.world_mut().commands();
+        let bodies = bevy_softring::spawn_scene(&mut commands, &scene).unwrap();
+        app.world_mut().flush();
+        let colliders = app.world_mut().query::<&SoftCollider>().iter(app.world()).count();
+        assert_eq!(colliders, scene.surfaces.len());
+        let mut sims = scene.build().unwrap();
+        let (mut worst, mut landed): (f64, bool) = (0.0, false);
+        for _ in 0..HZ as usize {
+            run_ticks(&mut app, 1);
+            for (sim, &e) in sims.iter_mut().zip(&bodies) {
+                sim.advance(1.0 / HZ).unwrap();
+                let ours = app.world().get::<RingBody>(e).unwrap().simulation().unwrap();
+                for (a, b) in ours.state.positions.iter().zip(&sim.state.positions) {
+                    worst = worst.max((a - b).norm());
+                }
+            }
+            landed |= sims[0].state.contacts.iter().any(|c| c.surface().is_some());
+        }
+        println!("plugin against solver: {worst:.1e} m");
+        assert!(worst < tolerance, "plugin and solver differ by {worst:e} m");
+        assert!(landed, "the first ring never landed");
+    }
+}
