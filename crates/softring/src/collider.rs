@@ -9,6 +9,7 @@ use crate::math::{Vec2, perp, rotate};
 
 pub mod broad;
 pub mod shape;
+mod tree;
 
 pub use broad::{Nearby, Touch};
 pub use shape::{Aabb, Chain, Probe, Shape};

@@ -180,18 +180,23 @@ const BREAKAWAY_BISECTIONS: usize = 20;
 
 /// The earliest impact fraction (see [`Surface::impact`]) of the free
 /// nodes that touch a surface on their way to `end(i)`; ∞ if none does.
+/// Each free node's first hit is kept in `ws.hits` for the round's rules.
 fn first_impact(
     state: &crate::state::RodState,
-    ws: &crate::workspace::Workspace,
+    trial: &[Contact],
+    nearby: &crate::collider::Nearby,
+    hits: &mut [Option<(usize, f64)>],
     surfaces: &[Surface],
     end: impl Fn(usize) -> Vec2,
 ) -> f64 {
     let mut first = f64::INFINITY;
-    for (i, (&contact, &constraint)) in ws.trial.iter().zip(&state.constraints).enumerate() {
+    for (i, (&contact, &constraint)) in trial.iter().zip(&state.constraints).enumerate() {
+        hits[i] = None;
         if contact != Contact::Free || constraint != NodeConstraint::Free {
             continue;
         }
-        if let Some((_, t)) = ws.nearby.first_hit(surfaces, state.positions[i], end(i)) {
+        hits[i] = nearby.first_hit(surfaces, state.positions[i], end(i));
+        if let Some((_, t)) = hits[i] {
             first = first.min(t);
         }
     }
@@ -214,7 +219,7 @@ pub(crate) fn predict(
 ) {
     let mass = rod.masses();
     let end = |i: usize| state.positions[i] + dt * (state.velocities[i] + dt * state.accelerations[i]);
-    let window = first_impact(state, ws, surfaces, end) + LANDING_WINDOW;
+    let window = first_impact(state, &ws.trial, &ws.nearby, &mut ws.hits, surfaces, end) + LANDING_WINDOW;
     for i in 0..state.positions.len() {
         if state.constraints[i] != NodeConstraint::Free {
             continue;
@@ -223,7 +228,7 @@ pub(crate) fn predict(
         let v_end = v + dt * state.accelerations[i];
         match ws.trial[i] {
             Contact::Free => {
-                if let Some((k, t)) = ws.nearby.first_hit(surfaces, x, end(i))
+                if let Some((k, t)) = ws.hits[i]
                     && t <= window
                 {
                     // It sticks if stopping its slip takes a tangential
@@ -278,20 +283,19 @@ pub(crate) fn refine(
     let mut change = Change::None;
     let end = |i: usize| state.positions[i] + dt * ws.v_theta[i];
     ws.nearby.cover(surfaces, swept_region(&state.positions, end));
-    let window = first_impact(state, ws, surfaces, end) + LANDING_WINDOW;
+    let window = first_impact(state, &ws.trial, &ws.nearby, &mut ws.hits, surfaces, end) + LANDING_WINDOW;
     for i in 0..rod.nodes() {
         if state.constraints[i] != NodeConstraint::Free {
             ws.trial[i] = Contact::Free;
             ws.lambda[i] = 0.0;
             continue;
         }
-        let x_new = end(i);
         // The reaction of a node in contact, `m Δv/dt − F`.
         let reaction = || mass[i] * ws.dv[i] / dt - ws.forces[i];
         let (n, u) = (ws.touches[i].normal, ws.touches[i].velocity);
         match ws.trial[i] {
             Contact::Free => {
-                if let Some((k, t)) = ws.nearby.first_hit(surfaces, state.positions[i], x_new)
+                if let Some((k, t)) = ws.hits[i]
                     && t <= window
                 {
                     ws.trial[i] = landing(&surfaces[k], k, ws.released[i]);

@@ -73,6 +73,9 @@ pub struct Workspace {
     /// Per node, its contact frame with the surface the trial active set
     /// puts it on (meaningless for free nodes).
     pub(crate) touches: Vec<Touch>,
+    /// Per free node, the surface its path in this round touches first
+    /// and the fraction of the step at which it does.
+    pub(crate) hits: Vec<Option<(usize, f64)>>,
 }
 
 impl Workspace {
@@ -116,6 +119,7 @@ impl Workspace {
             edge_order: Vec::with_capacity(n),
             nearby: Nearby::default(),
             touches: vec![Touch::default(); n],
+            hits: vec![None; n],
         }
     }
 

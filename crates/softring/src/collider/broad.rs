@@ -70,8 +70,13 @@ impl Nearby {
         self.start.clear();
         self.end.clear();
         for s in surfaces {
-            self.start.push(s.placement(time));
-            self.end.push(s.placement(time + dt));
+            let start = s.placement(time);
+            self.start.push(start);
+            self.end.push(if s.is_kinematic() {
+                s.placement(time + dt)
+            } else {
+                start
+            });
         }
         self.gather(surfaces, region);
     }

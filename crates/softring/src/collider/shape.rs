@@ -2,15 +2,13 @@
 //! for a point, the signed distance to the shape, the outward normal and
 //! the closest point; the shape's bounding box. Everything is closed form:
 //! circles, boxes and chains of segments (segments, polylines, capsules,
-//! polygons). Long chains are split into runs of [`RUN`] edges with a box
-//! each, so a query skips the runs that cannot hold the closest point.
+//! polygons). A chain's edges sit in a bounding-box tree, so a query
+//! visits O(log n) of them.
 
+use super::tree::EdgeTree;
 use crate::error::{BuildError, finite, positive};
 use crate::math::{Vec2, cross, perp, polygon_area};
 use std::sync::Arc;
-
-/// Edges per bounding box of a [`Chain`].
-const RUN: usize = 8;
 
 /// A length below which a distance counts as zero, relative to the shape's
 /// size: a node lying on a surface (as every landed node does, to
@@ -88,12 +86,14 @@ impl Aabb {
 }
 
 /// A chain of segments through `points`, open or closed (closed chains are
-/// stored counter-clockwise), with a bounding box per run of [`RUN`] edges.
+/// stored counter-clockwise), with a bounding-box tree over its edges.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chain {
     points: Arc<[Vec2]>,
     closed: bool,
-    runs: Arc<[Aabb]>,
+    tree: Arc<EdgeTree>,
+    /// The length below which a distance counts as zero.
+    tiny: f64,
 }
 
 impl Chain {
@@ -131,17 +131,17 @@ impl Chain {
                 owned.reverse();
             }
         }
-        let runs = (0..edges.div_ceil(RUN))
-            .map(|r| {
-                let first = r * RUN;
-                let last = (first + RUN).min(edges);
-                (first..=last).fold(Aabb::point(owned[first]), |b, i| b.with(owned[i % owned.len()]))
-            })
+        let boxes: Vec<Aabb> = (0..edges)
+            .map(|e| Aabb::point(owned[e]).with(owned[(e + 1) % owned.len()]))
             .collect();
+        let tree = EdgeTree::build(&boxes);
+        let b = tree.bounds();
+        let tiny = ON_SURFACE * (b.max - b.min).norm().max(1e-3);
         Ok(Chain {
             points: owned.into(),
             closed,
-            runs,
+            tree: Arc::new(tree),
+            tiny,
         })
     }
 
@@ -169,36 +169,35 @@ impl Chain {
 
     /// The bounding box of the points.
     pub fn bounds(&self) -> Aabb {
-        self.runs.iter().fold(self.runs[0], |b, r| b.union(*r))
+        self.tree.bounds()
     }
 
     /// The closest point of the chain to `p`: its distance, the point, and
     /// the feature it lies on.
     fn closest(&self, p: Vec2) -> (f64, Vec2, Feature) {
-        let mut best = (f64::INFINITY, p, Feature::Edge(0));
-        for (r, run) in self.runs.iter().enumerate() {
-            if run.distance(p) >= best.0 {
-                continue;
+        let mut best = (f64::INFINITY, p, Feature::Edge(0), usize::MAX);
+        let n = self.points.len();
+        self.tree.nearest(p, f64::INFINITY, |e| {
+            let (a, b) = self.edge(e);
+            let ab = b - a;
+            let t = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+            let c = a + t * ab;
+            let d = (p - c).norm();
+            // Ties go to the lower edge, so the answer does not depend on
+            // the order the tree visits them in.
+            if d < best.0 || (d == best.0 && e < best.3) {
+                let feature = if t <= 0.0 {
+                    Feature::Vertex(e)
+                } else if t >= 1.0 {
+                    Feature::Vertex((e + 1) % n)
+                } else {
+                    Feature::Edge(e)
+                };
+                best = (d, c, feature, e);
             }
-            for e in r * RUN..((r + 1) * RUN).min(self.edges()) {
-                let (a, b) = self.edge(e);
-                let ab = b - a;
-                let t = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
-                let c = a + t * ab;
-                let d = (p - c).norm();
-                if d < best.0 {
-                    let feature = if t <= 0.0 {
-                        Feature::Vertex(e)
-                    } else if t >= 1.0 {
-                        Feature::Vertex((e + 1) % self.points.len())
-                    } else {
-                        Feature::Edge(e)
-                    };
-                    best = (d, c, feature);
-                }
-            }
-        }
-        best
+            best.0
+        });
+        (best.0, best.1, best.2)
     }
 
     /// The outward normal of edge e of a counter-clockwise closed chain (the
@@ -230,7 +229,7 @@ impl Chain {
             }
         };
         let normal = match feature {
-            Feature::Vertex(_) if d > ON_SURFACE * self.scale() => sign * (p - c) / d,
+            Feature::Vertex(_) if d > self.tiny => sign * (p - c) / d,
             _ => face,
         };
         Probe {
@@ -243,7 +242,7 @@ impl Chain {
     /// An open chain thickened by `radius`: distance minus the radius.
     fn probe_thick(&self, p: Vec2, radius: f64) -> Probe {
         let (d, c, feature) = self.closest(p);
-        let normal = if d > ON_SURFACE * self.scale() {
+        let normal = if d > self.tiny {
             (p - c) / d
         } else {
             let e = match feature {
@@ -256,11 +255,6 @@ impl Chain {
             normal,
             point: c,
         }
-    }
-
-    fn scale(&self) -> f64 {
-        let b = self.bounds();
-        (b.max - b.min).norm().max(1e-3)
     }
 
     /// Whether the closed chain is convex (every turn left, by more than

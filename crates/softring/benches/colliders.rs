@@ -1,0 +1,142 @@
+//! Collider benchmark: time per step of a ring rolling on the ground when
+//! the ground is a half-plane, a box, or flat polyline terrain of 10 to
+//! 100 000 segments, and when it lies among 1 to 10 000 boxes scattered
+//! over a wide field (the broad phase). Run with
+//! `cargo bench -p softring --bench colliders`; prints a Markdown table
+//! for docs/PERFORMANCE.md (medians of individually timed steps).
+//!
+//! Scene: the seed's ring (32 nodes, ideal gas 10 N/m) resting on the
+//! ground and rolling at 1 m/s, θ = 1, fixed dt = 2 ms, μ = 0.5.
+
+use softring::collider::{Pose, Shape};
+use softring::{Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Surface, Vec2};
+use std::f64::consts::PI;
+use std::time::Instant;
+
+const DT: f64 = 2e-3;
+const R: f64 = 0.15;
+
+fn ring_on(surfaces: Vec<Surface>) -> Simulation {
+    let nodes = 32;
+    let center = Vec2::new(0.0, R * (PI / nodes as f64).cos());
+    let points: Vec<Vec2> = (0..nodes)
+        .map(|i| {
+            let a = 2.0 * PI * (i as f64 + 0.5) / nodes as f64;
+            center + R * Vec2::new(a.cos(), a.sin())
+        })
+        .collect();
+    let rod = Rod::ring(&points, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(10.0))
+        .unwrap();
+    let mut state = RodState::at_rest(&rod);
+    for (u, x) in state.velocities.iter_mut().zip(&state.positions) {
+        // Rolling at 1 m/s: v + ω × (x − c), ω = −v/R.
+        let r = x - center;
+        *u = Vec2::new(1.0, 0.0) + (-1.0 / R) * Vec2::new(-r.y, r.x);
+    }
+    Simulation::new(
+        rod,
+        state,
+        Environment::with_surfaces(surfaces),
+        SolverSettings::default(),
+    )
+    .unwrap()
+}
+
+fn median_step_us(mut sim: Simulation, samples: usize) -> f64 {
+    for _ in 0..20 {
+        sim.step(DT).unwrap();
+    }
+    let mut times: Vec<f64> = (0..samples)
+        .map(|_| {
+            let t = Instant::now();
+            sim.step(DT).unwrap();
+            t.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
+}
+
+fn main() {
+    let quick = !std::env::args().any(|a| a == "--bench");
+    let samples = if quick { 5 } else { 2000 };
+    let v = Vec2::new;
+    let mut rows: Vec<(String, Vec<Surface>)> = vec![
+        (
+            "half-plane".into(),
+            vec![Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap()],
+        ),
+        (
+            "box 200 m wide".into(),
+            vec![
+                Surface::new(
+                    Shape::cuboid(v(100.0, 0.5)).unwrap(),
+                    Pose {
+                        position: v(0.0, -0.5),
+                        angle: 0.0,
+                    },
+                    0.5,
+                    0.5,
+                )
+                .unwrap(),
+            ],
+        ),
+    ];
+    let skin = Material::SEED.rod_radius;
+    for n in [10usize, 100, 1000, 10_000, 100_000] {
+        // Flat terrain 200 m wide, the rod's radius below the ground line.
+        let points: Vec<Vec2> = (0..=n)
+            .map(|k| v(-100.0 + 200.0 * k as f64 / n as f64, -skin))
+            .collect();
+        let terrain = Surface::new(
+            Shape::polyline(&points, false).unwrap(),
+            Pose::default(),
+            0.5,
+            0.5,
+        )
+        .unwrap();
+        rows.push((format!("polyline, {n} segments"), vec![terrain]));
+    }
+    for n in [1usize, 100, 10_000] {
+        // The ground box, and n − 1 small boxes scattered over 2 km, none near.
+        let mut surfaces = vec![
+            Surface::new(
+                Shape::cuboid(v(5.0, 0.5)).unwrap(),
+                Pose {
+                    position: v(0.0, -0.5),
+                    angle: 0.0,
+                },
+                0.5,
+                0.5,
+            )
+            .unwrap(),
+        ];
+        for k in 1..n {
+            let x = 20.0 + 2000.0 * ((k as f64 * 0.618_034) % 1.0);
+            let y = 50.0 * ((k as f64 * 0.414_214) % 1.0);
+            surfaces.push(
+                Surface::new(
+                    Shape::cuboid(v(0.2, 0.1)).unwrap(),
+                    Pose {
+                        position: v(x, y),
+                        angle: 0.3,
+                    },
+                    0.5,
+                    0.5,
+                )
+                .unwrap(),
+            );
+        }
+        rows.push((format!("ground box among {n} boxes"), surfaces));
+    }
+    println!("| ground | step (µs, median) | vs half-plane |");
+    println!("|---|---:|---:|");
+    let mut base = None;
+    for (name, surfaces) in rows {
+        let us = median_step_us(ring_on(surfaces), samples);
+        let base = *base.get_or_insert(us);
+        println!("| {name} | {us:.1} | {:.2} |", us / base);
+    }
+}
