@@ -10,7 +10,8 @@ use crate::state::NodeConstraint;
 /// The filter S and the prescribed velocity change z of one node
 /// (DESIGN §3): `z = (I − S)(v* − v)`, where the normal part of v* puts the
 /// node exactly on the surface at the end of the step,
-/// `v*·n = u·n − d/dt` with u the surface's velocity at the contact
+/// `v*·n = u·n − d/dt` (exact for θ = 1) with u the surface's velocity at
+/// the contact
 /// (the relative part at most [`PUSH_OUT_SPEED`] for a node that starts
 /// inside), and a sticking node moves with the surface, `v*·t = u·t`.
 pub fn filter(constraint: NodeConstraint, contact: Contact, touch: &Touch, v: Vec2, dt: f64) -> (Mat2, Vec2) {
@@ -38,17 +39,74 @@ pub fn filter(constraint: NodeConstraint, contact: Contact, touch: &Touch, v: Ve
 }
 
 /// The contact frames (normal, surface velocity, distance) at the step's
-/// start of every node the trial active set puts in contact.
+/// start of every node the trial active set puts in contact (those
+/// [`reproject`] moved keep theirs).
 pub(crate) fn touches(
     state: &crate::state::RodState,
     ws: &mut crate::workspace::Workspace,
     surfaces: &[Surface],
 ) {
-    for ((touch, trial), &x) in ws.touches.iter_mut().zip(&ws.trial).zip(&state.positions) {
-        if let Some(k) = trial.surface() {
-            *touch = ws.nearby.touch(surfaces, k, x);
+    let nodes = ws
+        .touches
+        .iter_mut()
+        .zip(&ws.trial)
+        .zip(&state.positions)
+        .zip(&mut ws.reprojected);
+    for (((touch, trial), &x), reprojected) in nodes {
+        match trial.surface() {
+            Some(k) if *reprojected != Some(k) => *touch = ws.nearby.touch(surfaces, k, x),
+            Some(_) => {}
+            None => *reprojected = None,
         }
     }
+}
+
+/// How deep a constrained node may end inside its surface before its
+/// constraint is taken again at the end, m: its frame is the start's, and
+/// on a curved, concave or turning surface the end can lie off that
+/// frame's line.
+const REPROJECT_DEPTH: f64 = 1e-9;
+
+/// If node i, constrained on surface k, ends (at `x_end`) inside it by
+/// more than [`REPROJECT_DEPTH`] beyond where its filter meant it to, takes its constraint again from the
+/// closest point of its end position (the surface at the step's end): the
+/// normal there and the start's distance along it from that point (less
+/// the skin of a thin surface; the side it started on, of a thin one). The
+/// next round then ends it on that feature's tangent line. Returns whether
+/// it did.
+fn reproject(
+    nearby: &crate::collider::Nearby,
+    surfaces: &[Surface],
+    (k, x, x_end): (usize, Vec2, Vec2),
+    touch: &mut Touch,
+    reprojected: &mut Option<usize>,
+) -> bool {
+    let end = surfaces[k].probe(&nearby.end[k], x_end, nearby.skin);
+    // Where the filter means it to end: on the surface, or (a node pushed
+    // out at PUSH_OUT_SPEED) that much further out than it started.
+    let meant = (touch.distance + nearby.dt * PUSH_OUT_SPEED).min(0.0);
+    if end.distance >= meant - REPROJECT_DEPTH {
+        return false;
+    }
+    let (mut n, u) = (end.normal, touch.velocity);
+    let thin = surfaces[k].shape.is_thin();
+    if thin && n.dot(&nearby.touch(surfaces, k, x).normal) < 0.0 {
+        // A thin surface has two sides: the node stays on the one it
+        // started on.
+        n = -n;
+    }
+    let skin = if thin { nearby.skin } else { 0.0 };
+    // The start's distance from the end's feature moved back by the
+    // surface's motion over the step, so that the filter's `u·n − d/dt`
+    // ends the node on that feature (and caps only the push-out relative
+    // to the surface).
+    *touch = Touch {
+        normal: n,
+        velocity: u,
+        distance: n.dot(&(x - end.point)) - skin + nearby.dt * u.dot(&n),
+    };
+    *reprojected = Some(k);
+    true
 }
 
 /// The broad phase of a step: places the surfaces over it and gathers
@@ -292,6 +350,18 @@ pub(crate) fn refine(
         }
         // The reaction of a node in contact, `m Δv/dt − F`.
         let reaction = || mass[i] * ws.dv[i] / dt - ws.forces[i];
+        if let Some(k) = ws.trial[i].surface()
+            && reproject(
+                &ws.nearby,
+                surfaces,
+                (k, state.positions[i], end(i)),
+                &mut ws.touches[i],
+                &mut ws.reprojected[i],
+            )
+        {
+            change = Change::States;
+            continue;
+        }
         let (n, u) = (ws.touches[i].normal, ws.touches[i].velocity);
         match ws.trial[i] {
             Contact::Free => {

@@ -100,6 +100,7 @@ pub fn step_limited(
     ws.released.fill(false);
     ws.detached.fill(false);
     ws.pinned.fill(false);
+    ws.reprojected.fill(None);
     // The first round starts from the active set the warm start predicts.
     contact::gather(rod, state, ws, surfaces, dt);
     contact::predict(rod, state, ws, surfaces, dt);

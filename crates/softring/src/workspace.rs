@@ -76,6 +76,9 @@ pub struct Workspace {
     /// Per free node, the surface its path in this round touches first
     /// and the fraction of the step at which it does.
     pub(crate) hits: Vec<Option<(usize, f64)>>,
+    /// Per node, the surface whose constraint `contact::reproject` took
+    /// again at the end position in this step.
+    pub(crate) reprojected: Vec<Option<usize>>,
 }
 
 impl Workspace {
@@ -120,6 +123,7 @@ impl Workspace {
             nearby: Nearby::default(),
             touches: vec![Touch::default(); n],
             hits: vec![None; n],
+            reprojected: vec![None; n],
         }
     }
 

@@ -43,12 +43,14 @@ impl Outcome {
                 continue;
             }
             let surfaces = sim.env.surfaces.clone();
+            let skin = sim.rod.material().rod_radius;
             self.budget = self.budget.max(step_budget(duration, sim.settings().dt_min));
             let (mut deepest, mut min_ratio, mut finite) = (0.0f64, f64::INFINITY, true);
             let result = sim.advance_observing(duration, |rod, state, report| {
-                for x in &state.positions {
-                    for s in &surfaces {
-                        deepest = deepest.max(-s.signed_distance(*x));
+                for s in &surfaces {
+                    let at = s.placement(state.time);
+                    for x in &state.positions {
+                        deepest = deepest.max(-s.probe(&at, *x, skin).distance);
                     }
                 }
                 finite &= state
@@ -277,6 +279,107 @@ fn random_scene(rng: &mut SmallRng) -> String {
     )
 }
 
+/// [`random_scene`]'s ring over a random collider instead of the slope:
+/// a box, disc, capsule, convex or closed polygon, open terrain or a
+/// segment, 0.5–20 ring radii across, at a random angle, static or moving
+/// (to 5 m/s, 5 rad/s), the ring started clear of its bounding circle.
+/// θ = 1: the filter lands a node exactly only there (DESIGN §3; at
+/// θ < 1 the end misses by (1 − θ) dt v·n, on a half-plane as here).
+fn random_collider_scene(rng: &mut SmallRng) -> String {
+    let ring = random_scene(rng)
+        .replace("theta: 0.5", "theta: 1")
+        .replace("theta: 0.6", "theta: 1");
+    let radius: f64 = ring
+        .split("radius: ")
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let size = radius * (rng.random_range(0.5f64.ln()..20f64.ln())).exp();
+    let corner = |rng: &mut SmallRng, k: usize, n: usize| {
+        let a = std::f64::consts::TAU * (k as f64 + rng.random_range(0.0..0.5)) / n as f64;
+        let r = size * rng.random_range(0.5..1.0);
+        format!("({}, {})", r * a.cos(), r * a.sin())
+    };
+    let shape = match rng.random_range(0..7) {
+        0 => format!(
+            "Box(half_extents: ({}, {})",
+            size,
+            size * rng.random_range(0.05..1.0)
+        ),
+        1 => format!("Circle(radius: {size}"),
+        2 => format!(
+            "Capsule(a: ({}, 0.0), b: ({}, 0.0), radius: {}",
+            -size,
+            size,
+            size * rng.random_range(0.05..0.5)
+        ),
+        3 => {
+            let n = rng.random_range(3..9);
+            let pts: Vec<String> = (0..n).map(|k| corner(rng, k, n)).collect();
+            format!("ConvexPolygon(points: [{}]", pts.join(", "))
+        }
+        4 => {
+            // A star: a simple polygon, not convex.
+            let n = 2 * rng.random_range(3..7);
+            let pts: Vec<String> = (0..n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / n as f64;
+                    let r = if k % 2 == 0 { size } else { 0.5 * size };
+                    format!("({}, {})", r * a.cos(), r * a.sin())
+                })
+                .collect();
+            format!("Polyline(points: [{}], closed: true", pts.join(", "))
+        }
+        5 => {
+            let n = rng.random_range(2..12);
+            let pts: Vec<String> = (0..=n)
+                .map(|k| {
+                    format!(
+                        "({}, {})",
+                        -size + 2.0 * size * k as f64 / n as f64,
+                        size * rng.random_range(-0.3..0.3)
+                    )
+                })
+                .collect();
+            format!("Polyline(points: [{}]", pts.join(", "))
+        }
+        _ => format!("Segment(a: ({}, 0.0), b: ({}, 0.0)", -size, size),
+    };
+    let angle = rng.random_range(0.0..std::f64::consts::TAU);
+    let mu = rng.random_range(0.0..1.0);
+    let (v, w) = if rng.random_bool(0.5) {
+        ((0.0, 0.0), 0.0)
+    } else {
+        (
+            (rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0)),
+            rng.random_range(-5.0..5.0),
+        )
+    };
+    let surface = format!(
+        "{shape}, angle: {angle}, velocity: ({}, {}), angular_velocity: {w}, static_friction: {mu}, dynamic_friction: {mu})",
+        v.0, v.1
+    );
+    // The ring's centre clear of the collider's bounding circle (radius
+    // ≤ 1.5 size), in a random direction.
+    let dir = rng.random_range(0.0..std::f64::consts::TAU);
+    let clear = 1.5 * size + radius * rng.random_range(1.1..2.0);
+    let center = format!("center: ({}, {})", clear * dir.cos(), clear * dir.sin());
+    let surfaces_start = ring.find("surfaces: [").unwrap();
+    let rings_start = ring.find("], rings:").unwrap();
+    let centre_start = ring.find("center: (").unwrap();
+    let centre_end = centre_start + ring[centre_start..].find(')').unwrap() + 1;
+    format!(
+        "{}surfaces: [{surface}{}{center}{}",
+        &ring[..surfaces_start],
+        &ring[rings_start..centre_start],
+        &ring[centre_end..]
+    )
+}
+
 /// A fixed, seeded set of random scenes (radii 1 cm–2 m, 3–128 nodes, E
 /// 1e3–1e11 Pa, ρ 10–1e4 kg/m³, pressures 0–1e4 N/m of both laws, every
 /// damping, speeds to 100 m/s, spins to 50 rad/s, slopes ±70°, θ ∈
@@ -354,6 +457,62 @@ fn random_scenes_never_hang_and_fail_only_with_a_reason() {
         succeeded >= 160,
         "only {succeeded} of {SCENES} random scenes succeeded"
     );
+}
+
+/// The random rings of [`random_scenes_never_hang_and_fail_only_with_a_reason`]
+/// thrown at random colliders ([`random_collider_scene`]): none hangs,
+/// panics or produces a non-finite value; none that succeeds leaves a node
+/// inside a collider by more than 1e-6 m (thin ones: within the rod's
+/// radius) or inverts the ring; every failure has a one-line reason.
+#[test]
+fn random_rings_at_random_colliders_never_hang_or_sink_in() {
+    let mut rng = SmallRng::seed_from_u64(15);
+    let (mut succeeded, mut refused, mut failed) = (0, 0, 0);
+    let mut reasons: std::collections::BTreeMap<String, usize> = Default::default();
+    const SCENES: usize = 300;
+    for _ in 0..SCENES {
+        let text = random_collider_scene(&mut rng);
+        let Ok(sims) = scene(&text).build() else {
+            refused += 1;
+            continue;
+        };
+        let out = run(sims, 0.1);
+        assert!(
+            out.stats.accepted + out.stats.rejected <= out.budget,
+            "{text}: over budget"
+        );
+        assert!(out.finite, "{text}: a non-finite position or velocity");
+        assert!(out.min_area_ratio > 0.0, "{text}: A/A0 {}", out.min_area_ratio);
+        match out.failure {
+            None => {
+                succeeded += 1;
+                assert!(out.deepest <= 1e-6, "{text}: a node {:e} m deep", out.deepest);
+            }
+            Some(e) => {
+                failed += 1;
+                let reason = e.source.to_string();
+                assert!(!reason.is_empty() && !reason.contains('\n'), "{text}: {reason:?}");
+                let kind: String = reason
+                    .split(" (")
+                    .next()
+                    .unwrap_or(&reason)
+                    .chars()
+                    .map(|c| if c.is_ascii_digit() { 'K' } else { c })
+                    .take(48)
+                    .collect();
+                if std::env::var_os("SOFTRING_PRINT_FAILURES").is_some() {
+                    println!("{reason}\n  {text}");
+                }
+                *reasons.entry(kind).or_default() += 1;
+            }
+        }
+    }
+    println!("random colliders: {succeeded} succeeded, {refused} refused at build, {failed} failed");
+    for (reason, count) in &reasons {
+        println!("  {count:4}  {reason}");
+    }
+    // 207 of the 300 succeed today: a floor against regressions.
+    assert!(succeeded >= 190, "only {succeeded} of {SCENES} succeeded");
 }
 
 /// A ring that starts 10 cm inside the ground (teleported or spawned
