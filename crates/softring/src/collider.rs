@@ -265,15 +265,23 @@ impl Surface {
     /// `None` if it ends outside without having touched it on the way (it
     /// tunnelled through a thin wall otherwise). The path is taken in the
     /// surface's frame, so a moving surface sweeps over a still node.
+    #[inline]
     pub fn impact(&self, start: &Placement, end: &Placement, x0: Vec2, x1: Vec2, skin: f64) -> Option<f64> {
-        let (p0, p1) = (start.to_local(x0), end.to_local(x1));
-        let d0 = self.shape.probe(p0, skin).distance;
+        let p1 = end.to_local(x1);
+        if let Shape::HalfPlane { point, normal } = self.shape {
+            // Nothing tunnels a half-plane: only the end decides.
+            let d1 = normal.dot(&(p1 - point));
+            if d1 > 0.0 {
+                return None;
+            }
+            let d0 = normal.dot(&(start.to_local(x0) - point));
+            return Some(if d0 <= 0.0 { 0.0 } else { d0 / (d0 - d1) });
+        }
+        let p0 = start.to_local(x0);
         let d1 = self.shape.probe(p1, skin).distance;
+        let d0 = self.shape.probe(p0, skin).distance;
         if d0 <= 0.0 {
             return (d1 <= 0.0).then_some(0.0);
-        }
-        if let Shape::HalfPlane { .. } = self.shape {
-            return (d1 <= 0.0).then(|| d0 / (d0 - d1));
         }
         let length = (p1 - p0).norm();
         let tolerance = IMPACT_TOLERANCE * length.max(d0);

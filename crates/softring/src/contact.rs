@@ -81,6 +81,12 @@ fn reproject(
     touch: &mut Touch,
     reprojected: &mut Option<usize>,
 ) -> bool {
+    if matches!(surfaces[k].shape, crate::collider::Shape::HalfPlane { .. })
+        && surfaces[k].angular_velocity == 0.0
+    {
+        // A flat surface that does not turn: the start's frame is the end's.
+        return false;
+    }
     let end = surfaces[k].probe(&nearby.end[k], x_end, nearby.skin);
     // Where the filter means it to end: on the surface, or (a node pushed
     // out at PUSH_OUT_SPEED) that much further out than it started.

@@ -46,6 +46,10 @@ pub struct Nearby {
     pub dt: f64,
     candidates: Vec<usize>,
     bounds: Aabb,
+    /// Each half-plane's boundary point and normal in the world at the
+    /// step's start and end (`None` for other shapes): the impact test of
+    /// the usual flat ground is then two dot products.
+    planes: Vec<Option<[(Vec2, Vec2); 2]>>,
 }
 
 impl Default for Nearby {
@@ -57,6 +61,7 @@ impl Default for Nearby {
             dt: 0.0,
             candidates: Vec::new(),
             bounds: Aabb::point(Vec2::zeros()),
+            planes: Vec::new(),
         }
     }
 }
@@ -69,13 +74,27 @@ impl Nearby {
         (self.skin, self.dt) = (skin, dt);
         self.start.clear();
         self.end.clear();
+        self.planes.clear();
         for s in surfaces {
             let start = s.placement(time);
-            self.start.push(start);
-            self.end.push(if s.is_kinematic() {
+            let end = if s.is_kinematic() {
                 s.placement(time + dt)
             } else {
                 start
+            };
+            self.start.push(start);
+            self.end.push(end);
+            self.planes.push(match s.shape {
+                super::Shape::HalfPlane { point, normal } => {
+                    let world = |at: &Placement| {
+                        (
+                            at.position + at.to_world_vector(point),
+                            at.to_world_vector(normal),
+                        )
+                    };
+                    Some([world(&start), world(&end)])
+                }
+                _ => None,
             });
         }
         self.gather(surfaces, region);
@@ -112,10 +131,23 @@ impl Nearby {
     /// The surface a node moving from `x0` to `x1` over the step touches
     /// first, with the fraction of the step at which it does (see
     /// [`Surface::impact`]).
+    #[inline]
     pub fn first_hit(&self, surfaces: &[Surface], x0: Vec2, x1: Vec2) -> Option<(usize, f64)> {
         let mut first: Option<(usize, f64)> = None;
         for &k in &self.candidates {
-            if let Some(t) = surfaces[k].impact(&self.start[k], &self.end[k], x0, x1, self.skin)
+            let hit = match &self.planes[k] {
+                // Surface::impact's half-plane case, in the world frame.
+                &Some([(p0, n0), (p1, n1)]) => {
+                    let d1 = n1.dot(&(x1 - p1));
+                    if d1 > 0.0 {
+                        continue;
+                    }
+                    let d0 = n0.dot(&(x0 - p0));
+                    Some(if d0 <= 0.0 { 0.0 } else { d0 / (d0 - d1) })
+                }
+                None => surfaces[k].impact(&self.start[k], &self.end[k], x0, x1, self.skin),
+            };
+            if let Some(t) = hit
                 && first.is_none_or(|(_, f)| t < f)
             {
                 first = Some((k, t));

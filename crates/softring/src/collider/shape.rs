@@ -378,6 +378,7 @@ impl Shape {
     }
 
     /// The point query at `p` (local frame); `skin` thickens thin shapes.
+    #[inline]
     pub fn probe(&self, p: Vec2, skin: f64) -> Probe {
         match self {
             Shape::HalfPlane { point, normal } => {
