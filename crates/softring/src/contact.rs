@@ -68,12 +68,12 @@ pub(crate) fn touches(
 const REPROJECT_DEPTH: f64 = 1e-9;
 
 /// If node i, constrained on surface k, ends (at `x_end`) inside it by
-/// more than [`REPROJECT_DEPTH`] beyond where its filter meant it to, takes its constraint again from the
-/// closest point of its end position (the surface at the step's end): the
-/// normal there and the start's distance along it from that point (less
-/// the skin of a thin surface; the side it started on, of a thin one). The
-/// next round then ends it on that feature's tangent line. Returns whether
-/// it did.
+/// more than [`REPROJECT_DEPTH`] beyond where its filter meant it to,
+/// takes its constraint again from the closest point of its end position
+/// (the surface at the step's end): the normal there and the start's
+/// distance along it from that point (less the skin of a thin surface,
+/// on the side it started on). The next round then ends it on that
+/// feature's tangent line. Returns whether it did.
 fn reproject(
     nearby: &crate::collider::Nearby,
     surfaces: &[Surface],
