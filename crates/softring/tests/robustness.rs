@@ -380,21 +380,18 @@ fn random_collider_scene(rng: &mut SmallRng) -> String {
     )
 }
 
-/// A fixed, seeded set of random scenes (radii 1 cm–2 m, 3–128 nodes, E
-/// 1e3–1e11 Pa, ρ 10–1e4 kg/m³, pressures 0–1e4 N/m of both laws, every
-/// damping, speeds to 100 m/s, spins to 50 rad/s, slopes ±70°, θ ∈
-/// {½, 0.6, 1}, adaptive and fixed steps): none hangs (each advance within
-/// its step budget), panics, or produces a non-finite value; none that
-/// succeeds sinks a node 1e-6 m into the ground or inverts the ring;
-/// every failure has a one-line reason. The counts are printed.
-#[test]
-fn random_scenes_never_hang_and_fail_only_with_a_reason() {
-    let mut rng = SmallRng::seed_from_u64(13);
+/// Runs `SCENES` scenes from `generate` (seeded with `seed`) and checks
+/// what every random test checks: none hangs (each advance within its step
+/// budget), panics, or produces a non-finite value; none inverts the ring;
+/// none that succeeds sinks a node 1e-6 m into a surface; every failure has
+/// a one-line reason. Prints the counts and reasons under `name`; returns
+/// how many succeeded.
+fn run_random(name: &str, seed: u64, generate: fn(&mut SmallRng) -> String) -> usize {
+    let mut rng = SmallRng::seed_from_u64(seed);
     let (mut succeeded, mut refused, mut failed) = (0, 0, 0);
     let mut reasons: std::collections::BTreeMap<String, usize> = Default::default();
-    const SCENES: usize = 300;
     for _ in 0..SCENES {
-        let text = random_scene(&mut rng);
+        let text = generate(&mut rng);
         let scene = scene(&text);
         let sims = match scene.build() {
             Ok(sims) => sims,
@@ -446,11 +443,24 @@ fn random_scenes_never_hang_and_fail_only_with_a_reason() {
             }
         }
     }
-    println!("random scenes: {succeeded} succeeded, {refused} refused at build, {failed} failed");
+    println!("{name}: {succeeded} succeeded, {refused} refused at build, {failed} failed");
     for (reason, count) in &reasons {
         println!("  {count:4}  {reason}");
     }
     assert_eq!(succeeded + refused + failed, SCENES);
+    succeeded
+}
+
+/// Scenes per random test.
+const SCENES: usize = 300;
+
+/// A fixed, seeded set of random scenes (radii 1 cm–2 m, 3–128 nodes, E
+/// 1e3–1e11 Pa, ρ 10–1e4 kg/m³, pressures 0–1e4 N/m of both laws, every
+/// damping, speeds to 100 m/s, spins to 50 rad/s, slopes ±70°, θ ∈
+/// {½, 0.6, 1}, adaptive and fixed steps), checked by [`run_random`].
+#[test]
+fn random_scenes_never_hang_and_fail_only_with_a_reason() {
+    let succeeded = run_random("random scenes", 13, random_scene);
     // 174 of the 300 succeed today (42 are refused: constant pressures the
     // rod cannot hold): a floor against regressions.
     assert!(
@@ -460,57 +470,11 @@ fn random_scenes_never_hang_and_fail_only_with_a_reason() {
 }
 
 /// The random rings of [`random_scenes_never_hang_and_fail_only_with_a_reason`]
-/// thrown at random colliders ([`random_collider_scene`]): none hangs,
-/// panics or produces a non-finite value; none that succeeds leaves a node
-/// inside a collider by more than 1e-6 m (thin ones: within the rod's
-/// radius) or inverts the ring; every failure has a one-line reason.
+/// thrown at random colliders ([`random_collider_scene`]), checked by
+/// [`run_random`] (a node inside a thin collider: within the rod's radius).
 #[test]
 fn random_rings_at_random_colliders_never_hang_or_sink_in() {
-    let mut rng = SmallRng::seed_from_u64(15);
-    let (mut succeeded, mut refused, mut failed) = (0, 0, 0);
-    let mut reasons: std::collections::BTreeMap<String, usize> = Default::default();
-    const SCENES: usize = 300;
-    for _ in 0..SCENES {
-        let text = random_collider_scene(&mut rng);
-        let Ok(sims) = scene(&text).build() else {
-            refused += 1;
-            continue;
-        };
-        let out = run(sims, 0.1);
-        assert!(
-            out.stats.accepted + out.stats.rejected <= out.budget,
-            "{text}: over budget"
-        );
-        assert!(out.finite, "{text}: a non-finite position or velocity");
-        assert!(out.min_area_ratio > 0.0, "{text}: A/A0 {}", out.min_area_ratio);
-        match out.failure {
-            None => {
-                succeeded += 1;
-                assert!(out.deepest <= 1e-6, "{text}: a node {:e} m deep", out.deepest);
-            }
-            Some(e) => {
-                failed += 1;
-                let reason = e.source.to_string();
-                assert!(!reason.is_empty() && !reason.contains('\n'), "{text}: {reason:?}");
-                let kind: String = reason
-                    .split(" (")
-                    .next()
-                    .unwrap_or(&reason)
-                    .chars()
-                    .map(|c| if c.is_ascii_digit() { 'K' } else { c })
-                    .take(48)
-                    .collect();
-                if std::env::var_os("SOFTRING_PRINT_FAILURES").is_some() {
-                    println!("{reason}\n  {text}");
-                }
-                *reasons.entry(kind).or_default() += 1;
-            }
-        }
-    }
-    println!("random colliders: {succeeded} succeeded, {refused} refused at build, {failed} failed");
-    for (reason, count) in &reasons {
-        println!("  {count:4}  {reason}");
-    }
+    let succeeded = run_random("random colliders", 15, random_collider_scene);
     // 207 of the 300 succeed today: a floor against regressions.
     assert!(succeeded >= 190, "only {succeeded} of {SCENES} succeeded");
 }
