@@ -67,7 +67,7 @@ fn a_scene_setting_every_solver_field_runs_identically_in_the_command_and_the_pl
         "Scene(duration: 0.5, output_interval: 0.015625,
            solver: (dt_max: 4e-3, dt_min: 2e-6, impulse_limit: 2e-3, newton_tol: 1e-8,
                     newton_max_iter: 30, theta: 0.75, linear_solver: BandedLu,
-                    max_contact_rounds: 10, jacobian_reuse: false),
+                    max_contact_rounds: 10, jacobian_reuse: false, self_contact: false),
            surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0),
                                 static_friction: 0.5, dynamic_friction: 0.4)],
            rings: [Ring(center: (0.0, 0.5), radius: 0.15, nodes: 32, pressure: 10.0,

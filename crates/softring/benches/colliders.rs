@@ -8,40 +8,16 @@
 //! Scene: the seed's ring (32 nodes, ideal gas 10 N/m) resting on the
 //! ground and rolling at 1 m/s, θ = 1, fixed dt = 2 ms, μ = 0.5.
 
+mod common;
+
 use softring::collider::{Pose, Shape};
-use softring::{Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Surface, Vec2};
-use std::f64::consts::PI;
+use softring::{Material, Simulation, SolverSettings, Surface, Vec2};
 use std::time::Instant;
 
 const DT: f64 = 2e-3;
-const R: f64 = 0.15;
 
 fn ring_on(surfaces: Vec<Surface>) -> Simulation {
-    let nodes = 32;
-    let center = Vec2::new(0.0, R * (PI / nodes as f64).cos());
-    let points: Vec<Vec2> = (0..nodes)
-        .map(|i| {
-            let a = 2.0 * PI * (i as f64 + 0.5) / nodes as f64;
-            center + R * Vec2::new(a.cos(), a.sin())
-        })
-        .collect();
-    let rod = Rod::ring(&points, Material::SEED)
-        .unwrap()
-        .with_pressure(Pressure::IdealGas(10.0))
-        .unwrap();
-    let mut state = RodState::at_rest(&rod);
-    for (u, x) in state.velocities.iter_mut().zip(&state.positions) {
-        // Rolling at 1 m/s: v + ω × (x − c), ω = −v/R.
-        let r = x - center;
-        *u = Vec2::new(1.0, 0.0) + (-1.0 / R) * Vec2::new(-r.y, r.x);
-    }
-    Simulation::new(
-        rod,
-        state,
-        Environment::with_surfaces(surfaces),
-        SolverSettings::default(),
-    )
-    .unwrap()
+    common::rolling_ring(surfaces, SolverSettings::default())
 }
 
 fn median_step_us(mut sim: Simulation, samples: usize) -> f64 {

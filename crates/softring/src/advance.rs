@@ -78,9 +78,10 @@ pub struct AdvanceStats {
     /// `dt_min`, where shrinking cannot meet it (every step in fixed-step
     /// mode, `dt_min == dt_max`).
     pub over_impulse_limit: usize,
-    /// Accepted steps that ended with the ring's outline crossing itself
-    /// (see [`StepReport::self_crossing`]).
-    pub self_crossing: usize,
+    /// Smallest self-contact gap at the end of an accepted step, m (see
+    /// [`StepReport::self_gap`]; ∞ if no pair came within the barrier's
+    /// reach, and never negative: a step cannot close a gap).
+    pub min_self_gap: f64,
 }
 
 impl AdvanceStats {
@@ -88,6 +89,7 @@ impl AdvanceStats {
     pub fn new() -> Self {
         AdvanceStats {
             dt_smallest: f64::INFINITY,
+            min_self_gap: f64::INFINITY,
             ..Default::default()
         }
     }
@@ -108,7 +110,7 @@ impl AdvanceStats {
         self.max_impulse = self.max_impulse.max(other.max_impulse);
         self.rounds += other.rounds;
         self.over_impulse_limit += other.over_impulse_limit;
-        self.self_crossing += other.self_crossing;
+        self.min_self_gap = self.min_self_gap.min(other.min_self_gap);
     }
 
     /// Counts one accepted step.
@@ -120,7 +122,7 @@ impl AdvanceStats {
         self.dt_smallest = self.dt_smallest.min(report.dt);
         self.dt_largest = self.dt_largest.max(report.dt);
         self.max_impulse = self.max_impulse.max(report.max_contact_impulse);
-        self.self_crossing += usize::from(report.self_crossing);
+        self.min_self_gap = self.min_self_gap.min(report.self_gap);
     }
 }
 

@@ -191,6 +191,28 @@ pub enum StepError {
     /// A force, a Jacobian entry or the update became NaN or infinite.
     #[error("a non-finite value appeared in the solve")]
     NonFinite,
+    /// An iterate's path over the step would bring a node onto a
+    /// non-adjacent edge of its own rod (the surfaces' gap reaching zero):
+    /// the line search shortens the update, and a solve that cannot avoid
+    /// it fails.
+    #[error("node {node} would reach edge {edge} of its own rod (gap {gap:e} m)")]
+    SelfContactReached {
+        /// The node.
+        node: usize,
+        /// The edge (from node `edge` to the next).
+        edge: usize,
+        /// The smallest gap found on the path, m.
+        gap: f64,
+    },
+    /// The outline at the end of the step crosses itself (two non-adjacent
+    /// edges intersect).
+    #[error("the outline crosses itself at the end of the step (edges {first} and {second})")]
+    SelfCrossing {
+        /// One of the edges.
+        first: usize,
+        /// The other.
+        second: usize,
+    },
     /// The contact active set kept changing for the allowed rounds.
     #[error("the contact active set did not settle in {rounds} rounds")]
     ContactsUnsettled {

@@ -41,6 +41,7 @@ pub mod linalg;
 pub mod math;
 #[doc(hidden)]
 pub mod newton;
+pub mod pairs;
 pub mod recover;
 pub mod rod;
 #[cfg(feature = "serde")]

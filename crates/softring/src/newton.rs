@@ -414,17 +414,81 @@ fn forces_at_iterate(
     dt: f64,
     matrix: Option<(f64, f64)>,
 ) -> Result<f64, StepError> {
-    let friction = kinetic_friction(rod, &ws.trial, &ws.touches, &ws.lambda, env, dt);
-    evaluate_forces(
-        rod,
-        state,
-        env,
-        &ws.x_theta,
-        &ws.v_theta,
-        &mut ws.forces,
-        friction.as_ref(),
-        matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
+    let pressure = {
+        let friction = kinetic_friction(rod, &ws.trial, &ws.touches, &ws.lambda, env, dt);
+        evaluate_forces(
+            rod,
+            state,
+            env,
+            &ws.x_theta,
+            &ws.v_theta,
+            &mut ws.forces,
+            friction.as_ref(),
+            matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
+        )?
+    };
+    if ws.self_contact.active() {
+        check_self_contact_path(rod, state, ws, dt)?;
+        let mut sink = matrix.map(|(sx, _)| MatrixSink {
+            band: &mut ws.band,
+            low_rank: &mut ws.low_rank,
+            scale: -sx,
+        });
+        ws.self_contact
+            .accumulate(&ws.barrier, &ws.x_theta, &mut ws.forces, sink.as_mut());
+    }
+    Ok(pressure)
+}
+
+/// Self contact's sweep and path check (see [`crate::pairs`]) for the
+/// iterate's path, from the start positions to `x + dt v_θ` (relative to
+/// node 0's start position, as x_θ).
+fn check_self_contact_path(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    dt: f64,
+) -> Result<(), StepError> {
+    let origin = state.positions[0];
+    if ws
+        .self_contact
+        .clear_without_pairs(&state.positions, &ws.v_theta, origin, dt)
+    {
+        return Ok(());
+    }
+    let path = ws
+        .path_start
+        .iter_mut()
+        .zip(&mut ws.path_end)
+        .zip(state.positions.iter().zip(&ws.v_theta));
+    for ((start, end), (&x, &v)) in path {
+        *start = x - origin;
+        *end = *start + dt * v;
+    }
+    ws.self_contact.check_path(
+        &ws.barrier,
+        &ws.path_start,
+        &ws.path_end,
+        &state.velocities,
+        rod.masses(),
     )
+}
+
+/// The converged iterate's self contact at the end of the step: its path
+/// checked once more, the smallest gap at the end and the pairs within
+/// reach there.
+pub(crate) fn self_contact_at_end(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    dt: f64,
+) -> Result<(f64, usize), StepError> {
+    if !ws.self_contact.active() {
+        return Ok((f64::INFINITY, 0));
+    }
+    check_self_contact_path(rod, state, ws, dt)?;
+    let within = ws.self_contact.within_reach(&ws.barrier, &ws.path_end);
+    Ok((ws.self_contact.end_gap(), within))
 }
 
 /// The friction term's view of the trial contacts, if any node slides.
@@ -564,6 +628,9 @@ fn newton_update(
     }
     let floor = ROUNDING_FLOOR_FACTOR * f64::EPSILON * (stiffness / sx) * extent;
     let rank = ws.low_rank.len();
+    while ws.left.len() < rank {
+        ws.left.push(vec![0.0; 2 * n]);
+    }
     for k in 0..rank {
         let (c, u) = ws.low_rank.term_mut(k);
         let c = *c;
@@ -581,13 +648,11 @@ fn newton_update(
     ws.solver
         .factor_symmetric(&ws.band)
         .map_err(|_| StepError::Singular)?;
-    let left: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.left[k].as_slice());
-    let right: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.low_rank.term(k).1);
     ws.woodbury
         .solve(
             &mut ws.solver as &mut dyn SparseSolver,
-            &left[..rank],
-            &right[..rank],
+            &ws.left,
+            &ws.low_rank,
             &mut ws.rhs,
         )
         .map_err(|_| StepError::Singular)?;
@@ -614,14 +679,8 @@ fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError>
         let r = s * Vec2::new(rhs[0], rhs[1]) * m;
         *rhs = [r.x, r.y];
     }
-    let rank = ws.low_rank.len();
-    let right: [&[f64]; crate::linalg::MAX_RANK] = std::array::from_fn(|k| ws.low_rank.term(k).1);
     ws.woodbury
-        .solve_again(
-            &mut ws.solver as &mut dyn SparseSolver,
-            &right[..rank],
-            &mut ws.rhs,
-        )
+        .solve_again(&mut ws.solver as &mut dyn SparseSolver, &ws.low_rank, &mut ws.rhs)
         .map_err(|_| StepError::Singular)?;
     apply_update(rod, ws, dt).map(|_| ())
 }

@@ -44,6 +44,10 @@ pub struct SolverSettings {
     /// twentyfold per iteration; otherwise the matrix is rebuilt. The
     /// converged result meets the same tolerance either way.
     pub jacobian_reuse: bool,
+    /// Self contact (DESIGN §11): a ring's (or rod's) nodes are kept off its
+    /// own non-adjacent edges by a barrier, so it never passes through
+    /// itself. Off, a ring crushed flat fails its step instead.
+    pub self_contact: bool,
 }
 
 impl Default for SolverSettings {
@@ -58,6 +62,7 @@ impl Default for SolverSettings {
             impulse_limit: Some(1e-3),
             max_contact_rounds: 8,
             jacobian_reuse: true,
+            self_contact: true,
         }
     }
 }

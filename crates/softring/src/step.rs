@@ -41,9 +41,13 @@ pub struct StepReport {
     /// Enclosed area at the end of the step, m² (closed rods; 0 for open
     /// ones).
     pub area: f64,
-    /// Whether the ring's outline crosses itself at the end of the step
-    /// (two non-adjacent edges intersect; never for open rods).
-    pub self_crossing: bool,
+    /// Smallest gap between the rod's surface and its own at the end of the
+    /// step, over the node–edge pairs within reach of each other
+    /// (DESIGN §11), m; ∞ if there are none. Never negative.
+    pub self_gap: f64,
+    /// Node–edge pairs of self contact within the barrier's reach at the
+    /// end of the step.
+    pub self_contacts: usize,
 }
 
 /// Advances `state` by one step of size `dt`. On error the state is
@@ -66,9 +70,10 @@ pub fn step(
 /// limit, a round whose contact nodes are bound to take more normal
 /// impulse than the limit (see `predicted_impulse`) is rejected before its
 /// solve: a node landing faster than `limit / m` exceeds it at any dt.
-/// A closed ring whose outline would end the step inverted (area ≤ 0) is
-/// rejected like a failed solve; one that crosses itself is reported in
-/// [`StepReport::self_crossing`].
+/// A closed ring whose outline would end the step inverted (area ≤ 0) or
+/// crossing itself is rejected like a failed solve (self contact keeps
+/// every accepted iterate free of crossings; the outline check is the
+/// proof on the result).
 pub fn step_limited(
     rod: &Rod,
     state: &mut RodState,
@@ -80,6 +85,8 @@ pub fn step_limited(
 ) -> Result<StepReport, StepError> {
     check_inputs(rod, state, ws, settings, dt)?;
     ws.residuals.clear();
+    ws.self_contact.configure(rod, settings.self_contact);
+    ws.barrier = ws.self_contact.barrier(rod, &state.gas);
     let surfaces = env.surfaces.as_slice();
     // The contacts carried over from the last step start the active set
     // (contacts on a surface that no longer exists are dropped).
@@ -169,11 +176,12 @@ pub fn step_limited(
         moment += m * *e;
     }
     let center = moment / rod.total_mass();
-    let (area, self_crossing) = if rod.is_closed() {
+    let area = if rod.is_closed() {
         check_outline(end, center, &mut ws.edge_order)?
     } else {
-        (0.0, false)
+        0.0
     };
+    let (self_gap, self_contacts) = crate::newton::self_contact_at_end(rod, state, ws, dt)?;
     let inverse_dt = 1.0 / dt;
     let motion = state
         .positions
@@ -217,7 +225,8 @@ pub fn step_limited(
         max_constraint_impulse: clamp_impulse,
         contact_nodes,
         center_of_mass: center,
-        self_crossing,
+        self_gap,
+        self_contacts,
         area,
     })
 }
@@ -262,20 +271,21 @@ fn predicted_impulse(rod: &Rod, state: &RodState, ws: &Workspace, dt: f64, first
     largest
 }
 
-/// A closed ring's end outline must enclose a positive area (an inverted
-/// ring is rejected). Returns the area and whether the outline crosses
-/// itself (a star shape about the centre of mass is simple: O(N); others
-/// go through the sweep of [`first_crossing`](crate::math::first_crossing)).
-/// A crossing is reported, not rejected: without self contact (DESIGN §11)
-/// a ring crushed flat passes through itself at any step size.
-fn check_outline(end: &[Vec2], center: Vec2, order: &mut Vec<usize>) -> Result<(f64, bool), StepError> {
+/// A closed ring's end outline must enclose a positive area and must not
+/// cross itself (a star shape about the centre of mass is simple: O(N);
+/// others go through the sweep of
+/// [`first_crossing`](crate::math::first_crossing)). Returns the area.
+fn check_outline(end: &[Vec2], center: Vec2, order: &mut Vec<usize>) -> Result<f64, StepError> {
     let area = crate::math::polygon_area(end);
     if !(area > 0.0) {
         return Err(StepError::InvertedArea { area });
     }
-    let crossed =
-        !crate::math::star_shaped_about(end, center) && crate::math::first_crossing(end, order).is_some();
-    Ok((area, crossed))
+    if !crate::math::star_shaped_about(end, center)
+        && let Some((first, second)) = crate::math::first_crossing(end, order)
+    {
+        return Err(StepError::SelfCrossing { first, second });
+    }
+    Ok(area)
 }
 
 /// Sizes, the step and the state must be sane before anything is touched.

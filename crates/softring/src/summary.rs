@@ -69,9 +69,10 @@ pub struct Summary {
     /// Accepted steps whose contact impulse exceeded the limit, taken at
     /// `dt_min` (every such step of a fixed-step run), all rings.
     pub steps_over_impulse_limit: usize,
-    /// Accepted steps that ended with a ring's outline crossing itself, all
-    /// rings (there is no self contact yet).
-    pub steps_self_crossing: usize,
+    /// Smallest gap between a ring's surface and its own, over all rings
+    /// and accepted steps, m (`None`: no part of a ring came within the
+    /// self-contact barrier's reach of another).
+    pub min_self_gap: Option<f64>,
     /// Mean Newton iterations (linear solves) per Newton solve (per
     /// active-set round).
     pub newton_iterations_mean: f64,
@@ -99,7 +100,7 @@ impl Summary {
             steps_accepted: stats.accepted,
             steps_rejected: stats.rejected,
             steps_over_impulse_limit: stats.over_impulse_limit,
-            steps_self_crossing: stats.self_crossing,
+            min_self_gap: stats.min_self_gap.is_finite().then_some(stats.min_self_gap),
             newton_iterations_mean: stats.newton_iterations as f64 / stats.rounds.max(1) as f64,
             factorizations_mean: stats.factorizations as f64 / stats.rounds.max(1) as f64,
             rounds_per_step: stats.rounds as f64 / stats.accepted.max(1) as f64,
@@ -147,12 +148,8 @@ impl std::fmt::Display for Summary {
                 self.steps_over_impulse_limit
             )?;
         }
-        if self.steps_self_crossing > 0 {
-            writeln!(
-                f,
-                "{} steps ended with a ring's outline crossing itself (no self contact yet)",
-                self.steps_self_crossing
-            )?;
+        if let Some(gap) = self.min_self_gap {
+            writeln!(f, "self contact: smallest gap {:.3e} m", gap)?;
         }
         Ok(())
     }

@@ -5,7 +5,9 @@ use crate::collider::{Contact, Nearby, Touch};
 use crate::linalg::woodbury::Woodbury;
 use crate::linalg::{AnySolver, BlockBand, LinearSolverKind, LowRank, MAX_RANK, SparseSolver};
 use crate::math::{Mat2, Vec2};
+use crate::pairs::SelfContact;
 use crate::rod::Rod;
+use crate::terms::barrier::Barrier;
 
 /// What the factorisation held in a workspace's solver was made for: a
 /// later Newton iteration, of this step or a later one, may reuse it as a
@@ -50,7 +52,7 @@ pub struct Workspace {
     pub(crate) rhs: Vec<f64>,
     pub(crate) band: BlockBand,
     pub(crate) low_rank: LowRank,
-    pub(crate) left: [Vec<f64>; MAX_RANK],
+    pub(crate) left: Vec<Vec<f64>>,
     pub(crate) solver: AnySolver,
     pub(crate) woodbury: Woodbury,
     pub(crate) residuals: Vec<f64>,
@@ -79,6 +81,14 @@ pub struct Workspace {
     /// Per node, the surface whose constraint `contact::reproject` took
     /// again at the end position in this step.
     pub(crate) reprojected: Vec<Option<usize>>,
+    /// Self contact's pairs and sweep (DESIGN §11).
+    pub(crate) self_contact: SelfContact,
+    /// The self-contact barrier of this step.
+    pub(crate) barrier: Barrier,
+    /// Start and end positions of the current iterate's path, relative to
+    /// node 0's start position (for self contact).
+    pub(crate) path_start: Vec<Vec2>,
+    pub(crate) path_end: Vec<Vec2>,
 }
 
 impl Workspace {
@@ -101,7 +111,7 @@ impl Workspace {
             z: vec![Vec2::zeros(); n],
             rhs: vec![0.0; 2 * n],
             low_rank: LowRank::new(n),
-            left: std::array::from_fn(|_| vec![0.0; 2 * n]),
+            left: (0..MAX_RANK).map(|_| vec![0.0; 2 * n]).collect(),
             solver: AnySolver::new(kind, &band),
             woodbury: Woodbury::new(2 * n),
             band,
@@ -124,6 +134,14 @@ impl Workspace {
             touches: vec![Touch::default(); n],
             hits: vec![None; n],
             reprojected: vec![None; n],
+            self_contact: SelfContact::new(rod),
+            barrier: Barrier {
+                thickness: 0.0,
+                reach: 0.0,
+                stiffness: 0.0,
+            },
+            path_start: vec![Vec2::zeros(); n],
+            path_end: vec![Vec2::zeros(); n],
         }
     }
 
@@ -162,6 +180,8 @@ impl Workspace {
             &self.x_theta_spare,
             &self.v_theta_spare,
             &self.z,
+            &self.path_start,
+            &self.path_end,
         ];
         vec2s
             .iter()
@@ -184,5 +204,6 @@ impl Workspace {
             + self.low_rank.heap_bytes()
             + self.solver.heap_bytes()
             + self.woodbury.heap_bytes()
+            + self.self_contact.heap_bytes()
     }
 }

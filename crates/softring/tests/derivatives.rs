@@ -369,3 +369,151 @@ fn damping_velocity_jacobians_match_finite_differences() {
         }
     }
 }
+
+/// The self-contact barrier of one node–edge pair (DESIGN §11): the
+/// distance's and the energy's gradients and Hessians against central
+/// differences, on each closest feature (an end, the other end, the
+/// interior), at gaps from a fifth to nine tenths of the reach.
+#[test]
+fn barrier_gradient_and_hessian_match_finite_differences() {
+    use softring::terms::barrier::{Barrier, Feature, closest_feature, distance, distance_derivatives};
+    let mut rng = SmallRng::seed_from_u64(21);
+    let barrier = Barrier {
+        thickness: 6.5e-3,
+        reach: 1.6e-3,
+        stiffness: 250.0,
+    };
+    let mut seen = [0usize; 3];
+    for case in 0..60 {
+        // An edge, and a node beside it at a chosen gap, past an end or
+        // over the interior.
+        let a = Vec2::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
+        let angle = rng.random_range(0.0..std::f64::consts::TAU);
+        let length = rng.random_range(0.01..0.05);
+        let along = Vec2::new(angle.cos(), angle.sin());
+        let b = a + length * along;
+        let gap = barrier.reach * rng.random_range(0.2..0.9);
+        let side = Vec2::new(-along.y, along.x) * if case % 2 == 0 { 1.0 } else { -1.0 };
+        let p = match case % 3 {
+            0 => {
+                let dir = (side - 0.7 * along).normalize();
+                a + (barrier.thickness + gap) * dir
+            }
+            1 => {
+                let dir = (side + 0.5 * along).normalize();
+                b + (barrier.thickness + gap) * dir
+            }
+            _ => a + rng.random_range(0.2..0.8) * length * along + (barrier.thickness + gap) * side,
+        };
+        let feature = closest_feature(p, a, b);
+        seen[match feature {
+            Feature::A => 0,
+            Feature::B => 1,
+            Feature::Interior => 2,
+        }] += 1;
+        let x0 = [p, a, b];
+        let at = |v: &DVector<f64>| {
+            [
+                Vec2::new(v[0], v[1]),
+                Vec2::new(v[2], v[3]),
+                Vec2::new(v[4], v[5]),
+            ]
+        };
+        let x = flat(&x0);
+        let (d, gd, hd) = distance_derivatives(p, a, b);
+        assert!((d - distance(p, a, b)).abs() < 1e-15);
+        let (_, g, h) = barrier.derivatives(p, a, b).expect("within reach");
+        let (g, h) = (
+            DVector::from_column_slice(g.as_slice()),
+            DMatrix::from_column_slice(6, 6, h.as_slice()),
+        );
+        let (gd, hd) = (
+            DVector::from_column_slice(gd.as_slice()),
+            DMatrix::from_column_slice(6, 6, hd.as_slice()),
+        );
+        let grad = |v: &DVector<f64>| {
+            let [p, a, b] = at(v);
+            let (_, g, _) = barrier.derivatives(p, a, b).expect("within reach");
+            DVector::from_column_slice(g.as_slice())
+        };
+        let dist_grad = |v: &DVector<f64>| {
+            let [p, a, b] = at(v);
+            DVector::from_column_slice(distance_derivatives(p, a, b).1.as_slice())
+        };
+        let h_step = 1e-8;
+        let (mut g_fd, mut h_fd) = (DVector::zeros(6), DMatrix::zeros(6, 6));
+        let (mut gd_fd, mut hd_fd) = (DVector::zeros(6), DMatrix::zeros(6, 6));
+        for k in 0..6 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[k] += h_step;
+            xm[k] -= h_step;
+            let ([pp, ap, bp], [pm, am, bm]) = (at(&xp), at(&xm));
+            g_fd[k] = (barrier.energy(pp, ap, bp) - barrier.energy(pm, am, bm)) / (2.0 * h_step);
+            gd_fd[k] = (distance(pp, ap, bp) - distance(pm, am, bm)) / (2.0 * h_step);
+            h_fd.set_column(k, &((grad(&xp) - grad(&xm)) / (2.0 * h_step)));
+            hd_fd.set_column(k, &((dist_grad(&xp) - dist_grad(&xm)) / (2.0 * h_step)));
+        }
+        for (name, an, fd) in [("distance gradient", &gd, &gd_fd), ("energy gradient", &g, &g_fd)] {
+            let e = rel_err_vec(an, fd);
+            assert!(e < 1e-6, "case {case} ({feature:?}): {name} relative error {e:e}");
+        }
+        for (name, an, fd) in [("distance Hessian", &hd, &hd_fd), ("energy Hessian", &h, &h_fd)] {
+            let e = rel_err_mat(an, fd);
+            assert!(e < 1e-5, "case {case} ({feature:?}): {name} relative error {e:e}");
+        }
+        assert!(
+            (&h - h.transpose()).amax() <= 1e-12 * h.amax(),
+            "case {case}: Hessian not symmetric"
+        );
+        // The repulsion: the energy falls as the node moves away.
+        let away = (p - a - (p - a).dot(&along).clamp(0.0, length) * along).normalize();
+        assert!(
+            g[0] * away.x + g[1] * away.y < 0.0,
+            "case {case}: the barrier pulls"
+        );
+    }
+    assert!(seen.iter().all(|&s| s >= 15), "features covered: {seen:?}");
+}
+
+/// The barrier's Newton matrix part is the positive part of its Hessian:
+/// positive semi-definite, and it exceeds the Hessian by a positive
+/// semi-definite matrix (the projection onto that cone).
+#[test]
+fn barrier_hessian_positive_part_is_the_projection() {
+    use softring::terms::barrier::{Barrier, PairVector, positive_part};
+    let barrier = Barrier {
+        thickness: 6.5e-3,
+        reach: 1.6e-3,
+        stiffness: 250.0,
+    };
+    let (a, b) = (Vec2::new(0.0, 0.0), Vec2::new(0.03, 0.0));
+    for (k, p) in [
+        Vec2::new(0.012, 7.2e-3),
+        Vec2::new(-4e-3, 5.8e-3),
+        Vec2::new(0.031, -7.9e-3),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let (_, _, h) = barrier.derivatives(p, a, b).expect("within reach");
+        let mut parts = [(0.0, PairVector::zeros()); 6];
+        let count = positive_part(&h, &mut parts);
+        assert!(count >= 1, "case {k}: no positive part");
+        let mut projected = softring::terms::barrier::PairMatrix::zeros();
+        for (lambda, v) in &parts[..count] {
+            assert!(*lambda > 0.0);
+            projected += *lambda * v * v.transpose();
+        }
+        let scale = h.abs().max();
+        for (name, m) in [
+            ("positive part", projected),
+            ("positive part − Hessian", projected - h),
+        ] {
+            let smallest = nalgebra::SymmetricEigen::new(m).eigenvalues.min();
+            assert!(
+                smallest >= -1e-10 * scale,
+                "case {k}: {name} has eigenvalue {smallest:e}"
+            );
+        }
+    }
+}

@@ -172,7 +172,9 @@ fn banded_reordering_keeps_the_ring_band_narrow() {
 #[test]
 fn woodbury_matches_the_dense_low_rank_solve() {
     let mut rng = SmallRng::seed_from_u64(8);
-    for rank in 0..=4 {
+    // Up to MAX_RANK in one fused solve; contact pairs add more, solved in
+    // batches (11 = 4 + 5 + 2).
+    for rank in (0..=5).chain([11]) {
         let nodes = 20;
         let n = 2 * nodes;
         let band = random_band(&mut rng, nodes, true);
@@ -191,10 +193,12 @@ fn woodbury_matches_the_dense_low_rank_solve() {
         let mut solver = BandedLu::new(nodes, true);
         solver.factor(&band).unwrap();
         let mut x = b.clone();
-        let l: Vec<&[f64]> = left.iter().map(|v| v.as_slice()).collect();
-        let r: Vec<&[f64]> = right.iter().map(|v| v.as_slice()).collect();
+        let mut r = softring::linalg::LowRank::new(nodes);
+        for v in &right {
+            r.push(1.0).copy_from_slice(v);
+        }
         let mut woodbury = Woodbury::new(n);
-        woodbury.solve(&mut solver, &l, &r, &mut x).unwrap();
+        woodbury.solve(&mut solver, &left, &r, &mut x).unwrap();
         let err = (DVector::from_column_slice(&x) - &expected).amax() / expected.amax();
         assert!(err < 1e-10, "rank {rank}: relative error {err:e}");
         // A second right-hand side against the kept Z and capacitance.

@@ -150,19 +150,37 @@ fn the_scenes_that_hung_or_failed_finish_in_bounded_time() {
     );
     assert!(soft_impact.deepest <= 1e-6, "{:e} m deep", soft_impact.deepest);
 
-    // Without gas a 20 m/s hit on a 60° slope crushes the ring through
-    // itself (there is no self contact yet): it may fail, but only with a
-    // reason, in bounded time, never with an inverted ring accepted.
+    // Without gas a 20 m/s hit on a 60° slope crushes the ring flat: it
+    // used to pass through itself and turn inside out; self contact now
+    // holds its two layers apart, and the run succeeds.
     let crushed = run_scene(
         "Scene(duration: 0.3, surfaces: [HalfPlane(point: (0.0, 0.0), normal: (-0.8660254038, 0.5), static_friction: 0.5, dynamic_friction: 0.5)], rings: [Ring(center: (0.0, 0.32), radius: 0.15, nodes: 32, youngs_modulus: 1e6, velocity: (0.0, -20.0))])",
     );
+    assert!(crushed.failure.is_none(), "{:?}", crushed.failure);
     assert!(crushed.min_area_ratio > 0.0, "A/A0 {}", crushed.min_area_ratio);
-    if let Some(e) = &crushed.failure {
-        assert!(e.stats.accepted > 0, "a failed run reports its real step counts");
-        assert!(crushed.stats.accepted >= e.stats.accepted);
-        assert!(crushed.stats.rejected >= 1);
-        assert!(!e.to_string().is_empty());
-    }
+    assert!(crushed.deepest <= 1e-6, "{:e} m deep", crushed.deepest);
+    assert!(
+        crushed.stats.min_self_gap >= 0.0 && crushed.stats.min_self_gap.is_finite(),
+        "the ring's layers touched (smallest gap {:e} m)",
+        crushed.stats.min_self_gap
+    );
+    println!(
+        "crushed: {} steps accepted, {} rejected, A/A0 ≥ {:.3}, smallest self gap {:.2e} m",
+        crushed.stats.accepted, crushed.stats.rejected, crushed.min_area_ratio, crushed.stats.min_self_gap
+    );
+    // A failed run reports its real step counts (the budget below bounds
+    // every run).
+    let failed = run_scene(
+        "Scene(duration: 0.3, solver: (dt_min: 2e-3, newton_max_iter: 2), surfaces: [HalfPlane(point: (0.0, 0.0), normal: (0.0, 1.0))], rings: [Ring(center: (0.0, 0.6), radius: 0.15, nodes: 32, youngs_modulus: 1e5, velocity: (0.0, -25.0))])",
+    );
+    let e = failed
+        .failure
+        .as_ref()
+        .expect("two Newton iterations cannot take a 25 m/s landing");
+    assert!(e.stats.accepted > 0, "a failed run reports its real step counts");
+    assert!(failed.stats.accepted >= e.stats.accepted);
+    assert!(failed.stats.rejected >= 1);
+    assert!(!e.to_string().is_empty());
     assert!(crushed.stats.accepted + crushed.stats.rejected <= crushed.budget);
 }
 

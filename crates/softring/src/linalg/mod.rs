@@ -125,25 +125,31 @@ impl BlockBand {
     }
 }
 
-/// At most this many dense rank-1 terms: ideal gas (1) + Deformation damping (3).
+/// Rank-1 terms the fused solves take at once, and the low-rank part's
+/// usual size: ideal gas (1) + Deformation damping (3). Contact pairs
+/// (DESIGN §11) add more; past this many the Woodbury correction solves
+/// them in batches of this size.
 pub const MAX_RANK: usize = 4;
 
-/// A sum of at most [`MAX_RANK`] symmetric rank-1 terms `Σ c_k u_k u_kᵀ`
-/// over node-major vectors of length 2N.
+/// A sum of symmetric rank-1 terms `Σ c_k u_k u_kᵀ` over node-major vectors
+/// of length 2N. Its buffers grow to the most terms it has held and are
+/// then reused (no allocation in a steady state).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LowRank {
-    vectors: [Vec<f64>; MAX_RANK],
-    coeffs: [f64; MAX_RANK],
+    vectors: Vec<Vec<f64>>,
+    coeffs: Vec<f64>,
     len: usize,
+    size: usize,
 }
 
 impl LowRank {
     /// An empty sum for `nodes` nodes.
     pub fn new(nodes: usize) -> LowRank {
         LowRank {
-            vectors: std::array::from_fn(|_| vec![0.0; 2 * nodes]),
-            coeffs: [0.0; MAX_RANK],
+            vectors: (0..MAX_RANK).map(|_| vec![0.0; 2 * nodes]).collect(),
+            coeffs: vec![0.0; MAX_RANK],
             len: 0,
+            size: 2 * nodes,
         }
     }
 
@@ -165,12 +171,20 @@ impl LowRank {
     /// Appends a term with coefficient `coeff`, returning its vector (zeroed)
     /// to fill in.
     pub fn push(&mut self, coeff: f64) -> &mut [f64] {
-        assert!(self.len < MAX_RANK, "more than {MAX_RANK} low-rank terms");
         let k = self.len;
+        if k == self.vectors.len() {
+            self.vectors.push(vec![0.0; self.size]);
+            self.coeffs.push(0.0);
+        }
         self.len += 1;
         self.coeffs[k] = coeff;
         self.vectors[k].fill(0.0);
         &mut self.vectors[k]
+    }
+
+    /// Every term's vector, in order (`len()` of them).
+    pub fn vectors(&self) -> &[Vec<f64>] {
+        &self.vectors[..self.len]
     }
 
     /// Term k: its coefficient and vector.

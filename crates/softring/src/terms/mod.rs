@@ -11,6 +11,7 @@
 //! | gravity and loads | `−Σ (m_i g + f_i)·x_i` | [`gravity`] |
 //! | damping | `−γ m_i (v_i − v_ref,i)` | [`damping`] |
 //! | kinetic friction | `−μk λ_i ŝ t` on sliding nodes | [`friction`] |
+//! | self contact | `κ b(d)`, `b = −(d − d̂)² ln(d/d̂)` per node–edge pair | [`barrier`] |
 //!
 //! On a closed ring the force evaluation takes stretch, bend and pressure
 //! together in one pass over the nodes ([`ring`], from the same element
@@ -19,6 +20,7 @@
 //! [`Vec2`]: crate::Vec2
 //! [`MatrixSink`]: crate::linalg::MatrixSink
 
+pub mod barrier;
 pub mod bend;
 pub mod damping;
 pub mod friction;

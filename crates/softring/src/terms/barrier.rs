@@ -1,0 +1,192 @@
+//! Contact barrier between a node and an edge of a rod (DESIGN §11, after
+//! IPC): `E = κ b(d)`, `b(d) = −(d − d̂)² ln(d/d̂)` for `0 < d < d̂` and 0
+//! beyond, with `d = dist(x_p, segment x_a x_b) − ξ` the gap between the
+//! two rods' surfaces (ξ the sum of their radii). The energy is C² in the
+//! positions, grows without bound as the surfaces meet, and pushes the node
+//! and the edge apart along the line between the node and its closest
+//! point on the edge: equal and opposite forces.
+//!
+//! Positions of one pair are ordered `(p, a, b)`: gradients are 6-vectors
+//! and Hessians 6×6 matrices in that order.
+
+use crate::math::{Mat2, Vec2};
+use nalgebra::{SMatrix, SVector};
+
+/// A 6-vector over the pair's coordinates `(p, a, b)`.
+pub type PairVector = SVector<f64, 6>;
+/// A 6×6 matrix over the pair's coordinates `(p, a, b)`.
+pub type PairMatrix = SMatrix<f64, 6, 6>;
+
+/// The parameters of one pair's barrier.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Barrier {
+    /// ξ: the centre-line distance at which the rods' surfaces touch, m.
+    pub thickness: f64,
+    /// d̂: the gap below which the barrier acts, m.
+    pub reach: f64,
+    /// κ: the barrier's stiffness, N/m (its force at `d = d̂/2` is about
+    /// `1.19 κ d̂`).
+    pub stiffness: f64,
+}
+
+/// The closest-point feature of a segment: an end or the interior.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feature {
+    /// The end a.
+    A,
+    /// The end b.
+    B,
+    /// The open segment between them.
+    Interior,
+}
+
+/// Which feature of segment `a b` is closest to `p`.
+pub fn closest_feature(p: Vec2, a: Vec2, b: Vec2) -> Feature {
+    let e = b - a;
+    let t = (p - a).dot(&e);
+    if !(t > 0.0) {
+        Feature::A
+    } else if t >= e.norm_squared() {
+        Feature::B
+    } else {
+        Feature::Interior
+    }
+}
+
+/// The distance from `p` to segment `a b`.
+pub fn distance(p: Vec2, a: Vec2, b: Vec2) -> f64 {
+    squared_distance(p, a, b, closest_feature(p, a, b)).sqrt()
+}
+
+/// The squared distance from `p` to the segment's `feature` (the line
+/// through a and b for the interior).
+fn squared_distance(p: Vec2, a: Vec2, b: Vec2, feature: Feature) -> f64 {
+    match feature {
+        Feature::A => (p - a).norm_squared(),
+        Feature::B => (p - b).norm_squared(),
+        Feature::Interior => {
+            let e = b - a;
+            let c = crate::math::cross(e, p - a);
+            c * c / e.norm_squared()
+        }
+    }
+}
+
+/// `B` with `B (p, a, b) = u − v` for the pair's coordinates, i.e. the
+/// difference of two of the three points.
+fn difference(u: usize, v: usize) -> SMatrix<f64, 2, 6> {
+    let mut m = SMatrix::<f64, 2, 6>::zeros();
+    m.fixed_view_mut::<2, 2>(0, 2 * u).copy_from(&Mat2::identity());
+    m.fixed_view_mut::<2, 2>(0, 2 * v).copy_from(&(-Mat2::identity()));
+    m
+}
+
+/// The squared distance `D` from `p` to the segment, its gradient and its
+/// Hessian over `(p, a, b)`, on the closest feature (each feature's formula
+/// is a polynomial or rational function of the coordinates: an end's is
+/// `|p − a|²`, the interior's `((b − a) × (p − a))² / |b − a|²`).
+fn squared_distance_derivatives(p: Vec2, a: Vec2, b: Vec2) -> (f64, PairVector, PairMatrix) {
+    let x = PairVector::from_column_slice(&[p.x, p.y, a.x, a.y, b.x, b.y]);
+    let end = |m: SMatrix<f64, 2, 6>| {
+        let r = m * x;
+        let mtm = m.transpose() * m;
+        (r.norm_squared(), 2.0 * mtm * x, 2.0 * mtm)
+    };
+    match closest_feature(p, a, b) {
+        Feature::A => end(difference(0, 1)),
+        Feature::B => end(difference(0, 2)),
+        Feature::Interior => {
+            // c = eᵀ J w with e = b − a, w = p − a (J the cross product's
+            // matrix), q = |e|²: D = c²/q.
+            let (be, bw) = (difference(2, 1), difference(0, 1));
+            let j = Mat2::new(0.0, 1.0, -1.0, 0.0);
+            let hc = be.transpose() * j * bw + bw.transpose() * j.transpose() * be;
+            let hq = 2.0 * be.transpose() * be;
+            let (c, q) = (0.5 * x.dot(&(hc * x)), 0.5 * x.dot(&(hq * x)));
+            let (gc, gq) = (hc * x, hq * x);
+            let inv_q = 1.0 / q;
+            let value = c * c * inv_q;
+            let gradient = 2.0 * c * inv_q * gc - c * c * inv_q * inv_q * gq;
+            let cross_terms = gc * gq.transpose() + gq * gc.transpose();
+            let hessian = 2.0 * inv_q * (gc * gc.transpose() + c * hc)
+                - 2.0 * c * inv_q * inv_q * cross_terms
+                - c * c * inv_q * inv_q * hq
+                + 2.0 * c * c * inv_q * inv_q * inv_q * gq * gq.transpose();
+            (value, gradient, hessian)
+        }
+    }
+}
+
+/// The distance from `p` to segment `a b`, its gradient and its Hessian
+/// over `(p, a, b)`: from `d = √D`, `∇d = ∇D/2d`,
+/// `∇²d = ∇²D/2d − ∇D∇Dᵀ/4d³`.
+pub fn distance_derivatives(p: Vec2, a: Vec2, b: Vec2) -> (f64, PairVector, PairMatrix) {
+    let (big_d, g, h) = squared_distance_derivatives(p, a, b);
+    let d = big_d.sqrt();
+    let gradient = g / (2.0 * d);
+    let hessian = h / (2.0 * d) - g * g.transpose() / (4.0 * d * d * d);
+    (d, gradient, hessian)
+}
+
+/// `b(d)`, `b'(d)`, `b''(d)` of the scalar barrier with reach `d̂`
+/// (all zero for `d ≥ d̂`; `d` must be positive).
+pub fn scalar(d: f64, reach: f64) -> (f64, f64, f64) {
+    if d >= reach {
+        return (0.0, 0.0, 0.0);
+    }
+    let (s, l) = (d - reach, (d / reach).ln());
+    let value = -s * s * l;
+    let first = -2.0 * s * l - s * s / d;
+    let second = -2.0 * l - 4.0 * s / d + s * s / (d * d);
+    (value, first, second)
+}
+
+impl Barrier {
+    /// The gap `d` of node `p` to edge `a b`: the surface distance.
+    pub fn gap(&self, p: Vec2, a: Vec2, b: Vec2) -> f64 {
+        distance(p, a, b) - self.thickness
+    }
+
+    /// The pair's energy (infinite at or below a zero gap).
+    pub fn energy(&self, p: Vec2, a: Vec2, b: Vec2) -> f64 {
+        let d = self.gap(p, a, b);
+        if !(d > 0.0) {
+            return f64::INFINITY;
+        }
+        self.stiffness * scalar(d, self.reach).0
+    }
+
+    /// The pair's gap, energy gradient and Hessian over `(p, a, b)`, or
+    /// `None` when the gap is at least the reach (no force) or not positive
+    /// (no finite energy).
+    pub fn derivatives(&self, p: Vec2, a: Vec2, b: Vec2) -> Option<(f64, PairVector, PairMatrix)> {
+        let gap = self.gap(p, a, b);
+        if !(gap > 0.0) || gap >= self.reach {
+            return None;
+        }
+        let (dist, gd, hd) = distance_derivatives(p, a, b);
+        let (_, first, second) = scalar(dist - self.thickness, self.reach);
+        let k = self.stiffness;
+        let gradient = (k * first) * gd;
+        let hessian = (k * second) * gd * gd.transpose() + (k * first) * hd;
+        Some((gap, gradient, hessian))
+    }
+}
+
+/// The positive part of a symmetric 6×6 matrix as eigenpairs `(λ, v)`,
+/// `λ > 0` (a Newton matrix needs the barrier's Hessian positive
+/// semi-definite, as IPC projects it). Eigenvalues below `1e-12 λ_max` are
+/// dropped. Returns how many of `out` it filled.
+pub fn positive_part(h: &PairMatrix, out: &mut [(f64, PairVector); 6]) -> usize {
+    let eigen = nalgebra::SymmetricEigen::new(*h);
+    let largest = eigen.eigenvalues.max();
+    let mut count = 0;
+    for k in 0..6 {
+        let lambda = eigen.eigenvalues[k];
+        if lambda > 1e-12 * largest && lambda > 0.0 {
+            out[count] = (lambda, eigen.eigenvectors.column(k).into_owned());
+            count += 1;
+        }
+    }
+    count
+}
