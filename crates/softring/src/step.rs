@@ -88,22 +88,7 @@ pub fn step_limited(
     ws.self_contact.configure(rod, settings.self_contact);
     ws.barrier = ws.self_contact.barrier(rod, &state.gas);
     let surfaces = env.surfaces.as_slice();
-    // The contacts carried over from the last step start the active set
-    // (contacts on a surface that no longer exists are dropped).
-    let nodes = ws.trial.iter_mut().zip(&mut ws.lambda).zip(
-        state
-            .contacts
-            .iter()
-            .zip(&state.normal_forces)
-            .zip(&ws.normal_force_rates),
-    );
-    for ((trial, lambda), ((&carried, &force), &rate)) in nodes {
-        let valid = carried.surface().is_none_or(|k| k < surfaces.len());
-        *trial = if valid { carried } else { Contact::Free };
-        // The lagged normal force (kinetic friction's) starts from the last
-        // step's, grown on at its last rate.
-        *lambda = if valid { (force + dt * rate).max(0.0) } else { 0.0 };
-    }
+    carry_contacts(state, ws, surfaces.len(), dt);
     ws.released.fill(false);
     ws.detached.fill(false);
     ws.pinned.fill(false);
@@ -111,6 +96,7 @@ pub fn step_limited(
     // The first round starts from the active set the warm start predicts.
     contact::gather(rod, state, ws, surfaces, dt);
     contact::predict(rod, state, ws, surfaces, dt);
+    let mut predicted = ws.trial != state.contacts;
     let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;
     let solved = loop {
@@ -130,7 +116,20 @@ pub fn step_limited(
                 return Err(StepError::ImpulseTooLarge { impulse, limit });
             }
         }
-        let solved = solve(rod, state, ws, env, settings, dt, rounds == 0)?;
+        let solved = match solve(rod, state, ws, env, settings, dt, rounds == 0) {
+            Ok(solved) => solved,
+            // A prediction from a wild last acceleration (the midpoint rule's
+            // stiff modes alternate) can land a node far from the ground in
+            // one step, which no start of the solve can take without the
+            // rod meeting itself: the round is tried once more from the
+            // carried contacts alone.
+            Err(_) if rounds == 0 && predicted => {
+                predicted = false;
+                carry_contacts(state, ws, surfaces.len(), dt);
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         iterations += solved.iterations;
         factorizations += solved.factorizations;
         rounds += 1;
@@ -229,6 +228,24 @@ pub fn step_limited(
         self_contacts,
         area,
     })
+}
+
+/// The contacts carried over from the last step as the trial active set
+/// (those on a surface that no longer exists are dropped), with their
+/// lagged normal forces (kinetic friction's) grown on at their last rate.
+fn carry_contacts(state: &RodState, ws: &mut Workspace, surfaces: usize, dt: f64) {
+    let nodes = ws.trial.iter_mut().zip(&mut ws.lambda).zip(
+        state
+            .contacts
+            .iter()
+            .zip(&state.normal_forces)
+            .zip(&ws.normal_force_rates),
+    );
+    for ((trial, lambda), ((&carried, &force), &rate)) in nodes {
+        let valid = carried.surface().is_none_or(|k| k < surfaces);
+        *trial = if valid { carried } else { Contact::Free };
+        *lambda = if valid { (force + dt * rate).max(0.0) } else { 0.0 };
+    }
 }
 
 /// The largest normal impulse a contact node of this round is bound to
