@@ -269,7 +269,7 @@ fn first_impact(
 
 /// The first round's active set: the contacts carried in `ws.trial`, with
 /// the changes [`refine`] would make after a solve that ended where the
-/// warm start (each node's last acceleration continued) goes, so that a
+/// warm start (each node's last velocity change repeated) goes, so that a
 /// smooth step settles in one round: a free node that would end below a
 /// surface lands (sticking, or sliding if μs of its landing impulse cannot
 /// stop its slip), and a sliding node whose slip would stop sticks. A
@@ -280,9 +280,13 @@ pub(crate) fn predict(
     ws: &mut crate::workspace::Workspace,
     surfaces: &[Surface],
     dt: f64,
+    theta: f64,
 ) {
     let mass = rod.masses();
-    let end = |i: usize| state.positions[i] + dt * (state.velocities[i] + dt * state.accelerations[i]);
+    // The θ-scheme's end of a free node, x + dt (v + θ Δv), with Δv the
+    // last step's.
+    let end =
+        |i: usize| state.positions[i] + dt * (state.velocities[i] + theta * dt * state.accelerations[i]);
     let window = first_impact(state, &ws.trial, &ws.nearby, &mut ws.hits, surfaces, end) + LANDING_WINDOW;
     for i in 0..state.positions.len() {
         if state.constraints[i] != NodeConstraint::Free {

@@ -179,7 +179,7 @@ pub(crate) fn solve(
             chord = false;
             continue;
         }
-        let update = newton_update(rod, state, ws, env, sx, sv, dt, assembled)?;
+        let update = newton_update(rod, state, ws, env, (theta, sx, sv), dt, assembled)?;
         assembled = false;
         factorizations += 1;
         reachable = tol.max(update.floor);
@@ -306,8 +306,7 @@ pub fn newton_iteration(
         state,
         ws,
         env,
-        theta * theta * dt * dt,
-        theta * dt,
+        (theta, theta * theta * dt * dt, theta * dt),
         dt,
         false,
     )
@@ -373,7 +372,7 @@ fn residual(
         }
         *x_theta = (x - origin) + theta * dt * *v_theta;
     }
-    let pressure = forces_at_iterate(rod, state, ws, env, dt, matrix)?;
+    let pressure = forces_at_iterate(rod, state, ws, env, dt, theta, matrix)?;
     let (mut max2, mut merit): (f64, f64) = (0.0, 0.0);
     let (inverse_mass, inverse_dt) = (rod.inverse_masses(), 1.0 / dt);
     let nodes = ws
@@ -412,8 +411,11 @@ fn forces_at_iterate(
     ws: &mut Workspace,
     env: &Environment,
     dt: f64,
+    theta: f64,
     matrix: Option<(f64, f64)>,
 ) -> Result<f64, StepError> {
+    // At θ = ½ the stretch force is the midpoint discrete gradient.
+    let midpoint = theta == 0.5;
     let pressure = {
         let friction = kinetic_friction(rod, &ws.trial, &ws.touches, &ws.lambda, env, dt);
         evaluate_forces(
@@ -427,6 +429,18 @@ fn forces_at_iterate(
             matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
         )?
     };
+    if midpoint {
+        let mut sink = matrix.map(|(sx, _)| MatrixSink {
+            band: &mut ws.band,
+            low_rank: &mut ws.low_rank,
+            scale: -sx,
+        });
+        let origin = state.positions[0];
+        for (start, &x) in ws.path_start.iter_mut().zip(&state.positions) {
+            *start = x - origin;
+        }
+        stretch::midpoint_correction(rod, &ws.path_start, &ws.x_theta, &mut ws.forces, sink.as_mut())?;
+    }
     if ws.self_contact.active() {
         check_self_contact_path(rod, state, ws, dt)?;
         let mut sink = matrix.map(|(sx, _)| MatrixSink {
@@ -549,19 +563,19 @@ fn newton_update(
     state: &RodState,
     ws: &mut Workspace,
     env: &Environment,
-    sx: f64,
-    sv: f64,
+    (theta, sx, sv): (f64, f64, f64),
     dt: f64,
     assembled: bool,
 ) -> Result<Update, StepError> {
     let n = rod.nodes();
     let mass = rod.masses();
     if !assembled {
-        forces_at_iterate(rod, state, ws, env, dt, Some((sx, sv)))?;
+        forces_at_iterate(rod, state, ws, env, dt, theta, Some((sx, sv)))?;
     }
     // The Newton system J δ = −r with J = I − S M⁻¹ A, multiplied by M and
     // restricted to the free components (δ's constrained components are
-    // zero): K δ = −M S r with K = M − S A S, symmetric because A is. On the
+    // zero): K δ = −M S r with K = M − S A S, symmetric where A is (all but the
+    // midpoint discrete gradient of the stretch, at θ = ½). On the
     // way, the largest diagonal stiffness |A_ii|/(θ²dt²) and coordinate, for
     // the rounding floor.
     let (mut stiffness, mut extent): (f64, f64) = (0.0, 0.0);
@@ -645,9 +659,13 @@ fn newton_update(
         }
     }
     ws.factored.valid = false;
-    ws.solver
-        .factor_symmetric(&ws.band)
-        .map_err(|_| StepError::Singular)?;
+    // The midpoint discrete gradient's Jacobian is not symmetric: LU.
+    if theta == 0.5 {
+        ws.solver.factor(&ws.band)
+    } else {
+        ws.solver.factor_symmetric(&ws.band)
+    }
+    .map_err(|_| StepError::Singular)?;
     ws.woodbury
         .solve(
             &mut ws.solver as &mut dyn SparseSolver,

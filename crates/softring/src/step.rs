@@ -95,7 +95,7 @@ pub fn step_limited(
     ws.reprojected.fill(None);
     // The first round starts from the active set the warm start predicts.
     contact::gather(rod, state, ws, surfaces, dt);
-    contact::predict(rod, state, ws, surfaces, dt);
+    contact::predict(rod, state, ws, surfaces, dt, settings.theta);
     let mut predicted = ws.trial != state.contacts;
     let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;

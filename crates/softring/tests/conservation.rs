@@ -1,5 +1,6 @@
 //! Must show 2 and 3: free flight follows the discrete ballistic recursion;
-//! spin keeps angular momentum at θ = ½; inflated rings reach the hoop
+//! spin keeps angular momentum at θ = ½, and at a game's step its energy
+//! and the spinning hoop's equilibrium; inflated rings reach the hoop
 //! equilibrium of DESIGN §7.2; the ideal gas keeps p·A constant.
 
 use softring::{
@@ -225,4 +226,64 @@ fn linear_solvers_agree_on_a_newton_step() {
             .fold(0.0, f64::max);
         assert!(diff < 1e-12, "solvers disagree by {diff:e} m");
     }
+}
+
+/// θ = ½ with a game's step: a hoop spinning at 20 rad/s turns 0.33 rad
+/// per step of 1/60 s. With the stretch force as the midpoint discrete
+/// gradient, the energy is kept (the bend's angles and the lengths are
+/// exact under rigid turning) and the hoop breathes about its spinning
+/// equilibrium as the closed form says: an N-gon of node mass m turning at
+/// ω needs the hoop tension `T = m ω² R / (2 sin(π/N)) = EA (R/R̄ − 1)`;
+/// started at rest radius R̄ without radial speed, its radius swings
+/// between R̄ and `2R − R̄`, at any step (energy conservation). (The plain
+/// midpoint force sees each turning chord 1.4 % short: the same hoop swung
+/// out 3 % and its Newton solves stalled.)
+#[test]
+fn midpoint_keeps_a_fast_spinning_hoop_at_its_equilibrium_and_its_energy() {
+    use softring::terms::{bend, stretch};
+    let (r0, nodes, omega, dt) = (0.15, 32, 20.0, 1.0 / 60.0);
+    let rod = Rod::circle(Vec2::zeros(), r0, nodes, Material::SEED).unwrap();
+    let state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::zeros(), omega)
+        .unwrap();
+    let tight = SolverSettings {
+        newton_tol: SPIN_TOL,
+        ..settings(0.5)
+    };
+    let mut sim = Simulation::new(rod, state, Environment::zero_gravity(), tight).unwrap();
+    let energy = |sim: &Simulation| {
+        let x = &sim.state.positions;
+        sim.state.kinetic_energy(&sim.rod) + stretch::energy(&sim.rod, x) + bend::energy(&sim.rod, x).unwrap()
+    };
+    let (e0, l0) = (energy(&sim), sim.state.angular_momentum(&sim.rod));
+    // The equilibrium radius: EA (R/R̄ − 1) = m ω² R / (2 sin(π/N)),
+    // R̄ the rest circumradius.
+    let m = sim.rod.masses()[0];
+    let ea = sim.rod.stretch_stiffness();
+    let c = m * omega * omega / (2.0 * (PI / nodes as f64).sin() * ea);
+    let r_eq = r0 / (1.0 - c * r0);
+    let (mut drift, mut smallest, mut largest): (f64, f64, f64) = (0.0, f64::INFINITY, 0.0);
+    for _ in 0..120 {
+        sim.step(dt).unwrap();
+        drift = drift.max(((energy(&sim) - e0) / e0).abs());
+        let radius = sim.state.positions.iter().map(|p| p.norm()).sum::<f64>() / nodes as f64;
+        (smallest, largest) = (smallest.min(radius), largest.max(radius));
+        let l = sim.state.angular_momentum(&sim.rod);
+        assert!(((l - l0) / l0).abs() < 1e-9, "angular momentum {l} of {l0}");
+    }
+    println!(
+        "energy drift {drift:e}; radius {smallest:.6}..{largest:.6}, swing to {:.6}",
+        2.0 * r_eq - r0
+    );
+    assert!(drift < 1e-8, "relative energy drift {drift:e}");
+    let swing = r_eq - r0;
+    assert!(
+        (smallest - r0).abs() < 0.01 * swing,
+        "smallest radius {smallest}, rest {r0}"
+    );
+    assert!(
+        (largest - (2.0 * r_eq - r0)).abs() < 0.01 * swing,
+        "largest radius {largest}, the closed form's {}",
+        2.0 * r_eq - r0
+    );
 }

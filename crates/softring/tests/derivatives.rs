@@ -135,6 +135,61 @@ fn stretch_derivatives_match_finite_differences() {
     }
 }
 
+/// The midpoint discrete gradient of the stretch (θ = ½): its work over a
+/// step is exactly the energy change, it is the plain gradient when the
+/// edge only turns, and its Jacobian matches finite differences.
+#[test]
+fn stretch_midpoint_gradient_is_exact_over_the_step_and_its_jacobian_matches() {
+    let mut rng = SmallRng::seed_from_u64(11);
+    let ea = Material::SEED.stretch_stiffness();
+    for _ in 0..200 {
+        let rest: f64 = rng.random_range(0.005..0.1);
+        let random_edge = |rng: &mut SmallRng| {
+            let (angle, stretch) = (
+                rng.random_range(0.0..std::f64::consts::TAU),
+                rng.random_range(0.7..1.3),
+            );
+            Vec2::new(angle.cos(), angle.sin()) * rest * stretch
+        };
+        let (e0, e1) = (random_edge(&mut rng), random_edge(&mut rng));
+        let e = 0.5 * (e0 + e1);
+        let g = stretch::midpoint_gradient(e0, e, 1.0 / rest, ea);
+        // Work (g·Δe over the step, Δe = e1 − e0) against the energy change.
+        let change = stretch::edge_energy(e1, rest, ea) - stretch::edge_energy(e0, rest, ea);
+        let work = g.dot(&(e1 - e0));
+        let scale = stretch::edge_energy(e0, rest, ea) + stretch::edge_energy(e1, rest, ea);
+        assert!(
+            (work - change).abs() <= 1e-12 * scale.max(1e-300),
+            "{work} vs {change}"
+        );
+        // Along e (a central force: angular momentum kept).
+        assert!(g.perp(&e).abs() <= 1e-12 * g.norm() * e.norm());
+        // Jacobian with respect to e (e0 held) by central differences.
+        let k = stretch::midpoint_jacobian(e0, e, 1.0 / rest, ea);
+        let h = 1e-7 * rest;
+        for c in 0..2 {
+            let mut d = Vec2::zeros();
+            d[c] = h;
+            let fd = (stretch::midpoint_gradient(e0, e + d, 1.0 / rest, ea)
+                - stretch::midpoint_gradient(e0, e - d, 1.0 / rest, ea))
+                / (2.0 * h);
+            let err = (fd - k.column(c)).norm();
+            assert!(err <= 1e-6 * k.norm(), "column {c}: {err:e} of {:e}", k.norm());
+        }
+        // An edge that only turns (the same length at both ends) feels the
+        // tension of its length, not of its shorter chord.
+        let turned = Vec2::new(-e0.y, e0.x) * (0.3f64).sin() + e0 * (0.3f64).cos();
+        let mid = 0.5 * (e0 + turned);
+        let g = stretch::midpoint_gradient(e0, mid, 1.0 / rest, ea);
+        let tension = ea * (e0.norm() / rest - 1.0);
+        assert!(
+            (g.norm() - tension.abs() * mid.norm() / e0.norm()).abs() <= 1e-9 * (tension.abs() + ea * 1e-12),
+            "turning edge: |g| = {} for tension {tension}",
+            g.norm()
+        );
+    }
+}
+
 #[test]
 fn bend_derivatives_match_finite_differences() {
     let mut rng = SmallRng::seed_from_u64(2);

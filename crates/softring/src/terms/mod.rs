@@ -5,7 +5,7 @@
 //!
 //! | term | energy / force | file |
 //! |---|---|---|
-//! | stretch | `½ EA l̄ (|e|/l̄ − 1)²` per edge | [`stretch`] |
+//! | stretch | `½ EA l̄ (|e|/l̄ − 1)²` per edge (at θ = ½ its discrete gradient) | [`stretch`] |
 //! | bend | `½ EI (κ − κ̄)²/Δl̄` per hinge, `κ = 2 tan(φ/2)` | [`bend`] |
 //! | pressure | `−pA` (constant) or `−C ln A` (ideal gas) | [`pressure`] |
 //! | gravity and loads | `−Σ (m_i g + f_i)·x_i` | [`gravity`] |

@@ -1,4 +1,6 @@
-//! Stretching, per edge e = x_{i+1} − x_i: `E_s = ½ EA l̄ (|e|/l̄ − 1)²`.
+//! Stretching, per edge e = x_{i+1} − x_i: `E_s = ½ EA l̄ (|e|/l̄ − 1)²`;
+//! at θ = ½ its force is the midpoint discrete gradient
+//! ([`midpoint_gradient`]).
 
 use crate::error::StepError;
 use crate::linalg::{HALF_BAND, MatrixSink, SLOTS};
@@ -27,6 +29,79 @@ pub fn edge_hessian(e: Vec2, inv_len: f64, inv_rest: f64, ea: f64) -> Mat2 {
     ea * (tt * inv_rest + (inv_rest - inv_len) * (Mat2::identity() - tt))
 }
 
+/// The midpoint rule's stretch gradient as a discrete gradient (Simo and
+/// Tarnow's, used at θ = ½): for an edge that goes from `e0` at the start
+/// of the step to `e1 = 2e − e0` at its end, `e` the edge at x_θ, the
+/// gradient with respect to e is `2 D e` with
+/// `D = (E(q₁) − E(q₀)) / (q₁ − q₀) = EA (s₀ + s₁) / (2 (l₀ + l₁))`
+/// (q = |e|², l = |e|, s = l/l̄ − 1; the closed form has no cancellation
+/// as l₁ → l₀, where D is dE/dq). Because `2e·(e1 − e0) = q₁ − q₀`, its
+/// work over the step is exactly `E(e1) − E(e0)`; it stays along e, so
+/// momentum and angular momentum are kept as by the midpoint rule itself.
+/// The plain gradient at the midpoint instead sees the chord of a turning
+/// edge, `|e| = |e0| cos(Δφ/2)`, as compressed: a ring spinning 0.33 rad
+/// per step (20 rad/s at 1/60 s) would take a spurious 1.4 % strain.
+pub fn midpoint_gradient(e0: Vec2, e: Vec2, inv_rest: f64, ea: f64) -> Vec2 {
+    let (l0, l1) = (e0.norm(), (2.0 * e - e0).norm());
+    2.0 * midpoint_quotient(l0, l1, inv_rest, ea) * e
+}
+
+/// The Jacobian of [`midpoint_gradient`] with respect to e (e0 held):
+/// `2 D I + 8 (∂D/∂q₁) e e1ᵀ`, `∂D/∂q₁ = EA / (2 l₁ (l₀ + l₁)²)`. It is
+/// not symmetric.
+pub fn midpoint_jacobian(e0: Vec2, e: Vec2, inv_rest: f64, ea: f64) -> Mat2 {
+    let e1 = 2.0 * e - e0;
+    let (l0, l1) = (e0.norm(), e1.norm());
+    let slope = ea / (2.0 * l1 * (l0 + l1) * (l0 + l1));
+    2.0 * midpoint_quotient(l0, l1, inv_rest, ea) * Mat2::identity() + (8.0 * slope) * e * e1.transpose()
+}
+
+/// `D = EA (s₀ + s₁) / (2 (l₀ + l₁))` of [`midpoint_gradient`].
+#[inline]
+fn midpoint_quotient(l0: f64, l1: f64, inv_rest: f64, ea: f64) -> f64 {
+    ea * (l0 * inv_rest + l1 * inv_rest - 2.0) / (2.0 * (l0 + l1))
+}
+
+/// At θ = ½, turns the stretch part of `forces` (and of the matrix, if
+/// given), evaluated by the other passes at `x` (x_θ), into the discrete
+/// gradient of [`midpoint_gradient`] from the start positions `start`: per
+/// edge, the difference of the two gradients (and of their Jacobians) is
+/// added. Positions may be relative to any origin (only edges are used).
+pub fn midpoint_correction(
+    rod: &Rod,
+    start: &[Vec2],
+    x: &[Vec2],
+    forces: &mut [Vec2],
+    mut hess: Option<&mut MatrixSink>,
+) -> Result<(), StepError> {
+    let ea = rod.stretch_stiffness();
+    for (i, j, inv_rest) in edges(rod) {
+        let (e0, e) = (start[j] - start[i], x[j] - x[i]);
+        let (len, end) = (e.norm(), (2.0 * e - e0).norm());
+        if !(len * inv_rest > 1e-12 && end * inv_rest > 1e-12) {
+            return Err(StepError::CollapsedEdge { edge: i });
+        }
+        // Forces are the negated gradients: node i takes +g, node j −g.
+        let change = midpoint_gradient(e0, e, inv_rest, ea) - edge_gradient(e, len, 1.0 / len, inv_rest, ea);
+        forces[i] += change;
+        forces[j] -= change;
+        if let Some(h) = hess.as_deref_mut() {
+            let k = midpoint_jacobian(e0, e, inv_rest, ea) - edge_hessian(e, 1.0 / len, inv_rest, ea);
+            add_edge_block(h, i, j, k);
+        }
+    }
+    Ok(())
+}
+
+/// Each edge as its two nodes i → j and `1/l̄`.
+fn edges(rod: &Rod) -> impl Iterator<Item = (usize, usize, f64)> + '_ {
+    let n = rod.nodes();
+    let inverse = rod.inverse_rest_lengths().iter();
+    inverse
+        .enumerate()
+        .map(move |(i, &inv_rest)| (i, next(i, n), inv_rest))
+}
+
 /// Total stretching energy.
 pub fn energy(rod: &Rod, x: &[Vec2]) -> f64 {
     let n = x.len();
@@ -45,10 +120,8 @@ pub fn accumulate(
     grad: &mut [Vec2],
     mut hess: Option<&mut MatrixSink>,
 ) -> Result<(), StepError> {
-    let n = x.len();
     let ea = rod.stretch_stiffness();
-    for (i, &inv_rest) in rod.inverse_rest_lengths().iter().enumerate() {
-        let j = next(i, n);
+    for (i, j, inv_rest) in edges(rod) {
         let e = x[j] - x[i];
         let len = e.norm();
         add_edge(i, j, e, (len, 1.0 / len), inv_rest, ea, grad, hess.as_deref_mut())?;
@@ -111,15 +184,20 @@ pub(crate) fn edge_term(
         return Err(StepError::CollapsedEdge { edge: i });
     }
     if let Some(h) = hess {
-        let k = h.scale * edge_hessian(e, inv_len, inv_rest, ea);
-        let [ri, rj] = h
-            .band
-            .rows_mut()
-            .get_disjoint_mut([i, j])
-            .expect("an edge joins two nodes of the band");
-        add_edge_rows(k, ri, rj);
+        add_edge_block(h, i, j, edge_hessian(e, inv_len, inv_rest, ea));
     }
     Ok(edge_gradient(e, len, inv_len, inv_rest, ea))
+}
+
+/// Adds `scale × k` of edge i → j (blocks [[K, −K], [−K, K]]) to `h`'s band.
+#[inline(always)]
+fn add_edge_block(h: &mut MatrixSink, i: usize, j: usize, k: Mat2) {
+    let [ri, rj] = h
+        .band
+        .rows_mut()
+        .get_disjoint_mut([i, j])
+        .expect("an edge joins two nodes of the band");
+    add_edge_rows(h.scale * k, ri, rj);
 }
 
 /// Adds an edge i → j's Hessian block `k` (blocks [[K, −K], [−K, K]]) to
