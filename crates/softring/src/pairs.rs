@@ -142,7 +142,7 @@ impl SelfContact {
     }
 
     /// The barrier of `rod` with gas `gas`: its stiffness κ makes the
-    /// force at half the reach [`STIFFNESS_PER_LOAD`] node loads.
+    /// force at half the reach `STIFFNESS_PER_LOAD` node loads.
     pub fn barrier(&self, rod: &Rod, gas: &Gas) -> Barrier {
         let n = rod.nodes() as f64;
         let weight = rod.total_mass() * STANDARD_GRAVITY / n;
@@ -254,7 +254,7 @@ impl SelfContact {
     /// Whether the path from this step's start positions to
     /// `x − origin + dt v` (x the start positions) is covered without a
     /// pair to check: the candidates are empty and the end is near one
-    /// found covered (see [`SelfContact::covers`]). The common case of a
+    /// found covered (see `SelfContact::covers`). The common case of a
     /// ring nowhere near itself, decided without writing the path out.
     pub fn clear_without_pairs(&self, x: &[Vec2], v: &[Vec2], origin: Vec2, dt: f64) -> bool {
         let (true, Some(_), Some(slack)) = (self.candidates.is_empty(), self.clearance, self.covered_slack)

@@ -29,7 +29,9 @@ pub struct SolverSettings {
     /// Iteration cap per solve.
     pub newton_max_iter: usize,
     /// θ of the implicit scheme, in [½, 1]: 1 is backward Euler, ½ the
-    /// implicit midpoint rule (DESIGN §3).
+    /// implicit midpoint rule (DESIGN §3), with the stretch force as its
+    /// discrete gradient (energy-exact: see
+    /// [`midpoint_gradient`](crate::terms::stretch::midpoint_gradient)).
     pub theta: f64,
     /// Solver of the sparse part of the Newton matrix.
     pub linear_solver: LinearSolverKind,
