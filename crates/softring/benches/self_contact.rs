@@ -7,12 +7,13 @@
 //! individually timed steps, the two settings alternating).
 
 mod common;
+#[path = "../tests/common/mod.rs"]
+mod physics;
 
-use softring::{Damping, Environment, Material, Rod, RodState, Simulation, SolverSettings, Surface, Vec2};
+use softring::{Simulation, SolverSettings, Surface, Vec2};
 use std::time::Instant;
 
 const DT: f64 = 2e-3;
-use common::R;
 
 fn settings(self_contact: bool) -> SolverSettings {
     SolverSettings {
@@ -28,23 +29,7 @@ fn rolling(self_contact: bool) -> Simulation {
 
 /// The deflated ring dropped and left to fold flat (3 s), then stepped.
 fn folded() -> Simulation {
-    let material = Material {
-        youngs_modulus: 1e6,
-        ..Material::SEED
-    };
-    let rod = Rod::circle(Vec2::new(0.0, R + 0.01), R, 48, material)
-        .unwrap()
-        .with_damping(Damping::Deformation(8.0))
-        .unwrap();
-    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.8, 0.8).unwrap();
-    let state = RodState::at_rest(&rod);
-    let mut sim = Simulation::new(
-        rod,
-        state,
-        Environment::with_surfaces(vec![ground]),
-        settings(true),
-    )
-    .unwrap();
+    let mut sim = physics::deflated_ring(settings(true));
     sim.advance(3.0).unwrap();
     sim
 }

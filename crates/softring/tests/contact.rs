@@ -8,6 +8,8 @@ use softring::{
 };
 use std::f64::consts::PI;
 
+mod common;
+
 const G: f64 = 9.81;
 const R: f64 = 0.15;
 /// Deepest allowed penetration after any accepted step, m.
@@ -452,25 +454,8 @@ fn self_clearance(x: &[Vec2]) -> (f64, bool) {
 /// lies on the bottom one: between 2r and 2r + d̂ above it.
 #[test]
 fn deflated_ring_folds_onto_itself_and_rests_without_crossing() {
-    let material = Material {
-        youngs_modulus: 1e6,
-        ..Material::SEED
-    };
-    let r = material.rod_radius;
-    let nodes = 48;
-    let rod = Rod::circle(Vec2::new(0.0, R + 0.01), R, nodes, material)
-        .unwrap()
-        .with_damping(Damping::Deformation(8.0))
-        .unwrap();
-    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.8, 0.8).unwrap();
-    let state = RodState::at_rest(&rod);
-    let mut sim = Simulation::new(
-        rod,
-        state,
-        Environment::with_surfaces(vec![ground]),
-        SolverSettings::default(),
-    )
-    .unwrap();
+    let mut sim = common::deflated_ring(SolverSettings::default());
+    let r = sim.rod.material().rod_radius;
     let (mut closest, mut crossed, mut touching) = (f64::INFINITY, false, 0);
     let stats = sim
         .advance_observing(4.0, |_, state, report| {

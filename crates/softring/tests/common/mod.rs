@@ -1,7 +1,9 @@
 //! Helpers shared by the physics tests.
 #![allow(dead_code)]
 
-use softring::{Damping, Gas, Material, Pressure, Rod, RodState, Simulation, Vec2};
+use softring::{
+    Damping, Environment, Gas, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Surface, Vec2,
+};
 use std::f64::consts::PI;
 
 /// Equilibrium circumradius of a regular N-gon ring under gas `gas`
@@ -71,4 +73,22 @@ pub fn thrown_ring(pressure: Pressure, damping: Damping) -> (Rod, RodState) {
         x.y = 1.0 + (x.y - 1.0) * 0.98;
     }
     (rod, state)
+}
+
+/// The self-contact case (issue 15, must show 6): a deflated, soft ring
+/// (no gas, E = 1e6 Pa, 48 nodes, R = 0.15 m) at rest 1 cm above ground
+/// with μ = 0.8, left to fold flat under its own weight.
+pub fn deflated_ring(settings: SolverSettings) -> Simulation {
+    let (radius, nodes) = (0.15, 48);
+    let material = Material {
+        youngs_modulus: 1e6,
+        ..Material::SEED
+    };
+    let rod = Rod::circle(Vec2::new(0.0, radius + 0.01), radius, nodes, material)
+        .unwrap()
+        .with_damping(Damping::Deformation(8.0))
+        .unwrap();
+    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.8, 0.8).unwrap();
+    let state = RodState::at_rest(&rod);
+    Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap()
 }
