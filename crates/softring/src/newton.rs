@@ -402,6 +402,12 @@ fn residual(
     })
 }
 
+/// Whether the stretch force is the midpoint discrete gradient
+/// ([`stretch::midpoint_gradient`]): at θ = ½, the midpoint rule.
+fn discrete_gradient(theta: f64) -> bool {
+    theta == 0.5
+}
+
 /// [`evaluate_forces`] at the workspace's x_θ, v_θ (into `ws.forces`), with
 /// kinetic friction on the trial contacts; with `matrix = Some((sx, sv))`
 /// also `sx ∂F/∂x + sv ∂F/∂v` into `ws.band` and `ws.low_rank`.
@@ -414,8 +420,6 @@ fn forces_at_iterate(
     theta: f64,
     matrix: Option<(f64, f64)>,
 ) -> Result<f64, StepError> {
-    // At θ = ½ the stretch force is the midpoint discrete gradient.
-    let midpoint = theta == 0.5;
     let pressure = {
         let friction = kinetic_friction(rod, &ws.trial, &ws.touches, &ws.lambda, env, dt);
         evaluate_forces(
@@ -429,17 +433,14 @@ fn forces_at_iterate(
             matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
         )?
     };
-    if midpoint {
+    if discrete_gradient(theta) {
         let mut sink = matrix.map(|(sx, _)| MatrixSink {
             band: &mut ws.band,
             low_rank: &mut ws.low_rank,
             scale: -sx,
         });
-        let origin = state.positions[0];
-        for (start, &x) in ws.path_start.iter_mut().zip(&state.positions) {
-            *start = x - origin;
-        }
-        stretch::midpoint_correction(rod, &ws.path_start, &ws.x_theta, &mut ws.forces, sink.as_mut())?;
+        // Only edges enter: the start positions serve as they are.
+        stretch::midpoint_correction(rod, &state.positions, &ws.x_theta, &mut ws.forces, sink.as_mut())?;
     }
     if ws.self_contact.active() {
         check_self_contact_path(rod, state, ws, dt)?;
@@ -660,7 +661,7 @@ fn newton_update(
     }
     ws.factored.valid = false;
     // The midpoint discrete gradient's Jacobian is not symmetric: LU.
-    if theta == 0.5 {
+    if discrete_gradient(theta) {
         ws.solver.factor(&ws.band)
     } else {
         ws.solver.factor_symmetric(&ws.band)
