@@ -199,22 +199,77 @@ pub fn advance_with(
     duration: f64,
     observer: &mut dyn FnMut(&RodState, &StepReport),
 ) -> Result<AdvanceStats, AdvanceError> {
+    let mut lone = LoneStepper {
+        rod,
+        state,
+        ws,
+        env,
+        settings,
+        observer,
+    };
+    drive(&mut lone, settings, controller, duration)
+}
+
+/// What [`drive`] steps: one rod, or an island of rods in contact.
+pub(crate) trait Stepper {
+    /// The simulated time, s.
+    fn time(&self) -> f64;
+    /// Sets the simulated time (the clipped last step lands on it).
+    fn set_time(&mut self, time: f64);
+    /// One step of `dt` with the impulse limit given; on success records
+    /// it in `stats` and returns its largest contact impulse, N·s.
+    fn attempt(&mut self, dt: f64, limit: Option<f64>, stats: &mut AdvanceStats) -> Result<f64, StepError>;
+}
+
+/// A lone rod as a [`Stepper`].
+struct LoneStepper<'a, 'o> {
+    rod: &'a Rod,
+    state: &'a mut RodState,
+    ws: &'a mut Workspace,
+    env: &'a Environment,
+    settings: &'a SolverSettings,
+    observer: &'o mut dyn FnMut(&RodState, &StepReport),
+}
+
+impl Stepper for LoneStepper<'_, '_> {
+    fn time(&self) -> f64 {
+        self.state.time
+    }
+    fn set_time(&mut self, time: f64) {
+        self.state.time = time;
+    }
+    fn attempt(&mut self, dt: f64, limit: Option<f64>, stats: &mut AdvanceStats) -> Result<f64, StepError> {
+        let report = step_limited(self.rod, self.state, self.ws, self.env, self.settings, dt, limit)?;
+        stats.record(&report);
+        (self.observer)(self.state, &report);
+        Ok(report.max_contact_impulse)
+    }
+}
+
+/// The adaptive loop of [`advance_with`] for any [`Stepper`].
+pub(crate) fn drive(
+    stepper: &mut impl Stepper,
+    settings: &SolverSettings,
+    controller: &mut TimeStepController,
+    duration: f64,
+) -> Result<AdvanceStats, AdvanceError> {
     let mut stats = AdvanceStats::new();
     if !(duration >= 0.0 && duration.is_finite()) {
         return Err(AdvanceError {
-            time: state.time,
+            time: stepper.time(),
             dt: duration,
             source: StepError::InvalidTimeStep { dt: duration },
             stats: Box::new(stats),
         });
     }
-    let start = state.time;
+    let start = stepper.time();
     let budget = step_budget(duration, settings.dt_min);
+    let mut attempts = 0;
     let mut elapsed = 0.0;
     while elapsed < duration {
-        if stats.accepted + stats.rejected >= budget {
+        if attempts >= budget {
             return Err(AdvanceError {
-                time: state.time,
+                time: stepper.time(),
                 dt: controller.dt,
                 source: StepError::StepBudgetExhausted {
                     attempts: budget,
@@ -223,6 +278,7 @@ pub fn advance_with(
                 stats: Box::new(stats),
             });
         }
+        attempts += 1;
         let remaining = duration - elapsed;
         // Clip to land on `duration`; a step that would leave a sliver
         // (rounding of the elapsed sum) takes the sliver along. (Splitting
@@ -233,24 +289,20 @@ pub fn advance_with(
         let dt = if clipped { remaining } else { controller.dt };
         let at_floor = controller.dt <= settings.dt_min;
         let limit = if at_floor { None } else { settings.impulse_limit };
-        match step_limited(rod, state, ws, env, settings, dt, limit) {
-            Ok(report) => {
-                stats.record(&report);
+        match stepper.attempt(dt, limit, &mut stats) {
+            Ok(impulse) => {
                 if at_floor
                     && let Some(limit) = settings.impulse_limit
-                    && report.max_contact_impulse > limit
+                    && impulse > limit
                 {
                     stats.over_impulse_limit += 1;
                 }
-                observer(state, &report);
                 if clipped {
                     elapsed = duration;
-                    state.time = start + duration;
+                    stepper.set_time(start + duration);
                 } else {
                     elapsed += dt;
-                    let margin = settings
-                        .impulse_limit
-                        .map(|limit| limit / report.max_contact_impulse);
+                    let margin = settings.impulse_limit.map(|limit| limit / impulse);
                     controller.accept(margin, settings);
                 }
             }
@@ -258,7 +310,7 @@ pub fn advance_with(
                 stats.rejected += 1;
                 if at_floor {
                     return Err(AdvanceError {
-                        time: state.time,
+                        time: stepper.time(),
                         dt,
                         source,
                         stats: Box::new(stats),
@@ -280,9 +332,9 @@ pub struct Simulation {
     pub state: RodState,
     /// Gravity.
     pub env: Environment,
-    settings: SolverSettings,
-    workspace: Workspace,
-    controller: TimeStepController,
+    pub(crate) settings: SolverSettings,
+    pub(crate) workspace: Workspace,
+    pub(crate) controller: TimeStepController,
 }
 
 impl Simulation {

@@ -204,6 +204,19 @@ pub enum StepError {
         /// The smallest gap found on the path, m.
         gap: f64,
     },
+    /// An iterate's path over the step would bring a node of one rod onto
+    /// an edge of another stepped with it (the surfaces' gap reaching
+    /// zero): the line search shortens the update, and a solve that cannot
+    /// avoid it fails.
+    #[error("node {node} would reach edge {edge} of another rod (gap {gap:e} m)")]
+    RingContactReached {
+        /// The node.
+        node: usize,
+        /// The other rod's edge (from node `edge` to the next).
+        edge: usize,
+        /// The smallest gap found on the path, m.
+        gap: f64,
+    },
     /// The outline at the end of the step crosses itself (two non-adjacent
     /// edges intersect).
     #[error("the outline crosses itself at the end of the step (edges {first} and {second})")]

@@ -36,6 +36,7 @@ pub mod advance;
 pub mod collider;
 pub mod contact;
 pub mod error;
+pub mod island;
 #[doc(hidden)]
 pub mod linalg;
 pub mod math;
@@ -43,6 +44,7 @@ pub mod math;
 pub mod newton;
 pub mod pairs;
 pub mod recover;
+pub mod ring_contact;
 pub mod rod;
 #[cfg(feature = "serde")]
 pub mod scene;
@@ -53,6 +55,7 @@ pub mod summary;
 pub mod terms;
 #[doc(hidden)]
 pub mod workspace;
+pub mod world;
 
 pub use advance::{
     AdvanceError, AdvanceStats, Simulation, TimeStepController, advance, advance_with, step_budget,
@@ -66,3 +69,4 @@ pub use settings::{Environment, SolverSettings};
 pub use state::{Gas, NodeConstraint, RodState};
 pub use step::{StepReport, step};
 pub use workspace::Workspace;
+pub use world::{World, WorldError};

@@ -60,23 +60,55 @@ pub(crate) struct Solved {
     pub pressure: f64,
 }
 
-/// Solves the step's nonlinear system for `ws.dv`, with the filter and z
-/// already in `ws`. Leaves the converged iterate (Δv, x_θ, v_θ, forces) in
-/// the workspace; the state is not touched.
-pub(crate) fn solve(
-    rod: &Rod,
-    state: &RodState,
-    ws: &mut Workspace,
-    env: &Environment,
-    settings: &SolverSettings,
-    dt: f64,
-    first_round: bool,
-) -> Result<Solved, StepError> {
-    let n = rod.nodes();
-    let theta = settings.theta;
-    // Starts: in a step's first round, Δv = z (the free parts zero) and the
-    // last step's acceleration continued; in later rounds (the active set
-    // changed), the last round's solution under the new filter as well.
+/// What Newton's method needs of the system it solves: one rod alone
+/// or rods in contact stepped together
+/// ([`Island`](crate::island::Island)). The unknowns are every node's Δv;
+/// the iterate, its spare (the line search's base) and the update live in
+/// the rods' workspaces.
+pub(crate) trait System {
+    /// The step's θ and dt.
+    fn theta_dt(&self) -> (f64, f64);
+    /// The force scale of the tolerance (a weight, N).
+    fn force_scale(&mut self) -> f64;
+    /// Sets the starts: `dv` the cold one, `dv_base` the warm one.
+    fn start(&mut self, first_round: bool);
+    /// Clears the residual history, with room for `capacity` entries.
+    fn clear_history(&mut self, capacity: usize);
+    /// Appends to the residual history.
+    fn record(&mut self, residual: f64);
+    /// The rounding floor of the held factors, if they were made for these
+    /// coefficients and filter (a chord iteration may reuse them).
+    fn reusable_factors(&mut self, sx: f64, sv: f64) -> Option<f64>;
+    /// Marks the held factors stale.
+    fn invalidate_factors(&mut self);
+    /// Swaps the iterate with its spare.
+    fn swap_iterates(&mut self);
+    /// The last resort start (see [`still_start`]).
+    fn still_start(&mut self);
+    /// The residual at the iterate, with the force Jacobian if asked.
+    fn residual(&mut self, matrix: Option<(f64, f64)>) -> Result<Residual, StepError>;
+    /// A Newton update of the iterate (see [`factor_and_solve`], saving
+    /// the iterate in `dv_base` and the direction in `delta`).
+    fn newton_update(&mut self, coefficients: (f64, f64, f64), assembled: bool) -> Result<Update, StepError>;
+    /// A chord update with the held factors (see [`chord_update`]).
+    fn chord_update(&mut self) -> Result<(), StepError>;
+    /// Back to the iterate before the last update.
+    fn restore_base(&mut self);
+    /// The iterate `base + α δ` of the line search.
+    fn line_point(&mut self, alpha: f64);
+}
+
+/// The force scale of a rod's tolerance: its weight (at least under
+/// standard gravity), N.
+pub(crate) fn force_scale(rod: &Rod, env: &Environment) -> f64 {
+    rod.total_mass() * env.gravity.norm().max(STANDARD_GRAVITY)
+}
+
+/// The starts of a solve: in a step's first round, Δv = z (the free parts
+/// zero) and the last step's acceleration continued; in later rounds (the
+/// active set changed), the last round's solution under the new filter as
+/// well. The cold start goes to `dv`, the warm one to `dv_base`.
+pub(crate) fn set_starts(state: &RodState, ws: &mut Workspace, dt: f64, first_round: bool) {
     let starts = ws
         .dv
         .iter_mut()
@@ -87,13 +119,29 @@ pub(crate) fn solve(
         *dv = z;
         *base = s * previous + z;
     }
-    let force_scale = rod.total_mass() * env.gravity.norm().max(STANDARD_GRAVITY);
+}
+
+/// `Δv = base + α δ`, the line search's iterate.
+pub(crate) fn line_point(ws: &mut Workspace, alpha: f64) {
+    for ((dv, &base), &delta) in ws.dv.iter_mut().zip(&ws.dv_base).zip(&ws.delta) {
+        *dv = base + alpha * delta;
+    }
+}
+
+/// Solves the step's nonlinear system for every node's Δv, with the
+/// filter and z already in the workspaces. Leaves the converged iterate
+/// (Δv, x_θ, v_θ, forces) in the workspaces; the states are not touched.
+pub(crate) fn solve(
+    system: &mut impl System,
+    settings: &SolverSettings,
+    first_round: bool,
+) -> Result<Solved, StepError> {
+    let (theta, dt) = system.theta_dt();
+    system.start(first_round);
+    let force_scale = system.force_scale();
     let tol = settings.newton_tol * force_scale;
     let (sx, sv) = (theta * theta * dt * dt, theta * dt);
-    ws.residuals.clear();
-    if ws.residuals.capacity() < settings.newton_max_iter + 1 {
-        ws.residuals.reserve(settings.newton_max_iter + 1);
-    }
+    system.clear_history(settings.newton_max_iter + 1);
     let (mut iterations, mut factorizations) = (0, 0);
     // Of the two starts the smaller residual wins; the warm one (in
     // `dv_base`) is tried first, and if it is already close (see
@@ -105,13 +153,18 @@ pub(crate) fn solve(
     // start (when that is taken), so its matrix is assembled along with
     // the warm start's forces (the held factors' low-rank vectors are then
     // overwritten: they are marked stale).
-    let mut chord = settings.jacobian_reuse && ws.factored.matches(sx, sv, &ws.filter);
+    let reusable = if settings.jacobian_reuse {
+        system.reusable_factors(sx, sv)
+    } else {
+        None
+    };
+    let mut chord = reusable.is_some();
     let with_matrix = (!chord).then_some((sx, sv));
     if with_matrix.is_some() {
-        ws.factored.valid = false;
+        system.invalidate_factors();
     }
-    swap_iterates(ws);
-    let warm = residual(rod, state, ws, env, dt, theta, with_matrix);
+    system.swap_iterates();
+    let warm = system.residual(with_matrix);
     let mut assembled = with_matrix.is_some() && warm.is_ok();
     // A start whose forces cannot be evaluated (a hinge folded, the area
     // inverted) counts as infinitely far off; if both are, the nodes start
@@ -120,15 +173,15 @@ pub(crate) fn solve(
     let mut current = match warm {
         Ok(w) if w.max <= tol.max(WARM_ENOUGH * force_scale) => w,
         _ => {
-            swap_iterates(ws);
-            let cold = residual(rod, state, ws, env, dt, theta, None);
+            system.swap_iterates();
+            let cold = system.residual(None);
             match (warm, cold) {
                 (Ok(w), Ok(c)) if w.merit < c.merit => {
-                    swap_iterates(ws);
+                    system.swap_iterates();
                     w
                 }
                 (Ok(w), Err(_)) => {
-                    swap_iterates(ws);
+                    system.swap_iterates();
                     w
                 }
                 (_, Ok(c)) => {
@@ -137,8 +190,8 @@ pub(crate) fn solve(
                 }
                 (Err(_), Err(_)) => {
                     assembled = false;
-                    still_start(state, ws, theta);
-                    residual(rod, state, ws, env, dt, theta, None)?
+                    system.still_start();
+                    system.residual(None)?
                 }
             }
         }
@@ -146,9 +199,9 @@ pub(crate) fn solve(
     // The tolerance, raised to the rounding floor of the residual where that
     // is higher: for very fine or stiff rods the forces that one rounding of
     // the coordinates makes (~EI·ε·|x|/l̄⁴ per node) exceed the tolerance.
-    let mut reachable = if chord { tol.max(ws.factored.floor) } else { tol };
+    let mut reachable = tol.max(reusable.unwrap_or(0.0));
     loop {
-        ws.residuals.push(current.max);
+        system.record(current.max);
         if current.max <= reachable {
             break;
         }
@@ -161,8 +214,7 @@ pub(crate) fn solve(
         }
         iterations += 1;
         if chord {
-            let next =
-                chord_update(rod, ws, dt).and_then(|()| residual(rod, state, ws, env, dt, theta, None));
+            let next = system.chord_update().and_then(|()| system.residual(None));
             match next {
                 Ok(next) if next.merit <= CHORD_CONTRACTION * CHORD_CONTRACTION * current.merit => {
                     current = next;
@@ -172,14 +224,14 @@ pub(crate) fn solve(
                 Ok(next) if next.merit < current.merit => current = next,
                 // Uphill or unevaluable: back to the iterate before it.
                 _ => {
-                    ws.dv.copy_from_slice(&ws.dv_base);
-                    current = residual(rod, state, ws, env, dt, theta, None)?;
+                    system.restore_base();
+                    current = system.residual(None)?;
                 }
             }
             chord = false;
             continue;
         }
-        let update = newton_update(rod, state, ws, env, (theta, sx, sv), dt, assembled)?;
+        let update = system.newton_update((theta, sx, sv), assembled)?;
         assembled = false;
         factorizations += 1;
         reachable = tol.max(update.floor);
@@ -193,7 +245,7 @@ pub(crate) fn solve(
         let mut alpha = 1.0;
         let mut halvings = 0;
         current = loop {
-            match residual(rod, state, ws, env, dt, theta, None) {
+            match system.residual(None) {
                 Ok(next)
                     if next.merit <= (1.0 - 1e-4 * alpha) * current.merit || alpha <= MIN_STEP_LENGTH =>
                 {
@@ -203,9 +255,7 @@ pub(crate) fn solve(
                 _ => {
                     halvings += 1;
                     alpha *= 0.5;
-                    for i in 0..n {
-                        ws.dv[i] = ws.dv_base[i] + alpha * ws.delta[i];
-                    }
+                    system.line_point(alpha);
                 }
             }
         };
@@ -300,16 +350,16 @@ pub fn newton_iteration(
     settings: &SolverSettings,
     dt: f64,
 ) -> Result<Update, StepError> {
+    let mut one = crate::step::Lone { rod, state, ws };
     let theta = settings.theta;
-    newton_update(
-        rod,
-        state,
-        ws,
+    let mut system = crate::island::Island {
+        rings: &mut one,
+        coupling: None,
         env,
-        (theta, theta * theta * dt * dt, theta * dt),
+        theta,
         dt,
-        false,
-    )
+    };
+    system.newton_update((theta, theta * theta * dt * dt, theta * dt), false)
 }
 
 /// What one Newton update did.
@@ -329,21 +379,21 @@ const ROUNDING_FLOOR_FACTOR: f64 = 8.0;
 
 /// The residual at the iterate `ws.dv`.
 #[derive(Clone, Copy)]
-struct Residual {
+pub(crate) struct Residual {
     /// Force-scaled max norm `max_i m_i |r_i| / dt`, N.
-    max: f64,
+    pub(crate) max: f64,
     /// Squared mass-weighted norm `Σ (m_i |r_i| / dt)²`: the line search merit.
-    merit: f64,
+    pub(crate) merit: f64,
     /// Gas pressure at x_θ.
-    pressure: f64,
+    pub(crate) pressure: f64,
 }
 
-/// Evaluates the forces at the iterate `ws.dv` (into `ws.forces`) and the
-/// negated residual (into `ws.rhs`); `ws.x_theta` holds x_θ relative to node
-/// 0's start position. With `matrix = Some((sx, sv))`, also the force
-/// Jacobian `sx ∂F/∂x + sv ∂F/∂v` (into `ws.band` and `ws.low_rank`), for a
-/// Newton update at this iterate.
-fn residual(
+/// Evaluates the forces at the iterate `ws.dv` (into `ws.forces`);
+/// `ws.x_theta` holds x_θ relative to node 0's start position. With
+/// `matrix = Some((sx, sv))`, also the force Jacobian
+/// `sx ∂F/∂x + sv ∂F/∂v` (into `ws.band` and `ws.low_rank`), for a Newton
+/// update at this iterate. Returns the gas pressure at x_θ.
+pub(crate) fn iterate(
     rod: &Rod,
     state: &RodState,
     ws: &mut Workspace,
@@ -351,8 +401,7 @@ fn residual(
     dt: f64,
     theta: f64,
     matrix: Option<(f64, f64)>,
-) -> Result<Residual, StepError> {
-    let mass = rod.masses();
+) -> Result<f64, StepError> {
     // Every force is translation invariant, so they are evaluated in
     // coordinates relative to node 0's start position: positions far from
     // the world origin then keep their precision (the rounding of x_θ sets
@@ -372,7 +421,14 @@ fn residual(
         }
         *x_theta = (x - origin) + theta * dt * *v_theta;
     }
-    let pressure = forces_at_iterate(rod, state, ws, env, dt, theta, matrix)?;
+    ws.pressure = forces_at_iterate(rod, state, ws, env, dt, theta, matrix)?;
+    Ok(ws.pressure)
+}
+
+/// The negated residual at the iterate whose forces `ws.forces` holds
+/// (into `ws.rhs`), and its norms.
+pub(crate) fn residual_norms(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<Residual, StepError> {
+    let mass = rod.masses();
     let (mut max2, mut merit): (f64, f64) = (0.0, 0.0);
     let (inverse_mass, inverse_dt) = (rod.inverse_masses(), 1.0 / dt);
     let nodes = ws
@@ -398,7 +454,7 @@ fn residual(
     Ok(Residual {
         max: max2.sqrt(),
         merit,
-        pressure,
+        pressure: ws.pressure,
     })
 }
 
@@ -532,7 +588,7 @@ fn kinetic_friction<'a>(
 /// evaluated: the free velocity components stop for the step (`v_θ` loses
 /// its free part, `Δv = z − S v/θ`), so free nodes stay where they are and
 /// constrained ones move as prescribed.
-fn still_start(state: &RodState, ws: &mut Workspace, theta: f64) {
+pub(crate) fn still_start(state: &RodState, ws: &mut Workspace, theta: f64) {
     let nodes = ws
         .dv
         .iter_mut()
@@ -544,7 +600,7 @@ fn still_start(state: &RodState, ws: &mut Workspace, theta: f64) {
 }
 
 /// Swaps the current iterate (Δv, x_θ, v_θ, forces, residual) with the spare.
-fn swap_iterates(ws: &mut Workspace) {
+pub(crate) fn swap_iterates(ws: &mut Workspace) {
     std::mem::swap(&mut ws.dv, &mut ws.dv_base);
     std::mem::swap(&mut ws.forces, &mut ws.forces_spare);
     std::mem::swap(&mut ws.rhs, &mut ws.rhs_spare);
@@ -552,14 +608,12 @@ fn swap_iterates(ws: &mut Workspace) {
     std::mem::swap(&mut ws.v_theta, &mut ws.v_theta_spare);
 }
 
-/// One Newton update of `ws.dv` (saving the iterate in `dv_base` and the
-/// direction in `delta` for the line search): assembles `M − S A S`,
-/// `A = sx ∂F/∂x + sv ∂F/∂v`,
-/// at the current iterate (unless `assembled`: the residual evaluation
-/// there already left A in the workspace), factors its banded part and
-/// solves `J δ = rhs` with the low-rank part by Woodbury.
-#[allow(clippy::too_many_arguments)]
-fn newton_update(
+/// The Newton system of one rod at the current iterate: assembles
+/// `M − S A S`, `A = sx ∂F/∂x + sv ∂F/∂v` (unless `assembled`: the
+/// residual evaluation there already left A in the workspace), factors its
+/// banded part and solves `J δ = rhs` in place in `ws.rhs`, with the
+/// low-rank part by Woodbury. Returns the residual's rounding floor.
+pub(crate) fn factor_and_solve(
     rod: &Rod,
     state: &RodState,
     ws: &mut Workspace,
@@ -567,7 +621,7 @@ fn newton_update(
     (theta, sx, sv): (f64, f64, f64),
     dt: f64,
     assembled: bool,
-) -> Result<Update, StepError> {
+) -> Result<f64, StepError> {
     let n = rod.nodes();
     let mass = rod.masses();
     if !assembled {
@@ -678,14 +732,13 @@ fn newton_update(
     let factored = &mut ws.factored;
     (factored.valid, factored.sx, factored.sv, factored.floor) = (true, sx, sv, floor);
     factored.filter.copy_from_slice(&ws.filter);
-    let size = apply_update(rod, ws, dt)?;
-    Ok(Update { size, floor })
+    Ok(floor)
 }
 
-/// A chord update of `ws.dv`: like [`newton_update`], with the factors
+/// A chord update of `ws.dv`: like a Newton update, with the factors
 /// (and Woodbury correction) the workspace already holds instead of a new
 /// matrix at this iterate.
-fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError> {
+pub(crate) fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError> {
     ws.dv_base.copy_from_slice(&ws.dv);
     let nodes = ws
         .rhs
@@ -707,7 +760,7 @@ fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError>
 /// Takes the full update `δ` from `ws.rhs`: the iterate is saved in
 /// `dv_base`, the direction in `delta` (for the line search). Returns the
 /// force-scaled size `max_i m_i |δ_i| / dt`.
-fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError> {
+pub(crate) fn apply_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<f64, StepError> {
     let mut largest: f64 = 0.0;
     let nodes = ws
         .rhs

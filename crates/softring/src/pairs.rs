@@ -144,20 +144,10 @@ impl SelfContact {
     /// The barrier of `rod` with gas `gas`: its stiffness κ makes the
     /// force at half the reach `STIFFNESS_PER_LOAD` node loads.
     pub fn barrier(&self, rod: &Rod, gas: &Gas) -> Barrier {
-        let n = rod.nodes() as f64;
-        let weight = rod.total_mass() * STANDARD_GRAVITY / n;
-        let edge = rod.rest_lengths().iter().sum::<f64>() / rod.rest_lengths().len() as f64;
-        let pressure = if rod.is_closed() {
-            gas.pressure_at(rod.rest_area()).abs()
-        } else {
-            0.0
-        };
-        let load = weight + pressure * edge;
-        // At d = d̂/2 the barrier's force is 1.19 κ d̂ (to 3 digits).
         Barrier {
             thickness: self.thickness,
             reach: self.reach,
-            stiffness: STIFFNESS_PER_LOAD * load / (1.19 * self.reach),
+            stiffness: stiffness_for(node_load(rod, gas), self.reach),
         }
     }
 
@@ -469,6 +459,27 @@ impl SelfContact {
     }
 }
 
+/// The load on one node of `rod`: its weight plus the gas pressure on one
+/// edge, N.
+pub fn node_load(rod: &Rod, gas: &Gas) -> f64 {
+    let n = rod.nodes() as f64;
+    let weight = rod.total_mass() * STANDARD_GRAVITY / n;
+    let edge = rod.rest_lengths().iter().sum::<f64>() / rod.rest_lengths().len() as f64;
+    let pressure = if rod.is_closed() {
+        gas.pressure_at(rod.rest_area()).abs()
+    } else {
+        0.0
+    };
+    weight + pressure * edge
+}
+
+/// The barrier stiffness κ whose force at half the reach is
+/// `STIFFNESS_PER_LOAD` times `load` (at d = d̂/2 the force is 1.19 κ d̂,
+/// to 3 digits).
+pub fn stiffness_for(load: f64, reach: f64) -> f64 {
+    STIFFNESS_PER_LOAD * load / (1.19 * reach)
+}
+
 /// Nodes within this many of each other along the rod are not paired:
 /// their edges are within `range` (twice the contact distance plus the
 /// reach) of each other along the rod, so they could only touch through a
@@ -518,7 +529,7 @@ pub fn impact_stiffness(barrier: &Barrier, points: [Vec2; 3], velocities: [Vec2;
 }
 
 /// What conservative advancement found on a pair's path.
-enum Path {
+pub(crate) enum Path {
     /// The gap stays open; the gap at the end.
     Clear(f64),
     /// The gap comes within [`CLOSEST_FRACTION`] of closing (or the
@@ -533,7 +544,7 @@ enum Path {
 /// `max(|δp − δa|, |δp − δb|)` (the node's motion relative to the closest
 /// point on the edge, a convex combination of the ends), so it stays
 /// open for `0.9 gap / rate` more.
-fn advance(barrier: &Barrier, points: [Vec2; 3], moves: [Vec2; 3]) -> Path {
+pub(crate) fn advance(barrier: &Barrier, points: [Vec2; 3], moves: [Vec2; 3]) -> Path {
     let [p, a, b] = points;
     let [dp, da, db] = moves;
     let rate = (dp - da).norm().max((dp - db).norm());

@@ -79,6 +79,10 @@ pub enum Pressure {
     IdealGas(f64),
 }
 
+/// The friction coefficient of a rod against other rods and itself unless
+/// set ([`Rod::with_friction`]): 0.5, as avian's default `Friction`.
+pub const DEFAULT_RING_FRICTION: f64 = 0.5;
+
 /// Velocity damping, rate γ in 1/s (DESIGN §2).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -131,6 +135,7 @@ pub struct Rod {
     bend_stiffness: f64,
     pressure: Pressure,
     damping: Damping,
+    friction: f64,
     rest_area: f64,
     reoriented: bool,
 }
@@ -252,6 +257,16 @@ impl Rod {
         Ok(self)
     }
 
+    /// With the Coulomb friction coefficient μ of the rod's surface
+    /// against other rods and itself (default
+    /// [`DEFAULT_RING_FRICTION`]); two rods in contact use the smaller of
+    /// their two.
+    pub fn with_friction(mut self, friction: f64) -> Result<Rod, BuildError> {
+        non_negative("friction", friction)?;
+        self.friction = friction;
+        Ok(self)
+    }
+
     fn build(pts: Vec<Vec2>, closed: bool, material: Material, reoriented: bool) -> Result<Rod, BuildError> {
         material.validate()?;
         let n = pts.len();
@@ -323,6 +338,7 @@ impl Rod {
             bend_stiffness: material.bend_stiffness(),
             pressure: Pressure::None,
             damping: Damping::None,
+            friction: DEFAULT_RING_FRICTION,
             rest_area,
             reoriented,
         })
@@ -400,6 +416,11 @@ impl Rod {
     /// The damping model.
     pub fn damping(&self) -> Damping {
         self.damping
+    }
+    /// The friction coefficient against other rods (see
+    /// [`Rod::with_friction`]).
+    pub fn friction(&self) -> f64 {
+        self.friction
     }
     /// Area enclosed by the rest shape (0 for open rods), m².
     pub fn rest_area(&self) -> f64 {

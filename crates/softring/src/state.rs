@@ -66,7 +66,7 @@ impl Gas {
 
 /// Positions, velocities and loads of one rod. A step either replaces them
 /// with the new values or leaves them untouched.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct RodState {
     /// Simulated time, s.
     pub time: f64,
@@ -91,6 +91,38 @@ pub struct RodState {
     /// Normal contact force per node of the last accepted step, N (the
     /// lagged λ of kinetic friction).
     pub normal_forces: Vec<f64>,
+}
+
+impl Clone for RodState {
+    fn clone(&self) -> RodState {
+        RodState {
+            time: self.time,
+            positions: self.positions.clone(),
+            velocities: self.velocities.clone(),
+            constraints: self.constraints.clone(),
+            external_forces: self.external_forces.clone(),
+            gas: self.gas,
+            accelerations: self.accelerations.clone(),
+            reactions: self.reactions.clone(),
+            contacts: self.contacts.clone(),
+            normal_forces: self.normal_forces.clone(),
+        }
+    }
+
+    /// Field by field, reusing the buffers (no allocation when the sizes
+    /// match).
+    fn clone_from(&mut self, source: &RodState) {
+        self.time = source.time;
+        self.positions.clone_from(&source.positions);
+        self.velocities.clone_from(&source.velocities);
+        self.constraints.clone_from(&source.constraints);
+        self.external_forces.clone_from(&source.external_forces);
+        self.gas = source.gas;
+        self.accelerations.clone_from(&source.accelerations);
+        self.reactions.clone_from(&source.reactions);
+        self.contacts.clone_from(&source.contacts);
+        self.normal_forces.clone_from(&source.normal_forces);
+    }
 }
 
 impl RodState {

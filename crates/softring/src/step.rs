@@ -48,6 +48,13 @@ pub struct StepReport {
     /// Node–edge pairs of self contact within the barrier's reach at the
     /// end of the step.
     pub self_contacts: usize,
+    /// Smallest gap between the rod's surface and another rod's stepped
+    /// with it (DESIGN §11), m; ∞ if none came within reach. Never
+    /// negative.
+    pub ring_gap: f64,
+    /// Other rods within the contact barrier's reach of this one at the
+    /// end of the step.
+    pub ring_contacts: usize,
 }
 
 /// Advances `state` by one step of size `dt`. On error the state is
@@ -83,40 +90,106 @@ pub fn step_limited(
     dt: f64,
     limit: Option<f64>,
 ) -> Result<StepReport, StepError> {
-    check_inputs(rod, state, ws, settings, dt)?;
-    ws.residuals.clear();
-    ws.self_contact.configure(rod, settings.self_contact);
-    ws.barrier = ws.self_contact.barrier(rod, &state.gas);
+    let mut one = One { rod, state, ws };
+    let mut report = None;
+    step_rings(&mut one, None, env, settings, dt, limit, &mut |_, r| {
+        report = Some(r)
+    })?;
+    Ok(report.expect("a report for the one rod"))
+}
+
+/// The rods a Newton solve works on: one rod alone, or the members of an
+/// island (see [`crate::island`]).
+pub(crate) trait Members {
+    /// How many rods.
+    fn len(&self) -> usize;
+    /// The `j`-th rod, its state and its workspace.
+    fn get(&mut self, j: usize) -> (&Rod, &RodState, &mut Workspace);
+}
+
+/// [`Members`] whose states a step commits to.
+pub(crate) trait Rings: Members {
+    /// The `j`-th rod, its state (to commit to) and its workspace.
+    fn get_mut(&mut self, j: usize) -> (&Rod, &mut RodState, &mut Workspace);
+}
+
+/// One rod alone as [`Rings`].
+pub(crate) struct One<'a> {
+    pub(crate) rod: &'a Rod,
+    pub(crate) state: &'a mut RodState,
+    pub(crate) ws: &'a mut Workspace,
+}
+
+impl Members for One<'_> {
+    fn len(&self) -> usize {
+        1
+    }
+    fn get(&mut self, _: usize) -> (&Rod, &RodState, &mut Workspace) {
+        (self.rod, self.state, self.ws)
+    }
+}
+
+impl Rings for One<'_> {
+    fn get_mut(&mut self, _: usize) -> (&Rod, &mut RodState, &mut Workspace) {
+        (self.rod, self.state, self.ws)
+    }
+}
+
+/// One rod alone, its state only read (a Newton iteration on its own).
+pub(crate) struct Lone<'a> {
+    pub(crate) rod: &'a Rod,
+    pub(crate) state: &'a RodState,
+    pub(crate) ws: &'a mut Workspace,
+}
+
+impl Members for Lone<'_> {
+    fn len(&self) -> usize {
+        1
+    }
+    fn get(&mut self, _: usize) -> (&Rod, &RodState, &mut Workspace) {
+        (self.rod, self.state, self.ws)
+    }
+}
+
+/// One step of the rods of `rings` with the same dt, solved as one Newton
+/// system (coupled by `coupling`'s ring–ring contact, if any): the
+/// contact rounds of every rod, then every rod's checks, and only if all
+/// pass the commit of all, each rod's report passed to `report`. On error
+/// no state is changed.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn step_rings(
+    rings: &mut impl Rings,
+    mut coupling: Option<&mut crate::island::Coupling>,
+    env: &Environment,
+    settings: &SolverSettings,
+    dt: f64,
+    limit: Option<f64>,
+    report: &mut dyn FnMut(usize, StepReport),
+) -> Result<(), StepError> {
     let surfaces = env.surfaces.as_slice();
-    carry_contacts(state, ws, surfaces.len(), dt);
-    ws.released.fill(false);
-    ws.detached.fill(false);
-    ws.pinned.fill(false);
-    ws.reprojected.fill(None);
-    // The first round starts from the active set the warm start predicts.
-    contact::gather(rod, state, ws, surfaces, dt);
-    contact::predict(rod, state, ws, surfaces, dt, settings.theta);
-    let mut predicted = ws.trial != state.contacts;
+    let mut predicted = false;
+    for j in 0..rings.len() {
+        let (rod, state, ws) = rings.get(j);
+        predicted |= begin(rod, state, ws, surfaces, settings, dt)?;
+    }
+    if let Some(coupling) = coupling.as_deref_mut() {
+        coupling.begin(rings);
+    }
     let (mut iterations, mut factorizations) = (0, 0);
     let mut rounds = 0;
     let solved = loop {
-        contact::touches(state, ws, surfaces);
-        let nodes = ws
-            .filter
-            .iter_mut()
-            .zip(&mut ws.z)
-            .zip(ws.trial.iter().zip(&state.constraints))
-            .zip(ws.touches.iter().zip(&state.velocities));
-        for (((s, z), (&trial, &constraint)), (touch, &v)) in nodes {
-            (*s, *z) = contact::filter(constraint, trial, touch, v, dt);
+        for j in 0..rings.len() {
+            let (rod, state, ws) = rings.get(j);
+            prepare_round(rod, state, ws, surfaces, dt, limit, rounds == 0)?;
         }
-        if let Some(limit) = limit {
-            let impulse = predicted_impulse(rod, state, ws, dt, rounds == 0);
-            if impulse > limit {
-                return Err(StepError::ImpulseTooLarge { impulse, limit });
-            }
-        }
-        let solved = match solve(rod, state, ws, env, settings, dt, rounds == 0) {
+        let mut system = crate::island::Island {
+            rings: &mut *rings,
+            coupling: coupling.as_deref_mut(),
+            env,
+            theta: settings.theta,
+            dt,
+        };
+        let solved = match solve(&mut system, settings, rounds == 0) {
             Ok(solved) => solved,
             // A prediction from a wild last acceleration (the midpoint rule's
             // stiff modes alternate) can land a node far from the ground in
@@ -125,7 +198,10 @@ pub fn step_limited(
             // carried contacts alone.
             Err(_) if rounds == 0 && predicted => {
                 predicted = false;
-                carry_contacts(state, ws, surfaces.len(), dt);
+                for j in 0..rings.len() {
+                    let (_, state, ws) = rings.get(j);
+                    carry_contacts(state, ws, surfaces.len(), dt);
+                }
                 continue;
             }
             Err(e) => return Err(e),
@@ -133,7 +209,11 @@ pub fn step_limited(
         iterations += solved.iterations;
         factorizations += solved.factorizations;
         rounds += 1;
-        let change = contact::refine(rod, state, ws, surfaces, dt, settings.theta);
+        let mut change = contact::Change::None;
+        for j in 0..rings.len() {
+            let (rod, state, ws) = rings.get(j);
+            change = change.max(contact::refine(rod, state, ws, surfaces, dt, settings.theta));
+        }
         if change == contact::Change::None
             || (change == contact::Change::Lag && rounds > settings.max_contact_rounds)
         {
@@ -143,6 +223,106 @@ pub fn step_limited(
             return Err(StepError::ContactsUnsettled { rounds });
         }
     };
+    for j in 0..rings.len() {
+        let (rod, state, ws) = rings.get(j);
+        check_end(rod, state, ws, dt, limit)?;
+    }
+    if let Some(coupling) = coupling.as_deref_mut() {
+        coupling.check_end(rings, dt)?;
+    }
+    for j in 0..rings.len() {
+        let (rod, state, ws) = rings.get_mut(j);
+        let mut r = commit(rod, state, ws, dt);
+        (r.iterations, r.factorizations, r.rounds, r.residual) =
+            (iterations, factorizations, rounds, solved.residual);
+        if let Some(coupling) = coupling.as_deref() {
+            (r.ring_gap, r.ring_contacts) = coupling.member_contacts(j);
+        }
+        report(j, r);
+    }
+    Ok(())
+}
+
+/// A rod's step begins: its inputs checked, its self contact configured,
+/// the contacts carried over and the first round's active set predicted.
+/// Returns whether the prediction changed the carried contacts.
+fn begin(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    surfaces: &[crate::collider::Surface],
+    settings: &SolverSettings,
+    dt: f64,
+) -> Result<bool, StepError> {
+    check_inputs(rod, state, ws, settings, dt)?;
+    ws.residuals.clear();
+    ws.self_contact.configure(rod, settings.self_contact);
+    ws.barrier = ws.self_contact.barrier(rod, &state.gas);
+    carry_contacts(state, ws, surfaces.len(), dt);
+    ws.released.fill(false);
+    ws.detached.fill(false);
+    ws.pinned.fill(false);
+    ws.reprojected.fill(None);
+    // The first round starts from the active set the warm start predicts.
+    contact::gather(rod, state, ws, surfaces, dt);
+    contact::predict(rod, state, ws, surfaces, dt, settings.theta);
+    Ok(ws.trial != state.contacts)
+}
+
+/// A round's contact frames, filters and prescribed velocity changes;
+/// with a limit, the round is refused if its contacts are bound to take
+/// more impulse (see [`predicted_impulse`]).
+fn prepare_round(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    surfaces: &[crate::collider::Surface],
+    dt: f64,
+    limit: Option<f64>,
+    first_round: bool,
+) -> Result<(), StepError> {
+    contact::touches(state, ws, surfaces);
+    let nodes = ws
+        .filter
+        .iter_mut()
+        .zip(&mut ws.z)
+        .zip(ws.trial.iter().zip(&state.constraints))
+        .zip(ws.touches.iter().zip(&state.velocities));
+    for (((s, z), (&trial, &constraint)), (touch, &v)) in nodes {
+        (*s, *z) = contact::filter(constraint, trial, touch, v, dt);
+    }
+    if let Some(limit) = limit {
+        let impulse = predicted_impulse(rod, state, ws, dt, first_round);
+        if impulse > limit {
+            return Err(StepError::ImpulseTooLarge { impulse, limit });
+        }
+    }
+    Ok(())
+}
+
+/// What a rod's solved step will report, found before anything is
+/// committed (kept in its workspace between [`check_end`] and [`commit`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Pending {
+    contact_impulse: f64,
+    clamp_impulse: f64,
+    contact_nodes: usize,
+    center: Vec2,
+    area: f64,
+    self_gap: f64,
+    self_contacts: usize,
+}
+
+/// The checks of a rod's solved step: the impulse limit, and the end
+/// positions (into `ws.x_theta_spare`): a closed outline must enclose a
+/// positive area without crossing itself, self contact must stay open.
+fn check_end(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    dt: f64,
+    limit: Option<f64>,
+) -> Result<(), StepError> {
     let mass = rod.masses();
     let (mut contact_impulse, mut clamp_impulse, mut contact_nodes): (f64, f64, usize) = (0.0, 0.0, 0);
     let nodes = state
@@ -167,7 +347,6 @@ pub fn step_limited(
             limit,
         });
     }
-    // The end positions, checked before anything is committed.
     let end = &mut ws.x_theta_spare;
     let mut moment = Vec2::zeros();
     for (((e, &x), &v_theta), &m) in end.iter_mut().zip(&state.positions).zip(&ws.v_theta).zip(mass) {
@@ -181,6 +360,22 @@ pub fn step_limited(
         0.0
     };
     let (self_gap, self_contacts) = crate::newton::self_contact_at_end(rod, state, ws, dt)?;
+    ws.pending = Pending {
+        contact_impulse,
+        clamp_impulse,
+        contact_nodes,
+        center,
+        area,
+        self_gap,
+        self_contacts,
+    };
+    Ok(())
+}
+
+/// Commits a rod's checked step (see [`check_end`]) to its state. The
+/// report's solve figures are the caller's to fill in.
+fn commit(rod: &Rod, state: &mut RodState, ws: &mut Workspace, dt: f64) -> StepReport {
+    let mass = rod.masses();
     let inverse_dt = 1.0 / dt;
     let motion = state
         .positions
@@ -208,26 +403,28 @@ pub fn step_limited(
         *normal_force = lambda;
     }
     state.time += dt;
-    let pressure = if rod.is_closed() {
-        state.gas.pressure_at(area)
-    } else {
-        solved.pressure
-    };
-    Ok(StepReport {
+    let p = ws.pending;
+    StepReport {
         dt,
-        iterations,
-        factorizations,
-        rounds,
-        residual: solved.residual,
-        pressure,
-        max_contact_impulse: contact_impulse,
-        max_constraint_impulse: clamp_impulse,
-        contact_nodes,
-        center_of_mass: center,
-        self_gap,
-        self_contacts,
-        area,
-    })
+        iterations: 0,
+        factorizations: 0,
+        rounds: 0,
+        residual: 0.0,
+        pressure: if rod.is_closed() {
+            state.gas.pressure_at(p.area)
+        } else {
+            0.0
+        },
+        max_contact_impulse: p.contact_impulse,
+        max_constraint_impulse: p.clamp_impulse,
+        contact_nodes: p.contact_nodes,
+        center_of_mass: p.center,
+        self_gap: p.self_gap,
+        self_contacts: p.self_contacts,
+        ring_gap: f64::INFINITY,
+        ring_contacts: 0,
+        area: p.area,
+    }
 }
 
 /// The contacts carried over from the last step as the trial active set

@@ -89,6 +89,10 @@ pub struct Workspace {
     /// node 0's start position (for self contact).
     pub(crate) path_start: Vec<Vec2>,
     pub(crate) path_end: Vec<Vec2>,
+    /// The gas pressure at the last iterate's x_θ, N/m.
+    pub(crate) pressure: f64,
+    /// The report of a checked step not yet committed.
+    pub(crate) pending: crate::step::Pending,
 }
 
 impl Workspace {
@@ -142,6 +146,8 @@ impl Workspace {
             },
             path_start: vec![Vec2::zeros(); n],
             path_end: vec![Vec2::zeros(); n],
+            pressure: 0.0,
+            pending: Default::default(),
         }
     }
 

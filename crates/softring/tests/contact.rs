@@ -9,6 +9,8 @@ use softring::{
 use std::f64::consts::PI;
 
 mod common;
+#[path = "contact/rings.rs"]
+mod rings;
 
 const G: f64 = 9.81;
 const R: f64 = 0.15;

@@ -1,0 +1,438 @@
+//! Ring–ring contact (DESIGN §11): the nodes of each rod of an island
+//! against the edges of every other, through the barrier of
+//! [`crate::terms::barrier`], as self contact is
+//! ([`crate::pairs`]). The rods' surfaces touch at a centre-line distance
+//! of the sum of their radii; the barrier reaches
+//! [`REACH_PER_RADIUS`](crate::pairs::REACH_PER_RADIUS) × the smaller
+//! radius beyond, with the stiffer of the two rods' self-contact
+//! stiffness (or more, to absorb a pair's approach).
+//!
+//! Per Newton iterate every node's straight path over the step is swept:
+//! a sort-and-sweep over the edges' path boxes (all members together)
+//! finds the node–edge pairs of different members that can come within
+//! reach, and conservative advancement proves each pair's gap stays
+//! positive on the path. An iterate whose path would close a gap is
+//! refused ([`StepError::RingContactReached`]) and the line search
+//! shortens the update: no accepted step lets two rods cross.
+//!
+//! Positions are taken in one frame for the island, relative to its first
+//! member's node 0 at the step's start.
+
+use crate::error::StepError;
+use crate::island::CrossTerm;
+use crate::math::Vec2;
+use crate::pairs::{Path, REACH_PER_RADIUS, advance, impact_stiffness, node_load, stiffness_for};
+use crate::step::Members;
+use crate::terms::barrier::{Barrier, PairVector, positive_part, scalar};
+use crate::terms::friction::{node_force, smoothing_speed};
+
+/// One member's contact parameters for the step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Member {
+    radius: f64,
+    load: f64,
+    /// Its node 0's start position relative to the island's frame.
+    offset: Vec2,
+    closed: bool,
+    nodes: usize,
+    friction: f64,
+}
+
+/// A node of one member against an edge of another.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RingPair {
+    /// The node's member (index in the island).
+    pub node_member: usize,
+    /// The node.
+    pub node: usize,
+    /// The edge's member.
+    pub edge_member: usize,
+    /// The edge, from node `edge` to the next.
+    pub edge: usize,
+    /// The barrier's stiffness for this pair in this step, N/m.
+    pub stiffness: f64,
+    /// Whether the gap was closed at the step's start (the barrier cannot
+    /// act on the pair then).
+    pub closed: bool,
+    /// Friction's lagged normal force (the barrier's at the step's start), N.
+    pub normal_force: f64,
+    /// The contact's tangent at the step's start.
+    pub tangent: Vec2,
+    /// The closest point's place on the edge at the step's start (0 at its
+    /// first node, 1 at the next).
+    pub along: f64,
+    /// The reduced mass of the node and the edge, kg.
+    pub mass: f64,
+}
+
+/// An edge's path box: `[min x, max x, min y, max y]`, its member, edge.
+#[derive(Debug, Clone, Copy)]
+struct EdgeBox {
+    bounds: [f64; 4],
+    member: usize,
+    edge: usize,
+}
+
+/// Buffers of ring–ring contact, reused from step to step.
+#[derive(Debug, Default)]
+pub struct RingContact {
+    members: Vec<Member>,
+    /// Per member, its nodes' start positions in the island's frame.
+    start: Vec<Vec<Vec2>>,
+    /// Per member, the current iterate's path ends in the island's frame.
+    end: Vec<Vec<Vec2>>,
+    /// Per member, the current iterate's x_θ in the island's frame.
+    x_theta: Vec<Vec<Vec2>>,
+    boxes: Vec<EdgeBox>,
+    candidates: Vec<RingPair>,
+    /// Per member, the smallest gap to another member at the end of the
+    /// last step checked and how many members are within reach.
+    results: Vec<(f64, usize)>,
+    partners: Vec<usize>,
+}
+
+/// A pair's contact lagged from the step's start.
+struct Lagged {
+    /// The barrier's normal force, N (0 beyond its reach).
+    force: f64,
+    /// The normal, from the closest point on the edge to the node.
+    normal: Vec2,
+    /// The closest point's place on the edge.
+    along: f64,
+}
+
+/// A pair's contact at the step's start (`points`: node, edge ends).
+fn lagged_contact(barrier: &Barrier, points: [Vec2; 3]) -> Lagged {
+    let [p, a, b] = points;
+    let e = b - a;
+    let along = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+    let offset = p - (a + along * e);
+    let distance = offset.norm();
+    let gap = distance - barrier.thickness;
+    if !(gap > 0.0 && gap < barrier.reach) {
+        return Lagged {
+            force: 0.0,
+            normal: Vec2::zeros(),
+            along,
+        };
+    }
+    let (_, first, _) = scalar(gap, barrier.reach);
+    Lagged {
+        force: (-barrier.stiffness * first).max(0.0),
+        normal: offset / distance,
+        along,
+    }
+}
+
+/// The nodes of edge `e` of a rod of `nodes` nodes.
+fn edge_nodes(m: &Member, e: usize) -> (usize, usize) {
+    (e, if e + 1 == m.nodes { 0 } else { e + 1 })
+}
+
+impl RingContact {
+    /// The barrier between members `a` and `b`.
+    fn barrier(&self, a: usize, b: usize) -> Barrier {
+        let (a, b) = (&self.members[a], &self.members[b]);
+        let reach = REACH_PER_RADIUS * a.radius.min(b.radius);
+        Barrier {
+            thickness: a.radius + b.radius,
+            reach,
+            stiffness: stiffness_for(a.load.max(b.load), reach),
+        }
+    }
+
+    /// The pairs the last path check found.
+    pub fn candidates(&self) -> &[RingPair] {
+        &self.candidates
+    }
+
+    /// The smallest gap to another member (∞ if none within reach) and how
+    /// many members are within reach of member `j` at the end of the last
+    /// step checked.
+    pub(crate) fn member_contacts(&self, j: usize) -> (f64, usize) {
+        self.results.get(j).copied().unwrap_or((f64::INFINITY, 0))
+    }
+
+    /// The step's start: every member's parameters and start positions.
+    pub(crate) fn begin(&mut self, rings: &mut impl Members) {
+        let count = rings.len();
+        self.members.resize(count, Member::default());
+        for list in [&mut self.start, &mut self.end, &mut self.x_theta] {
+            while list.len() < count {
+                list.push(Vec::new());
+            }
+        }
+        let origin = rings.get(0).1.positions[0];
+        for j in 0..count {
+            let (rod, state, _) = rings.get(j);
+            self.members[j] = Member {
+                radius: rod.material().rod_radius,
+                load: node_load(rod, &state.gas),
+                offset: state.positions[0] - origin,
+                closed: rod.is_closed(),
+                nodes: rod.nodes(),
+                friction: rod.friction(),
+            };
+            let start = &mut self.start[j];
+            start.clear();
+            start.extend(state.positions.iter().map(|x| x - origin));
+        }
+        self.candidates.clear();
+        self.results.clear();
+        self.results.resize(count, (f64::INFINITY, 0));
+    }
+
+    /// The current iterate's paths and x_θ in the island's frame.
+    fn paths(&mut self, rings: &mut impl Members, dt: f64) {
+        for j in 0..self.members.len() {
+            let (_, _, ws) = rings.get(j);
+            let offset = self.members[j].offset;
+            let (start, end, x_theta) = (&self.start[j], &mut self.end[j], &mut self.x_theta[j]);
+            end.clear();
+            end.extend(start.iter().zip(&ws.v_theta).map(|(x, v)| x + dt * v));
+            x_theta.clear();
+            x_theta.extend(ws.x_theta.iter().map(|x| x + offset));
+        }
+    }
+
+    /// Finds the node–edge pairs of different members whose paths can come
+    /// within reach: a sort-and-sweep over the edges' path boxes, each
+    /// inflated by half the largest contact range.
+    fn sweep(&mut self) {
+        let mut range: f64 = 0.0;
+        for m in &self.members {
+            range = range.max(2.0 * m.radius + REACH_PER_RADIUS * m.radius);
+        }
+        let pad = 0.5 * range;
+        self.boxes.clear();
+        for (j, m) in self.members.iter().enumerate() {
+            let edges = if m.closed { m.nodes } else { m.nodes - 1 };
+            let (start, end) = (&self.start[j], &self.end[j]);
+            for e in 0..edges {
+                let (a, b) = edge_nodes(m, e);
+                let (p, q, r, s) = (start[a], start[b], end[a], end[b]);
+                self.boxes.push(EdgeBox {
+                    bounds: [
+                        p.x.min(q.x).min(r.x.min(s.x)) - pad,
+                        p.x.max(q.x).max(r.x.max(s.x)) + pad,
+                        p.y.min(q.y).min(r.y.min(s.y)) - pad,
+                        p.y.max(q.y).max(r.y.max(s.y)) + pad,
+                    ],
+                    member: j,
+                    edge: e,
+                });
+            }
+        }
+        self.boxes
+            .sort_unstable_by(|a, b| a.bounds[0].total_cmp(&b.bounds[0]));
+        self.candidates.clear();
+        for k in 0..self.boxes.len() {
+            let b1 = self.boxes[k];
+            for b2 in &self.boxes[k + 1..] {
+                if b2.bounds[0] > b1.bounds[1] {
+                    break;
+                }
+                if b2.member == b1.member || b2.bounds[2] > b1.bounds[3] || b1.bounds[2] > b2.bounds[3] {
+                    continue;
+                }
+                for (mine, other) in [(&b1, b2), (b2, &b1)] {
+                    let m = &self.members[mine.member];
+                    let (a, b) = edge_nodes(m, mine.edge);
+                    // Each node is paired through the edge it begins (an open
+                    // rod's last node through its last edge).
+                    let last = !m.closed && b == m.nodes - 1;
+                    for node in [a, b] {
+                        if node == a || last {
+                            self.candidates.push(RingPair {
+                                node_member: mine.member,
+                                node,
+                                edge_member: other.member,
+                                edge: other.edge,
+                                stiffness: 0.0,
+                                closed: false,
+                                normal_force: 0.0,
+                                tangent: Vec2::zeros(),
+                                along: 0.0,
+                                mass: 0.0,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The three points of a pair (node, edge ends) in `positions`.
+    fn points(&self, pair: &RingPair, positions: &[Vec<Vec2>]) -> [Vec2; 3] {
+        let (a, b) = edge_nodes(&self.members[pair.edge_member], pair.edge);
+        let (p, e) = (&positions[pair.node_member], &positions[pair.edge_member]);
+        [p[pair.node], e[a], e[b]]
+    }
+
+    /// Checks the current iterate's paths (see the module docs) and, with
+    /// `forces`, adds the barrier forces at x_θ to the members' forces;
+    /// with `terms = Some((terms, sx, sv))`, pushes the pair terms of
+    /// `sx ∂F/∂x + sv ∂F/∂v`: the barrier's (the positive part of its
+    /// Hessian) and friction's.
+    pub(crate) fn accumulate(
+        &mut self,
+        rings: &mut impl Members,
+        dt: f64,
+        forces: bool,
+        mut terms: Option<(&mut Vec<CrossTerm>, f64, f64)>,
+    ) -> Result<(), StepError> {
+        self.paths(rings, dt);
+        self.sweep();
+        for k in 0..self.candidates.len() {
+            let pair = self.candidates[k];
+            let barrier = self.barrier(pair.node_member, pair.edge_member);
+            let points = self.points(&pair, &self.start);
+            let ends = self.points(&pair, &self.end);
+            let moves = [ends[0] - points[0], ends[1] - points[1], ends[2] - points[2]];
+            let closed = match advance(&barrier, points, moves) {
+                Path::Closed => true,
+                Path::Clear(_) => false,
+                Path::Reached(gap) => {
+                    return Err(StepError::RingContactReached {
+                        node: pair.node,
+                        edge: pair.edge,
+                        gap,
+                    });
+                }
+            };
+            let (stiffness, mass) = if closed {
+                (0.0, 0.0)
+            } else {
+                let (a, b) = edge_nodes(&self.members[pair.edge_member], pair.edge);
+                let (rod_p, state_p, _) = rings.get(pair.node_member);
+                let (vp, mp) = (state_p.velocities[pair.node], rod_p.masses()[pair.node]);
+                let (rod_e, state_e, _) = rings.get(pair.edge_member);
+                let (va, vb) = (state_e.velocities[a], state_e.velocities[b]);
+                let me = 0.5 * (rod_e.masses()[a] + rod_e.masses()[b]);
+                // The reduced mass of node and edge, as twice the formula's m/2.
+                let mass = 2.0 * mp * me / (mp + me);
+                let stiffness = barrier
+                    .stiffness
+                    .max(impact_stiffness(&barrier, points, [vp, va, vb], mass));
+                (stiffness, 0.5 * mass)
+            };
+            let pair = &mut self.candidates[k];
+            (pair.closed, pair.stiffness) = (closed, stiffness);
+            pair.mass = mass;
+            let lagged = lagged_contact(&Barrier { stiffness, ..barrier }, points);
+            (pair.normal_force, pair.along) = (lagged.force, lagged.along);
+            pair.tangent = Vec2::new(-lagged.normal.y, lagged.normal.x);
+        }
+        if !forces && terms.is_none() {
+            return Ok(());
+        }
+        let mut parts = [(0.0, PairVector::zeros()); 6];
+        for pair in self.candidates.iter().filter(|p| !p.closed) {
+            let barrier = Barrier {
+                stiffness: pair.stiffness,
+                ..self.barrier(pair.node_member, pair.edge_member)
+            };
+            let [p, a, b] = self.points(pair, &self.x_theta);
+            let Some((_, g, h)) = barrier.derivatives(p, a, b) else {
+                continue;
+            };
+            let (ea, eb) = edge_nodes(&self.members[pair.edge_member], pair.edge);
+            let nodes = [
+                (pair.node_member, pair.node),
+                (pair.edge_member, ea),
+                (pair.edge_member, eb),
+            ];
+            if forces {
+                for (slot, &(member, node)) in nodes.iter().enumerate() {
+                    rings.get(member).2.forces[node] -= Vec2::new(g[2 * slot], g[2 * slot + 1]);
+                }
+            }
+            if let Some((terms, sx, _)) = terms.as_mut() {
+                let count = positive_part(&h, &mut parts);
+                for (lambda, v) in &parts[..count] {
+                    terms.push(CrossTerm {
+                        coeff: -*sx * lambda,
+                        nodes,
+                        entries: [
+                            Vec2::new(v[0], v[1]),
+                            Vec2::new(v[2], v[3]),
+                            Vec2::new(v[4], v[5]),
+                        ],
+                    });
+                }
+            }
+        }
+        // Friction: the lagged, smoothed Coulomb law of kinetic friction
+        // (`terms::friction`) on the slip of the node past the closest point
+        // of the edge, with the barrier's normal force at the step's start
+        // and that point's place and tangent there: equal and opposite on
+        // the node and the edge's ends.
+        for pair in self
+            .candidates
+            .iter()
+            .filter(|p| !p.closed && p.normal_force > 0.0)
+        {
+            let mu = self.members[pair.node_member]
+                .friction
+                .min(self.members[pair.edge_member].friction);
+            let (ea, eb) = edge_nodes(&self.members[pair.edge_member], pair.edge);
+            let nodes = [
+                (pair.node_member, pair.node),
+                (pair.edge_member, ea),
+                (pair.edge_member, eb),
+            ];
+            let weights = [1.0, pair.along - 1.0, -pair.along];
+            let mut slip = Vec2::zeros();
+            for (&(member, node), w) in nodes.iter().zip(weights) {
+                slip += w * rings.get(member).2.v_theta[node];
+            }
+            let eps = smoothing_speed(mu, pair.normal_force, dt, pair.mass);
+            let (f, c) = node_force(mu, pair.normal_force, pair.tangent, slip, eps);
+            if forces {
+                for (&(member, node), w) in nodes.iter().zip(weights) {
+                    rings.get(member).2.forces[node] += w * f;
+                }
+            }
+            if let Some((terms, _, sv)) = terms.as_mut() {
+                terms.push(CrossTerm {
+                    coeff: *sv * c,
+                    nodes,
+                    entries: weights.map(|w| w * pair.tangent),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The converged iterate's path checked once more, and per member the
+    /// smallest gap to another member at the end and how many members are
+    /// within reach there.
+    pub(crate) fn check_end(&mut self, rings: &mut impl Members, dt: f64) -> Result<(), StepError> {
+        self.accumulate(rings, dt, false, None)?;
+        self.results.fill((f64::INFINITY, 0));
+        self.partners.clear();
+        for pair in self.candidates.iter().filter(|p| !p.closed) {
+            let barrier = self.barrier(pair.node_member, pair.edge_member);
+            let [p, a, b] = self.points(pair, &self.end);
+            let gap = barrier.gap(p, a, b);
+            if gap >= barrier.reach {
+                continue;
+            }
+            for (me, other) in [
+                (pair.node_member, pair.edge_member),
+                (pair.edge_member, pair.node_member),
+            ] {
+                let result = &mut self.results[me];
+                result.0 = result.0.min(gap);
+                // (member, partner) pairs, counted once each below.
+                self.partners.push(me * self.members.len() + other);
+            }
+        }
+        self.partners.sort_unstable();
+        self.partners.dedup();
+        for &code in &self.partners {
+            self.results[code / self.members.len()].1 += 1;
+        }
+        Ok(())
+    }
+}

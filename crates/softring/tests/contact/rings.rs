@@ -1,0 +1,204 @@
+//! Ring–ring contact (DESIGN §11, issue 15 must show 5): rods stepped
+//! together in islands by [`World`], never crossing, with equal and
+//! opposite forces.
+
+use softring::{
+    Damping, Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Surface, Vec2, World,
+};
+
+/// The smallest centre-line distance from a node of either ring to an edge
+/// of the other, and whether an edge of one crosses an edge of the other:
+/// brute force, independent of the solver's sweep (between two polylines
+/// that do not cross, the closest points include a node).
+fn clearance(x: &[Vec2], y: &[Vec2]) -> (f64, bool) {
+    let point_segment = |p: Vec2, a: Vec2, b: Vec2| {
+        let e = b - a;
+        let t = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+        (p - a - t * e).norm()
+    };
+    let orient = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp(&(c - a));
+    let straddles = |p, q, r, s| orient(p, q, r) * orient(p, q, s) < 0.0;
+    let (mut closest, mut crossed) = (f64::INFINITY, false);
+    for (u, w) in [(x, y), (y, x)] {
+        for e in 0..w.len() {
+            let (a, b) = (w[e], w[(e + 1) % w.len()]);
+            for &p in u {
+                closest = closest.min(point_segment(p, a, b));
+            }
+            for f in 0..u.len() {
+                let (c, d) = (u[f], u[(f + 1) % u.len()]);
+                crossed |= straddles(a, b, c, d) && straddles(c, d, a, b);
+            }
+        }
+    }
+    (closest, crossed)
+}
+
+/// The seed's inflated ring (ideal gas 10 N/m) at `center` moving at
+/// `velocity`, in `env`.
+fn seed_ring(center: Vec2, velocity: Vec2, env: &Environment, settings: SolverSettings) -> Simulation {
+    turned_seed_ring(center, 0.0, velocity, env, settings)
+}
+
+/// [`seed_ring`] turned by `angle` about its centre.
+fn turned_seed_ring(
+    center: Vec2,
+    angle: f64,
+    velocity: Vec2,
+    env: &Environment,
+    settings: SolverSettings,
+) -> Simulation {
+    let rod = Rod::circle(Vec2::zeros(), 0.15, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(10.0))
+        .unwrap();
+    let state = RodState::at_pose(&rod, center, angle)
+        .unwrap()
+        .with_rigid_velocity(&rod, velocity, 0.0)
+        .unwrap();
+    Simulation::new(rod, state, env.clone(), settings).unwrap()
+}
+
+fn momentum(sim: &Simulation) -> Vec2 {
+    sim.rod
+        .masses()
+        .iter()
+        .zip(&sim.state.velocities)
+        .map(|(m, v)| *m * v)
+        .sum()
+}
+
+/// Two identical rings thrown at each other head-on in free space meet,
+/// squash and part: total linear momentum stays zero to 1e-8 of one
+/// ring's, ring B stays ring A's mirror image to 1e-9 m, no edge of one
+/// ever crosses an edge of the other and their centre lines stay two rod
+/// radii apart (to 1e-6 m). They bounce: each leaves with its velocity
+/// reversed (most of it: the inflated rings are nearly elastic).
+#[test]
+fn two_rings_meeting_head_on_conserve_momentum_and_stay_mirror_images() {
+    let env = Environment {
+        gravity: Vec2::zeros(),
+        ..Environment::with_surfaces(vec![])
+    };
+    let settings = SolverSettings::default();
+    let speed = 2.0;
+    let a = seed_ring(Vec2::new(-0.2, 0.0), Vec2::new(speed, 0.0), &env, settings);
+    let mut b = seed_ring(Vec2::new(0.2, 0.0), Vec2::new(-speed, 0.0), &env, settings);
+    // B's nodes the exact mirror images of A's about x = 0: node j of B is
+    // node N/2 − j of A (the circle's nodes run anticlockwise from +x).
+    let n = a.rod.nodes();
+    let mirror = |j: usize| (n / 2 + n - j) % n;
+    let flip = |p: Vec2| Vec2::new(-p.x, p.y);
+    for j in 0..n {
+        b.state.positions[j] = flip(a.state.positions[mirror(j)]);
+        b.state.velocities[j] = flip(a.state.velocities[mirror(j)]);
+    }
+    let scale = momentum(&a).norm();
+    let r = a.rod.material().rod_radius;
+    let mut world = World::new(vec![a, b]);
+    let (mut worst_momentum, mut worst_mirror) = (0.0_f64, 0.0_f64);
+    let (mut closest, mut crossed, mut touching) = (f64::INFINITY, false, 0);
+    for _ in 0..20 {
+        world
+            .advance(0.02, |_, _, _, report| {
+                touching = touching.max(report.ring_contacts)
+            })
+            .unwrap();
+        let [a, b] = &world.sims[..] else { unreachable!() };
+        worst_momentum = worst_momentum.max((momentum(a) + momentum(b)).norm() / scale);
+        for j in 0..n {
+            let d = (b.state.positions[j] - flip(a.state.positions[mirror(j)])).norm();
+            worst_mirror = worst_mirror.max(d);
+        }
+        let (c, x) = clearance(&a.state.positions, &b.state.positions);
+        closest = closest.min(c);
+        crossed |= x;
+    }
+    assert!(touching >= 1, "the rings never met");
+    assert!(
+        worst_momentum < 1e-8,
+        "momentum drifted by {worst_momentum:e} (relative)"
+    );
+    assert!(
+        worst_mirror < 1e-9,
+        "B left A's mirror image by {worst_mirror:e} m"
+    );
+    assert!(!crossed, "two edges crossed");
+    assert!(
+        closest >= 2.0 * r - 1e-6,
+        "centre lines came within {closest:e} m"
+    );
+    let away = world.sims[0].state.center_of_mass_velocity(&world.sims[0].rod).x;
+    assert!(
+        away < -0.5 * speed,
+        "ring A leaves at {away} m/s (came in at {speed} m/s)"
+    );
+}
+
+/// Five seed rings stacked on the ground, every other one turned by half
+/// an edge (so that nodes face edge middles, as in any pile; nodes facing
+/// nodes are an unstable balance of the polygons), come to rest: first
+/// with their shape change heavily damped (γ = 1000/s for 1.5 s: the
+/// seed's rings are bouncy, and a column of them, dropped undeformed,
+/// rings on for seconds), then without any damping for 0.5 s more: the
+/// column is a static equilibrium, not a jitter. At rest the ground
+/// carries the total weight to 0.1 %, no node moves faster than 1 mm/s, a
+/// step takes at most 6 Newton iterations, and no two rings ever cross or
+/// come within two rod radii of each other.
+#[test]
+fn a_stack_of_five_rings_rests_on_the_ground_with_its_whole_weight() {
+    let ground = Surface::half_plane(Vec2::zeros(), Vec2::new(0.0, 1.0), 0.6, 0.6).unwrap();
+    let env = Environment::with_surfaces(vec![ground]);
+    let settings = SolverSettings::default();
+    let pitch = 0.3 + 0.012;
+    let sims = (0..5)
+        .map(|k| {
+            let turn = (k % 2) as f64 * std::f64::consts::PI / 32.0;
+            let center = Vec2::new(0.0, 0.151 + pitch * k as f64);
+            turned_seed_ring(center, turn, Vec2::zeros(), &env, settings)
+        })
+        .collect();
+    let mut world = World::new(sims);
+    let r = world.sims[0].rod.material().rod_radius;
+    let mut most_iterations = 0;
+    for frame in 0..100 {
+        let resting = frame >= 75;
+        let damping = if resting {
+            Damping::None
+        } else {
+            Damping::Deformation(1000.0)
+        };
+        for sim in &mut world.sims {
+            sim.rod = sim.rod.clone().with_damping(damping).unwrap();
+        }
+        world
+            .advance(0.02, |_, _, _, report| {
+                if resting {
+                    most_iterations = most_iterations.max(report.iterations);
+                }
+            })
+            .unwrap();
+        for k in 0..4 {
+            let (c, x) = clearance(&world.sims[k].state.positions, &world.sims[k + 1].state.positions);
+            assert!(!x, "rings {k} and {} crossed at frame {frame}", k + 1);
+            assert!(c >= 2.0 * r - 1e-6, "rings {k} and {} came within {c:e} m", k + 1);
+        }
+    }
+    let weight: f64 = world.sims.iter().map(|s| s.rod.total_mass() * 9.81).sum();
+    let carried: f64 = world.sims[0].state.normal_forces.iter().sum();
+    let speed = world
+        .sims
+        .iter()
+        .flat_map(|s| &s.state.velocities)
+        .map(|v| v.norm())
+        .fold(0.0, f64::max);
+    assert!(speed < 1e-3, "still moving at {speed:e} m/s");
+    assert!(
+        (carried - weight).abs() < 1e-3 * weight,
+        "the ground carries {carried} N of {weight} N"
+    );
+    assert!(
+        most_iterations <= 6,
+        "{most_iterations} Newton iterations in a resting step"
+    );
+}
