@@ -82,6 +82,10 @@ pub struct AdvanceStats {
     /// [`StepReport::self_gap`]; ∞ if no pair came within the barrier's
     /// reach, and never negative: a step cannot close a gap).
     pub min_self_gap: f64,
+    /// Smallest gap between two rods' surfaces at the end of an accepted
+    /// step, m (see [`StepReport::ring_gap`]; ∞ if no two rods came within
+    /// the barrier's reach; never negative).
+    pub min_ring_gap: f64,
 }
 
 impl AdvanceStats {
@@ -90,6 +94,7 @@ impl AdvanceStats {
         AdvanceStats {
             dt_smallest: f64::INFINITY,
             min_self_gap: f64::INFINITY,
+            min_ring_gap: f64::INFINITY,
             ..Default::default()
         }
     }
@@ -111,6 +116,7 @@ impl AdvanceStats {
         self.rounds += other.rounds;
         self.over_impulse_limit += other.over_impulse_limit;
         self.min_self_gap = self.min_self_gap.min(other.min_self_gap);
+        self.min_ring_gap = self.min_ring_gap.min(other.min_ring_gap);
     }
 
     /// Counts one accepted step.
@@ -123,6 +129,7 @@ impl AdvanceStats {
         self.dt_largest = self.dt_largest.max(report.dt);
         self.max_impulse = self.max_impulse.max(report.max_contact_impulse);
         self.min_self_gap = self.min_self_gap.min(report.self_gap);
+        self.min_ring_gap = self.min_ring_gap.min(report.ring_gap);
     }
 }
 

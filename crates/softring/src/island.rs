@@ -19,7 +19,6 @@ use crate::newton::{
     residual_norms, set_starts, still_start,
 };
 use crate::ring_contact::RingContact;
-use crate::settings::Environment;
 use crate::step::Members;
 
 /// One pair term of the island's Newton matrix, `c u uᵀ` in
@@ -49,6 +48,9 @@ pub struct Coupling {
     pivots: Vec<usize>,
     projected: Vec<f64>,
     scratch: Vec<f64>,
+    /// Per member, the conjugate gradients' vectors: iterate, residual,
+    /// preconditioned residual, direction and its image.
+    cg: [Vec<Vec<f64>>; 5],
 }
 
 impl Coupling {
@@ -76,7 +78,109 @@ impl Coupling {
     }
 
     /// `b ← (D + Ũ Uᵀ)⁻¹ b` given `b ← D⁻¹ b` in every member's `rhs`
-    /// (the members' factors held), for the terms assembled.
+    /// (the members' factors held), for the terms assembled: by conjugate
+    /// gradients preconditioned with the members' own factors while the
+    /// terms are many (see [`DIRECT_TERMS`]) and the matrix symmetric, else
+    /// (or if they do not converge) by Woodbury.
+    fn solve(&mut self, rings: &mut impl Members, symmetric: bool) -> Result<(), StepError> {
+        if symmetric && self.terms.len() > DIRECT_TERMS && self.conjugate_gradients(rings) {
+            return Ok(());
+        }
+        self.correct(rings)
+    }
+
+    /// `K x = b` by conjugate gradients, `K = D + Ũ Uᵀ` (symmetric positive
+    /// definite), preconditioned by `D` (every member's own factors), from
+    /// `x = D⁻¹ b` (in the members' `rhs` on entry; the solution there on
+    /// success). Fails (leaving `rhs` as it was) if `K` turns out not to
+    /// be positive definite or the iterations run out.
+    fn conjugate_gradients(&mut self, rings: &mut impl Members) -> bool {
+        let count = rings.len();
+        for list in &mut self.cg {
+            while list.len() < count {
+                list.push(Vec::new());
+            }
+        }
+        let [x, r, z, p, q] = &mut self.cg;
+        // x = D⁻¹ b; b = D x (its norm the reference); r = b − K x = −Ũ Uᵀ x.
+        let mut b_norm2 = 0.0;
+        for j in 0..count {
+            let ws = rings.get(j).2;
+            let n2 = ws.rhs.len();
+            for v in [&mut x[j], &mut r[j], &mut z[j], &mut p[j], &mut q[j]] {
+                v.clear();
+                v.resize(n2, 0.0);
+            }
+            x[j].copy_from_slice(&ws.rhs);
+            apply_own(ws, &x[j], &mut q[j]);
+            b_norm2 += dot(&q[j], &q[j]);
+            r[j].fill(0.0);
+        }
+        add_coupling(&self.terms, x, r, -1.0);
+        let tolerance2 = CG_TOLERANCE * CG_TOLERANCE * b_norm2;
+        let mut rz = 0.0;
+        for j in 0..count {
+            let ws = rings.get(j).2;
+            z[j].copy_from_slice(&r[j]);
+            if ws
+                .woodbury
+                .solve_again(&mut ws.solver, &ws.low_rank, &mut z[j])
+                .is_err()
+            {
+                return false;
+            }
+            p[j].copy_from_slice(&z[j]);
+            rz += dot(&r[j], &z[j]);
+        }
+        for _ in 0..CG_MAX_ITERATIONS {
+            if residual_norm2(r) <= tolerance2 {
+                for j in 0..count {
+                    rings.get(j).2.rhs.copy_from_slice(&x[j]);
+                }
+                return true;
+            }
+            let mut pq = 0.0;
+            for j in 0..count {
+                apply_own(rings.get(j).2, &p[j], &mut q[j]);
+            }
+            add_coupling(&self.terms, p, q, 1.0);
+            for j in 0..count {
+                pq += dot(&p[j], &q[j]);
+            }
+            if !(pq > 0.0) {
+                return false;
+            }
+            let alpha = rz / pq;
+            let mut rz_next = 0.0;
+            for j in 0..count {
+                for ((xi, ri), (pi, qi)) in x[j].iter_mut().zip(&mut r[j]).zip(p[j].iter().zip(&q[j])) {
+                    *xi += alpha * pi;
+                    *ri -= alpha * qi;
+                }
+                let ws = rings.get(j).2;
+                z[j].copy_from_slice(&r[j]);
+                if ws
+                    .woodbury
+                    .solve_again(&mut ws.solver, &ws.low_rank, &mut z[j])
+                    .is_err()
+                {
+                    return false;
+                }
+                rz_next += dot(&r[j], &z[j]);
+            }
+            let beta = rz_next / rz;
+            rz = rz_next;
+            for j in 0..count {
+                for (pi, zi) in p[j].iter_mut().zip(&z[j]) {
+                    *pi = zi + beta * *pi;
+                }
+            }
+        }
+        false
+    }
+
+    /// `b ← (D + Ũ Uᵀ)⁻¹ b` by Woodbury, given `b ← D⁻¹ b` in every
+    /// member's `rhs`.
     fn correct(&mut self, rings: &mut impl Members) -> Result<(), StepError> {
         let k = self.terms.len();
         if k == 0 {
@@ -102,7 +206,7 @@ impl Coupling {
                 if slot == 1 && member == first {
                     break;
                 }
-                let (_, _, ws) = rings.get(member);
+                let (_, _, ws, _) = rings.get(member);
                 let n2 = ws.rhs.len();
                 self.scratch.clear();
                 self.scratch.resize(n2, 0.0);
@@ -148,7 +252,7 @@ impl Coupling {
             }
             let mut projected = 0.0;
             for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
-                let (_, _, ws) = rings.get(m);
+                let (_, _, ws, _) = rings.get(m);
                 projected += e.x * ws.rhs[2 * node] + e.y * ws.rhs[2 * node + 1];
             }
             self.projected[r] = projected;
@@ -163,12 +267,12 @@ impl Coupling {
             let t = self.projected[c];
             let (first, second, split) = self.z_members[c];
             let z = &self.z[c];
-            let (_, _, ws) = rings.get(first);
+            let (_, _, ws, _) = rings.get(first);
             for (b, zi) in ws.rhs.iter_mut().zip(&z[..split]) {
                 *b -= t * zi;
             }
             if second != first {
-                let (_, _, ws) = rings.get(second);
+                let (_, _, ws, _) = rings.get(second);
                 for (b, zi) in ws.rhs.iter_mut().zip(&z[split..]) {
                     *b -= t * zi;
                 }
@@ -182,7 +286,7 @@ impl Coupling {
         let identity = Mat2::identity();
         for term in &mut self.terms {
             for (&(m, node), e) in term.nodes.iter().zip(&mut term.entries) {
-                let (_, _, ws) = rings.get(m);
+                let (_, _, ws, _) = rings.get(m);
                 let s = ws.filter[node];
                 if s != identity {
                     *e = s * *e;
@@ -192,12 +296,61 @@ impl Coupling {
     }
 }
 
+/// Up to this many pair terms the island's system is solved directly by
+/// Woodbury (a dense capacitance of this size); beyond, by conjugate
+/// gradients (see [`Coupling::solve`]).
+pub const DIRECT_TERMS: usize = 160;
+
+/// The conjugate gradients stop when the residual is this small relative
+/// to the right-hand side.
+const CG_TOLERANCE: f64 = 1e-6;
+
+/// The conjugate gradients give up (and Woodbury solves) after this many
+/// iterations.
+const CG_MAX_ITERATIONS: usize = 400;
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn residual_norm2(r: &[Vec<f64>]) -> f64 {
+    r.iter().map(|v| dot(v, v)).sum()
+}
+
+/// `out = D v` for one member: its (projected) band and its own low-rank
+/// terms (`left_k u_kᵀ`).
+fn apply_own(ws: &crate::workspace::Workspace, v: &[f64], out: &mut [f64]) {
+    ws.band.mul_vec(v, out);
+    for k in 0..ws.low_rank.len() {
+        let (_, u) = ws.low_rank.term(k);
+        let t = dot(u, v);
+        for (o, l) in out.iter_mut().zip(&ws.left[k]) {
+            *o += t * l;
+        }
+    }
+}
+
+/// `out += sign Σ_c ũ_c (u_cᵀ v)` over the members' vectors.
+fn add_coupling(terms: &[CrossTerm], v: &[Vec<f64>], out: &mut [Vec<f64>], sign: f64) {
+    for term in terms {
+        let mut t = 0.0;
+        for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
+            t += e.x * v[m][2 * node] + e.y * v[m][2 * node + 1];
+        }
+        // ũ = −c u.
+        let t = -sign * term.coeff * t;
+        for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
+            out[m][2 * node] += t * e.x;
+            out[m][2 * node + 1] += t * e.y;
+        }
+    }
+}
+
 /// The rods of a step as one Newton [`System`]: a lone rod (no coupling)
 /// or an island's members coupled by ring–ring contact.
 pub(crate) struct Island<'a, R: Members> {
     pub(crate) rings: &'a mut R,
     pub(crate) coupling: Option<&'a mut Coupling>,
-    pub(crate) env: &'a Environment,
     pub(crate) theta: f64,
     pub(crate) dt: f64,
 }
@@ -226,22 +379,22 @@ impl<R: Members> System for Island<'_, R> {
     fn force_scale(&mut self) -> f64 {
         let mut scale = f64::INFINITY;
         for j in 0..self.rings.len() {
-            let (rod, _, _) = self.rings.get(j);
-            scale = scale.min(force_scale(rod, self.env));
+            let (rod, _, _, env) = self.rings.get(j);
+            scale = scale.min(force_scale(rod, env));
         }
         scale
     }
 
     fn start(&mut self, first_round: bool) {
         for j in 0..self.rings.len() {
-            let (_, state, ws) = self.rings.get(j);
+            let (_, state, ws, _) = self.rings.get(j);
             set_starts(state, ws, self.dt, first_round);
         }
     }
 
     fn clear_history(&mut self, capacity: usize) {
         for j in 0..self.rings.len() {
-            let (_, _, ws) = self.rings.get(j);
+            let (_, _, ws, _) = self.rings.get(j);
             ws.residuals.clear();
             if ws.residuals.capacity() < capacity {
                 ws.residuals.reserve(capacity);
@@ -282,15 +435,15 @@ impl<R: Members> System for Island<'_, R> {
 
     fn still_start(&mut self) {
         for j in 0..self.rings.len() {
-            let (_, state, ws) = self.rings.get(j);
+            let (_, state, ws, _) = self.rings.get(j);
             still_start(state, ws, self.theta);
         }
     }
 
     fn residual(&mut self, matrix: Option<(f64, f64)>) -> Result<Residual, StepError> {
         for j in 0..self.rings.len() {
-            let (rod, state, ws) = self.rings.get(j);
-            iterate(rod, state, ws, self.env, self.dt, self.theta, matrix)?;
+            let (rod, state, ws, env) = self.rings.get(j);
+            iterate(rod, state, ws, env, self.dt, self.theta, matrix)?;
         }
         self.couple(true, matrix)?;
         let mut total = Residual {
@@ -299,7 +452,7 @@ impl<R: Members> System for Island<'_, R> {
             pressure: 0.0,
         };
         for j in 0..self.rings.len() {
-            let (rod, _, ws) = self.rings.get(j);
+            let (rod, _, ws, _) = self.rings.get(j);
             let r = residual_norms(rod, ws, self.dt)?;
             total.max = total.max.max(r.max);
             total.merit += r.merit;
@@ -316,12 +469,12 @@ impl<R: Members> System for Island<'_, R> {
         }
         let mut floor: f64 = 0.0;
         for j in 0..self.rings.len() {
-            let (rod, state, ws) = self.rings.get(j);
+            let (rod, state, ws, env) = self.rings.get(j);
             floor = floor.max(factor_and_solve(
                 rod,
                 state,
                 ws,
-                self.env,
+                env,
                 coefficients,
                 self.dt,
                 assembled,
@@ -329,11 +482,11 @@ impl<R: Members> System for Island<'_, R> {
         }
         if let Some(coupling) = self.coupling.as_deref_mut() {
             coupling.filter_terms(self.rings);
-            coupling.correct(self.rings)?;
+            coupling.solve(self.rings, self.theta != 0.5)?;
         }
         let mut size: f64 = 0.0;
         for j in 0..self.rings.len() {
-            let (rod, _, ws) = self.rings.get(j);
+            let (rod, _, ws, _) = self.rings.get(j);
             size = size.max(apply_update(rod, ws, self.dt)?);
         }
         Ok(Update { size, floor })
@@ -341,7 +494,7 @@ impl<R: Members> System for Island<'_, R> {
 
     fn chord_update(&mut self) -> Result<(), StepError> {
         for j in 0..self.rings.len() {
-            let (rod, _, ws) = self.rings.get(j);
+            let (rod, _, ws, _) = self.rings.get(j);
             chord_update(rod, ws, self.dt)?;
         }
         Ok(())

@@ -37,6 +37,7 @@ pub mod collider;
 pub mod contact;
 pub mod error;
 pub mod island;
+pub mod islands;
 #[doc(hidden)]
 pub mod linalg;
 pub mod math;
@@ -64,7 +65,8 @@ pub use collider::{Contact, Surface};
 pub use error::{BuildError, StepError};
 pub use linalg::LinearSolverKind;
 pub use math::{Mat2, Vec2};
-pub use rod::{Damping, Material, Pressure, Rod};
+pub use ring_contact::FrictionCombine;
+pub use rod::{CollisionLayers, Damping, Material, Pressure, Rod};
 pub use settings::{Environment, SolverSettings};
 pub use state::{Gas, NodeConstraint, RodState};
 pub use step::{StepReport, step};

@@ -350,12 +350,11 @@ pub fn newton_iteration(
     settings: &SolverSettings,
     dt: f64,
 ) -> Result<Update, StepError> {
-    let mut one = crate::step::Lone { rod, state, ws };
+    let mut one = crate::step::Lone { rod, state, ws, env };
     let theta = settings.theta;
     let mut system = crate::island::Island {
         rings: &mut one,
         coupling: None,
-        env,
         theta,
         dt,
     };

@@ -23,8 +23,37 @@ use crate::island::CrossTerm;
 use crate::math::Vec2;
 use crate::pairs::{Path, REACH_PER_RADIUS, advance, impact_stiffness, node_load, stiffness_for};
 use crate::step::Members;
-use crate::terms::barrier::{Barrier, PairVector, positive_part, scalar};
+use crate::terms::barrier::{Barrier, scalar};
 use crate::terms::friction::{node_force, smoothing_speed};
+
+/// How the friction coefficients of two rods in contact combine (as
+/// avian's `CoefficientCombine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "bevy_reflect", derive(bevy_reflect::Reflect))]
+pub enum FrictionCombine {
+    /// The smaller of the two (the default: the slipperier surface wins).
+    #[default]
+    Min,
+    /// The larger of the two.
+    Max,
+    /// Their mean.
+    Mean,
+    /// Their product.
+    Product,
+}
+
+impl FrictionCombine {
+    /// The combined coefficient of `a` and `b`.
+    pub fn combine(self, a: f64, b: f64) -> f64 {
+        match self {
+            FrictionCombine::Min => a.min(b),
+            FrictionCombine::Max => a.max(b),
+            FrictionCombine::Mean => 0.5 * (a + b),
+            FrictionCombine::Product => a * b,
+        }
+    }
+}
 
 /// One member's contact parameters for the step.
 #[derive(Debug, Clone, Copy, Default)]
@@ -36,6 +65,7 @@ struct Member {
     closed: bool,
     nodes: usize,
     friction: f64,
+    layers: crate::rod::CollisionLayers,
 }
 
 /// A node of one member against an edge of another.
@@ -76,6 +106,8 @@ struct EdgeBox {
 /// Buffers of ring–ring contact, reused from step to step.
 #[derive(Debug, Default)]
 pub struct RingContact {
+    /// How two rods' friction coefficients combine.
+    pub combine: FrictionCombine,
     members: Vec<Member>,
     /// Per member, its nodes' start positions in the island's frame.
     start: Vec<Vec<Vec2>>,
@@ -164,7 +196,7 @@ impl RingContact {
         }
         let origin = rings.get(0).1.positions[0];
         for j in 0..count {
-            let (rod, state, _) = rings.get(j);
+            let (rod, state, _, _) = rings.get(j);
             self.members[j] = Member {
                 radius: rod.material().rod_radius,
                 load: node_load(rod, &state.gas),
@@ -172,6 +204,7 @@ impl RingContact {
                 closed: rod.is_closed(),
                 nodes: rod.nodes(),
                 friction: rod.friction(),
+                layers: rod.layers(),
             };
             let start = &mut self.start[j];
             start.clear();
@@ -185,7 +218,7 @@ impl RingContact {
     /// The current iterate's paths and x_θ in the island's frame.
     fn paths(&mut self, rings: &mut impl Members, dt: f64) {
         for j in 0..self.members.len() {
-            let (_, _, ws) = rings.get(j);
+            let (_, _, ws, _) = rings.get(j);
             let offset = self.members[j].offset;
             let (start, end, x_theta) = (&self.start[j], &mut self.end[j], &mut self.x_theta[j]);
             end.clear();
@@ -233,6 +266,10 @@ impl RingContact {
                     break;
                 }
                 if b2.member == b1.member || b2.bounds[2] > b1.bounds[3] || b1.bounds[2] > b2.bounds[3] {
+                    continue;
+                }
+                let layers = self.members[b1.member].layers;
+                if !layers.interacts_with(&self.members[b2.member].layers) {
                     continue;
                 }
                 for (mine, other) in [(&b1, b2), (b2, &b1)] {
@@ -304,9 +341,9 @@ impl RingContact {
                 (0.0, 0.0)
             } else {
                 let (a, b) = edge_nodes(&self.members[pair.edge_member], pair.edge);
-                let (rod_p, state_p, _) = rings.get(pair.node_member);
+                let (rod_p, state_p, _, _) = rings.get(pair.node_member);
                 let (vp, mp) = (state_p.velocities[pair.node], rod_p.masses()[pair.node]);
-                let (rod_e, state_e, _) = rings.get(pair.edge_member);
+                let (rod_e, state_e, _, _) = rings.get(pair.edge_member);
                 let (va, vb) = (state_e.velocities[a], state_e.velocities[b]);
                 let me = 0.5 * (rod_e.masses()[a] + rod_e.masses()[b]);
                 // The reduced mass of node and edge, as twice the formula's m/2.
@@ -326,14 +363,13 @@ impl RingContact {
         if !forces && terms.is_none() {
             return Ok(());
         }
-        let mut parts = [(0.0, PairVector::zeros()); 6];
         for pair in self.candidates.iter().filter(|p| !p.closed) {
             let barrier = Barrier {
                 stiffness: pair.stiffness,
                 ..self.barrier(pair.node_member, pair.edge_member)
             };
-            let [p, a, b] = self.points(pair, &self.x_theta);
-            let Some((_, g, h)) = barrier.derivatives(p, a, b) else {
+            let points = self.points(pair, &self.x_theta);
+            let Some(normal) = barrier.normal_derivatives(points) else {
                 continue;
             };
             let (ea, eb) = edge_nodes(&self.members[pair.edge_member], pair.edge);
@@ -342,24 +378,18 @@ impl RingContact {
                 (pair.edge_member, ea),
                 (pair.edge_member, eb),
             ];
+            let weights = [1.0, normal.along - 1.0, -normal.along];
             if forces {
-                for (slot, &(member, node)) in nodes.iter().enumerate() {
-                    rings.get(member).2.forces[node] -= Vec2::new(g[2 * slot], g[2 * slot + 1]);
+                for (&(member, node), w) in nodes.iter().zip(weights) {
+                    rings.get(member).2.forces[node] -= (w * normal.first) * normal.normal;
                 }
             }
             if let Some((terms, sx, _)) = terms.as_mut() {
-                let count = positive_part(&h, &mut parts);
-                for (lambda, v) in &parts[..count] {
-                    terms.push(CrossTerm {
-                        coeff: -*sx * lambda,
-                        nodes,
-                        entries: [
-                            Vec2::new(v[0], v[1]),
-                            Vec2::new(v[2], v[3]),
-                            Vec2::new(v[4], v[5]),
-                        ],
-                    });
-                }
+                terms.push(CrossTerm {
+                    coeff: -*sx * normal.second,
+                    nodes,
+                    entries: weights.map(|w| w * normal.normal),
+                });
             }
         }
         // Friction: the lagged, smoothed Coulomb law of kinetic friction
@@ -372,9 +402,10 @@ impl RingContact {
             .iter()
             .filter(|p| !p.closed && p.normal_force > 0.0)
         {
-            let mu = self.members[pair.node_member]
-                .friction
-                .min(self.members[pair.edge_member].friction);
+            let mu = self.combine.combine(
+                self.members[pair.node_member].friction,
+                self.members[pair.edge_member].friction,
+            );
             let (ea, eb) = edge_nodes(&self.members[pair.edge_member], pair.edge);
             let nodes = [
                 (pair.node_member, pair.node),

@@ -83,6 +83,42 @@ pub enum Pressure {
 /// set ([`Rod::with_friction`]): 0.5, as avian's default `Friction`.
 pub const DEFAULT_RING_FRICTION: f64 = 0.5;
 
+/// Which rods touch which, as avian's `CollisionLayers`: two rods touch
+/// if each one's `memberships` share a bit with the other's `filters`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "bevy_reflect", derive(bevy_reflect::Reflect))]
+pub struct CollisionLayers {
+    /// The groups the rod belongs to (bit mask).
+    pub memberships: u32,
+    /// The groups the rod touches (bit mask).
+    pub filters: u32,
+}
+
+impl CollisionLayers {
+    /// In every group, touching every group: the default.
+    pub const ALL: CollisionLayers = CollisionLayers {
+        memberships: u32::MAX,
+        filters: u32::MAX,
+    };
+    /// In no group, touching none: the rod touches no other rod.
+    pub const NONE: CollisionLayers = CollisionLayers {
+        memberships: 0,
+        filters: 0,
+    };
+
+    /// Whether rods with these layers and `other` touch.
+    pub fn interacts_with(&self, other: &CollisionLayers) -> bool {
+        self.memberships & other.filters != 0 && other.memberships & self.filters != 0
+    }
+}
+
+impl Default for CollisionLayers {
+    fn default() -> Self {
+        CollisionLayers::ALL
+    }
+}
+
 /// Velocity damping, rate γ in 1/s (DESIGN §2).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -136,6 +172,7 @@ pub struct Rod {
     pressure: Pressure,
     damping: Damping,
     friction: f64,
+    layers: CollisionLayers,
     rest_area: f64,
     reoriented: bool,
 }
@@ -267,6 +304,13 @@ impl Rod {
         Ok(self)
     }
 
+    /// With the collision layers that decide which other rods this one
+    /// touches (default [`CollisionLayers::ALL`]).
+    pub fn with_layers(mut self, layers: CollisionLayers) -> Rod {
+        self.layers = layers;
+        self
+    }
+
     fn build(pts: Vec<Vec2>, closed: bool, material: Material, reoriented: bool) -> Result<Rod, BuildError> {
         material.validate()?;
         let n = pts.len();
@@ -339,6 +383,7 @@ impl Rod {
             pressure: Pressure::None,
             damping: Damping::None,
             friction: DEFAULT_RING_FRICTION,
+            layers: CollisionLayers::ALL,
             rest_area,
             reoriented,
         })
@@ -421,6 +466,10 @@ impl Rod {
     /// [`Rod::with_friction`]).
     pub fn friction(&self) -> f64 {
         self.friction
+    }
+    /// The collision layers (see [`Rod::with_layers`]).
+    pub fn layers(&self) -> CollisionLayers {
+        self.layers
     }
     /// Area enclosed by the rest shape (0 for open rods), m².
     pub fn rest_area(&self) -> f64 {

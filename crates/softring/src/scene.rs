@@ -21,9 +21,11 @@ use crate::advance::Simulation;
 use crate::collider::Surface;
 use crate::error::BuildError;
 use crate::math::Vec2;
-use crate::rod::{Damping, Material, Pressure, Rod};
+use crate::ring_contact::FrictionCombine;
+use crate::rod::{CollisionLayers, Damping, Material, Pressure, Rod};
 use crate::settings::{Environment, SolverSettings};
 use crate::state::RodState;
+use crate::world::World;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -58,6 +60,13 @@ pub struct Scene {
     /// Open rods.
     #[serde(default)]
     pub rods: Vec<OpenRod>,
+    /// Whether rings and rods touch one another (default true; see
+    /// [`World`]).
+    #[serde(default = "default_true")]
+    pub ring_contact: bool,
+    /// How two bodies' `friction` combine where they touch (default Min).
+    #[serde(default)]
+    pub friction_combine: FrictionCombine,
 }
 
 /// Which pressure law a ring's `pressure` follows.
@@ -104,6 +113,16 @@ pub struct Ring {
     /// Initial spin about the centre, rad/s, counter-clockwise (default 0).
     #[serde(default)]
     pub angular_velocity: f64,
+    /// Friction coefficient against other rings and rods (default 0.5).
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Collision groups the body belongs to, a bit mask (default all).
+    #[serde(default = "default_layers")]
+    pub collision_groups: u32,
+    /// Collision groups the body touches, a bit mask (default all): two
+    /// bodies touch if each one's groups meet the other's `collides_with`.
+    #[serde(default = "default_layers")]
+    pub collides_with: u32,
     /// Indices into `surfaces` of the surfaces this ring touches (default:
     /// all). Rings side by side on grounds of different friction use it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -137,6 +156,26 @@ pub struct OpenRod {
     /// Initial velocity, m/s (default 0).
     #[serde(default)]
     pub velocity: (f64, f64),
+    /// Friction coefficient against other rings and rods (default 0.5).
+    #[serde(default = "default_friction")]
+    pub friction: f64,
+    /// Collision groups the body belongs to, a bit mask (default all).
+    #[serde(default = "default_layers")]
+    pub collision_groups: u32,
+    /// Collision groups the body touches, a bit mask (default all): two
+    /// bodies touch if each one's groups meet the other's `collides_with`.
+    #[serde(default = "default_layers")]
+    pub collides_with: u32,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_friction() -> f64 {
+    crate::rod::DEFAULT_RING_FRICTION
+}
+fn default_layers() -> u32 {
+    u32::MAX
 }
 
 fn default_gravity() -> (f64, f64) {
@@ -321,6 +360,15 @@ impl Scene {
         Ok(sims)
     }
 
+    /// The scene's bodies as a [`World`] (see [`Scene::build`]), with its
+    /// ring contact settings.
+    pub fn build_world(&self) -> Result<World, SceneError> {
+        let mut world = World::new(self.build()?);
+        world.ring_contact = self.ring_contact;
+        world.friction_combine = self.friction_combine;
+        Ok(world)
+    }
+
     /// Angle of the first half-plane's boundary, degrees counter-clockwise
     /// from +x (0 for flat ground or none): the viewer's `groundAngle`.
     pub fn ground_angle_degrees(&self) -> f64 {
@@ -359,7 +407,9 @@ impl Ring {
     pub fn build(&self) -> Result<(Rod, RodState), BuildError> {
         let rod = Rod::circle(v(self.center), self.radius, self.nodes, self.material())?
             .with_pressure(self.gas())?
-            .with_damping(self.damping)?;
+            .with_damping(self.damping)?
+            .with_friction(self.friction)?
+            .with_layers(layers(self.collision_groups, self.collides_with));
         let state =
             RodState::at_rest(&rod).with_rigid_velocity(&rod, v(self.velocity), self.angular_velocity)?;
         Ok((rod, state))
@@ -379,7 +429,10 @@ impl OpenRod {
     /// The rod and its initial state.
     pub fn build(&self) -> Result<(Rod, RodState), BuildError> {
         let points: Vec<Vec2> = self.points.iter().map(|&p| v(p)).collect();
-        let rod = Rod::open(&points, self.material())?.with_damping(self.damping)?;
+        let rod = Rod::open(&points, self.material())?
+            .with_damping(self.damping)?
+            .with_friction(self.friction)?
+            .with_layers(layers(self.collision_groups, self.collides_with));
         let mut state = RodState::at_rest(&rod).with_rigid_velocity(&rod, v(self.velocity), 0.0)?;
         for &node in &self.clamped {
             state.clamp(node)?;
@@ -395,6 +448,10 @@ impl OpenRod {
         }
         Ok((rod, state))
     }
+}
+
+fn layers(memberships: u32, filters: u32) -> CollisionLayers {
+    CollisionLayers { memberships, filters }
 }
 
 fn v((x, y): (f64, f64)) -> Vec2 {

@@ -90,11 +90,9 @@ pub fn step_limited(
     dt: f64,
     limit: Option<f64>,
 ) -> Result<StepReport, StepError> {
-    let mut one = One { rod, state, ws };
+    let mut one = One { rod, state, ws, env };
     let mut report = None;
-    step_rings(&mut one, None, env, settings, dt, limit, &mut |_, r| {
-        report = Some(r)
-    })?;
+    step_rings(&mut one, None, settings, dt, limit, &mut |_, r| report = Some(r))?;
     Ok(report.expect("a report for the one rod"))
 }
 
@@ -103,14 +101,15 @@ pub fn step_limited(
 pub(crate) trait Members {
     /// How many rods.
     fn len(&self) -> usize;
-    /// The `j`-th rod, its state and its workspace.
-    fn get(&mut self, j: usize) -> (&Rod, &RodState, &mut Workspace);
+    /// The `j`-th rod, its state, its workspace and its environment.
+    fn get(&mut self, j: usize) -> (&Rod, &RodState, &mut Workspace, &Environment);
 }
 
 /// [`Members`] whose states a step commits to.
 pub(crate) trait Rings: Members {
-    /// The `j`-th rod, its state (to commit to) and its workspace.
-    fn get_mut(&mut self, j: usize) -> (&Rod, &mut RodState, &mut Workspace);
+    /// The `j`-th rod, its state (to commit to), its workspace and its
+    /// environment.
+    fn get_mut(&mut self, j: usize) -> (&Rod, &mut RodState, &mut Workspace, &Environment);
 }
 
 /// One rod alone as [`Rings`].
@@ -118,20 +117,21 @@ pub(crate) struct One<'a> {
     pub(crate) rod: &'a Rod,
     pub(crate) state: &'a mut RodState,
     pub(crate) ws: &'a mut Workspace,
+    pub(crate) env: &'a Environment,
 }
 
 impl Members for One<'_> {
     fn len(&self) -> usize {
         1
     }
-    fn get(&mut self, _: usize) -> (&Rod, &RodState, &mut Workspace) {
-        (self.rod, self.state, self.ws)
+    fn get(&mut self, _: usize) -> (&Rod, &RodState, &mut Workspace, &Environment) {
+        (self.rod, self.state, self.ws, self.env)
     }
 }
 
 impl Rings for One<'_> {
-    fn get_mut(&mut self, _: usize) -> (&Rod, &mut RodState, &mut Workspace) {
-        (self.rod, self.state, self.ws)
+    fn get_mut(&mut self, _: usize) -> (&Rod, &mut RodState, &mut Workspace, &Environment) {
+        (self.rod, self.state, self.ws, self.env)
     }
 }
 
@@ -140,37 +140,35 @@ pub(crate) struct Lone<'a> {
     pub(crate) rod: &'a Rod,
     pub(crate) state: &'a RodState,
     pub(crate) ws: &'a mut Workspace,
+    pub(crate) env: &'a Environment,
 }
 
 impl Members for Lone<'_> {
     fn len(&self) -> usize {
         1
     }
-    fn get(&mut self, _: usize) -> (&Rod, &RodState, &mut Workspace) {
-        (self.rod, self.state, self.ws)
+    fn get(&mut self, _: usize) -> (&Rod, &RodState, &mut Workspace, &Environment) {
+        (self.rod, self.state, self.ws, self.env)
     }
 }
 
-/// One step of the rods of `rings` with the same dt, solved as one Newton
-/// system (coupled by `coupling`'s ring–ring contact, if any): the
-/// contact rounds of every rod, then every rod's checks, and only if all
-/// pass the commit of all, each rod's report passed to `report`. On error
-/// no state is changed.
-#[allow(clippy::too_many_arguments)]
+/// One step of the rods of `rings` with the same dt and settings, each in
+/// its own environment, solved as one Newton system (coupled by
+/// `coupling`'s ring–ring contact, if any): the contact rounds of every
+/// rod, then every rod's checks, and only if all pass the commit of all,
+/// each rod's report passed to `report`. On error no state is changed.
 pub(crate) fn step_rings(
     rings: &mut impl Rings,
     mut coupling: Option<&mut crate::island::Coupling>,
-    env: &Environment,
     settings: &SolverSettings,
     dt: f64,
     limit: Option<f64>,
     report: &mut dyn FnMut(usize, StepReport),
 ) -> Result<(), StepError> {
-    let surfaces = env.surfaces.as_slice();
     let mut predicted = false;
     for j in 0..rings.len() {
-        let (rod, state, ws) = rings.get(j);
-        predicted |= begin(rod, state, ws, surfaces, settings, dt)?;
+        let (rod, state, ws, env) = rings.get(j);
+        predicted |= begin(rod, state, ws, &env.surfaces, settings, dt)?;
     }
     if let Some(coupling) = coupling.as_deref_mut() {
         coupling.begin(rings);
@@ -179,13 +177,12 @@ pub(crate) fn step_rings(
     let mut rounds = 0;
     let solved = loop {
         for j in 0..rings.len() {
-            let (rod, state, ws) = rings.get(j);
-            prepare_round(rod, state, ws, surfaces, dt, limit, rounds == 0)?;
+            let (rod, state, ws, env) = rings.get(j);
+            prepare_round(rod, state, ws, &env.surfaces, dt, limit, rounds == 0)?;
         }
         let mut system = crate::island::Island {
             rings: &mut *rings,
             coupling: coupling.as_deref_mut(),
-            env,
             theta: settings.theta,
             dt,
         };
@@ -199,8 +196,8 @@ pub(crate) fn step_rings(
             Err(_) if rounds == 0 && predicted => {
                 predicted = false;
                 for j in 0..rings.len() {
-                    let (_, state, ws) = rings.get(j);
-                    carry_contacts(state, ws, surfaces.len(), dt);
+                    let (_, state, ws, env) = rings.get(j);
+                    carry_contacts(state, ws, env.surfaces.len(), dt);
                 }
                 continue;
             }
@@ -211,8 +208,8 @@ pub(crate) fn step_rings(
         rounds += 1;
         let mut change = contact::Change::None;
         for j in 0..rings.len() {
-            let (rod, state, ws) = rings.get(j);
-            change = change.max(contact::refine(rod, state, ws, surfaces, dt, settings.theta));
+            let (rod, state, ws, env) = rings.get(j);
+            change = change.max(contact::refine(rod, state, ws, &env.surfaces, dt, settings.theta));
         }
         if change == contact::Change::None
             || (change == contact::Change::Lag && rounds > settings.max_contact_rounds)
@@ -224,14 +221,14 @@ pub(crate) fn step_rings(
         }
     };
     for j in 0..rings.len() {
-        let (rod, state, ws) = rings.get(j);
+        let (rod, state, ws, _) = rings.get(j);
         check_end(rod, state, ws, dt, limit)?;
     }
     if let Some(coupling) = coupling.as_deref_mut() {
         coupling.check_end(rings, dt)?;
     }
     for j in 0..rings.len() {
-        let (rod, state, ws) = rings.get_mut(j);
+        let (rod, state, ws, _) = rings.get_mut(j);
         let mut r = commit(rod, state, ws, dt);
         (r.iterations, r.factorizations, r.rounds, r.residual) =
             (iterations, factorizations, rounds, solved.residual);

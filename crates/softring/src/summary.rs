@@ -73,6 +73,13 @@ pub struct Summary {
     /// and accepted steps, m (`None`: no part of a ring came within the
     /// self-contact barrier's reach of another).
     pub min_self_gap: Option<f64>,
+    /// Smallest gap between two rings' surfaces (centre-line distance less
+    /// both rod radii) over all accepted steps, m (`None`: no two rings came
+    /// within the contact barrier's reach of each other).
+    pub min_ring_gap: Option<f64>,
+    /// Most ring pairs touching (within the barrier's reach) at once, at
+    /// the end of an output frame.
+    pub ring_contacts_max: usize,
     /// Mean Newton iterations (linear solves) per Newton solve (per
     /// active-set round).
     pub newton_iterations_mean: f64,
@@ -101,6 +108,8 @@ impl Summary {
             steps_rejected: stats.rejected,
             steps_over_impulse_limit: stats.over_impulse_limit,
             min_self_gap: stats.min_self_gap.is_finite().then_some(stats.min_self_gap),
+            min_ring_gap: stats.min_ring_gap.is_finite().then_some(stats.min_ring_gap),
+            ring_contacts_max: 0,
             newton_iterations_mean: stats.newton_iterations as f64 / stats.rounds.max(1) as f64,
             factorizations_mean: stats.factorizations as f64 / stats.rounds.max(1) as f64,
             rounds_per_step: stats.rounds as f64 / stats.accepted.max(1) as f64,
@@ -150,6 +159,13 @@ impl std::fmt::Display for Summary {
         }
         if let Some(gap) = self.min_self_gap {
             writeln!(f, "self contact: smallest gap {:.3e} m", gap)?;
+        }
+        if let Some(gap) = self.min_ring_gap {
+            writeln!(
+                f,
+                "ring–ring contact: smallest gap {:.3e} m, at most {} pairs touching",
+                gap, self.ring_contacts_max
+            )?;
         }
         Ok(())
     }

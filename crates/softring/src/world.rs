@@ -15,40 +15,47 @@
 use crate::advance::{AdvanceError, AdvanceStats, Simulation, Stepper, TimeStepController, drive};
 use crate::error::StepError;
 use crate::island::Coupling;
-use crate::pairs::REACH_PER_RADIUS;
-use crate::rod::Rod;
+use crate::islands::{Islands, contact_pad, grow};
+use crate::ring_contact::FrictionCombine;
+use crate::rod::{CollisionLayers, Rod};
 use crate::settings::{Environment, SolverSettings};
 use crate::state::RodState;
 use crate::step::{Members, Rings, StepReport, step_rings};
 use crate::workspace::Workspace;
 use thiserror::Error;
 
+/// The default [`World::sync_interval`]: a game's fixed tick of 64 Hz.
+pub const SYNC_INTERVAL: f64 = 1.0 / 64.0;
+
 /// Rods that can touch one another, each a [`Simulation`] (its rod, state,
 /// environment, settings and controller). Rods stepped together in an
-/// island take the settings and environment of its first member (the
-/// lowest index).
+/// island keep their own environments (gravity and surfaces) and take the
+/// solver settings of its first member (the lowest index): they share
+/// the time step.
 #[derive(Debug)]
 pub struct World {
-    /// The rods.
-    pub sims: Vec<Simulation>,
+    /// The rods (boxed: a host that keeps each rod elsewhere, such as the
+    /// Bevy plugin, moves them in and out without copying).
+    pub sims: Vec<Box<Simulation>>,
     /// Whether rods touch one another (on by default); off, every rod
     /// steps alone.
     pub ring_contact: bool,
+    /// How two rods' friction coefficients combine (default the smaller).
+    pub friction_combine: FrictionCombine,
+    /// The longest piece of an advance whose islands are formed at once,
+    /// s (default [`SYNC_INTERVAL`]): a longer advance is split into equal
+    /// pieces, so that rods far apart over one piece step on their own.
+    pub sync_interval: f64,
     coupling: Coupling,
     saved: Vec<(RodState, TimeStepController)>,
-    /// Union–find parents of the islands.
-    parent: Vec<usize>,
-    /// Rod indices grouped by island, and where each island begins.
-    members: Vec<usize>,
-    starts: Vec<usize>,
+    islands: Islands,
+    layers: Vec<CollisionLayers>,
     /// Per rod, whether its island must be advanced in this pass.
     pending: Vec<bool>,
-    /// Per rod, its box `[min x, max x, min y, max y]`: predicted, then
-    /// the sweep over the advance.
-    boxes: Vec<[f64; 4]>,
-    order: Vec<usize>,
-    /// Per rod, its island's root at the last grouping.
-    roots: Vec<usize>,
+    /// Island roots before a join.
+    before: Vec<usize>,
+    /// Per island member, its clock's offset from the first member's.
+    offsets: Vec<f64>,
     reports: Vec<StepReport>,
 }
 
@@ -59,25 +66,44 @@ pub struct World {
 pub struct WorldError {
     /// The failing rod (an island's first member).
     pub ring: usize,
-    /// The advance's error.
+    /// The advance's error (its statistics those of the failed advance).
     pub source: AdvanceError,
+    /// The statistics of every rod's advance up to the failure, the failed
+    /// one's included.
+    pub stats: Box<AdvanceStats>,
+}
+
+impl WorldError {
+    fn new(ring: usize, source: AdvanceError, mut stats: AdvanceStats) -> WorldError {
+        stats.merge(&source.stats);
+        WorldError {
+            ring,
+            source,
+            stats: Box::new(stats),
+        }
+    }
 }
 
 impl World {
     /// A world of `sims`, ring–ring contact on.
     pub fn new(sims: Vec<Simulation>) -> World {
+        World::from_boxed(sims.into_iter().map(Box::new).collect())
+    }
+
+    /// A world of boxed `sims`, ring–ring contact on.
+    pub fn from_boxed(sims: Vec<Box<Simulation>>) -> World {
         World {
             sims,
             ring_contact: true,
+            friction_combine: FrictionCombine::Min,
+            sync_interval: SYNC_INTERVAL,
             coupling: Coupling::new(),
             saved: Vec::new(),
-            parent: Vec::new(),
-            members: Vec::new(),
-            starts: Vec::new(),
+            islands: Islands::new(),
+            layers: Vec::new(),
             pending: Vec::new(),
-            boxes: Vec::new(),
-            order: Vec::new(),
-            roots: Vec::new(),
+            before: Vec::new(),
+            offsets: Vec::new(),
             reports: Vec::new(),
         }
     }
@@ -92,14 +118,44 @@ impl World {
         duration: f64,
         mut observer: impl FnMut(usize, &Rod, &RodState, &StepReport),
     ) -> Result<AdvanceStats, WorldError> {
+        if !self.ring_contact || self.sims.len() < 2 || !(duration > self.sync_interval) {
+            return self.advance_piece(duration, &mut observer);
+        }
+        // Islands are formed per piece of at most `sync_interval` (equal
+        // pieces; a NaN or infinite duration goes to `advance_piece` whole
+        // and fails there).
+        let pieces = (duration / self.sync_interval).ceil();
+        let pieces = if pieces.is_finite() { pieces as usize } else { 1 };
+        let piece = duration / pieces as f64;
+        let mut stats = AdvanceStats::new();
+        for _ in 0..pieces {
+            match self.advance_piece(piece, &mut observer) {
+                Ok(s) => stats.merge(&s),
+                Err(mut e) => {
+                    stats.merge(&e.stats);
+                    e.stats = Box::new(stats);
+                    return Err(e);
+                }
+            }
+        }
+        Ok(stats)
+    }
+
+    /// One piece of [`World::advance`]: the islands formed once for all of
+    /// it.
+    fn advance_piece(
+        &mut self,
+        duration: f64,
+        mut observer: &mut impl FnMut(usize, &Rod, &RodState, &StepReport),
+    ) -> Result<AdvanceStats, WorldError> {
         let count = self.sims.len();
         let mut stats = AdvanceStats::new();
         if !self.ring_contact || count < 2 {
             for (i, sim) in self.sims.iter_mut().enumerate() {
-                let s = sim
-                    .advance_observing(duration, |rod, state, report| observer(i, rod, state, report))
-                    .map_err(|source| WorldError { ring: i, source })?;
-                stats.merge(&s);
+                match sim.advance_observing(duration, |rod, state, report| observer(i, rod, state, report)) {
+                    Ok(s) => stats.merge(&s),
+                    Err(source) => return Err(WorldError::new(i, source, stats)),
+                }
             }
             return Ok(stats);
         }
@@ -113,48 +169,47 @@ impl World {
                 None => self.saved.push((sim.state.clone(), sim.controller)),
             }
         }
-        let pad = 0.5 * self.range();
-        self.parent.clear();
-        self.parent.extend(0..count);
-        self.predict_boxes(duration);
-        self.join_overlapping(pad);
+        let pad = contact_pad(self.sims.iter().map(|s| &**s));
+        self.layers.clear();
+        self.layers.extend(self.sims.iter().map(|s| s.rod.layers()));
+        self.islands.predict(self.sims.iter().map(|s| &**s), duration);
+        self.islands.join(&self.layers, pad);
         self.pending.clear();
         self.pending.resize(count, true);
         // Each pass either finds no new overlap or merges two islands.
         for _ in 0..count {
-            self.group();
+            self.islands.group();
             for i in 0..count {
                 if self.pending[i] {
-                    self.boxes[i] = bounds(&self.sims[i].state.positions);
+                    self.islands.reset_box(i, &self.sims[i].state.positions);
                 }
             }
-            for k in 0..self.starts.len() - 1 {
-                let island = self.starts[k]..self.starts[k + 1];
-                let first = self.members[island.start];
+            for k in 0..self.islands.count() {
+                let first = self.islands.island(k)[0];
                 if !self.pending[first] {
                     continue;
                 }
-                let s = self
-                    .advance_island(island, duration, &mut observer)
-                    .map_err(|source| WorldError { ring: first, source })?;
-                stats.merge(&s);
+                match self.advance_island(k, duration, &mut observer) {
+                    Ok(s) => stats.merge(&s),
+                    Err(source) => return Err(WorldError::new(first, source, stats)),
+                }
             }
             self.pending.fill(false);
             // Island roots before the join: an island whose root changes,
             // or that took another in, is advanced again from the start.
-            let before: Vec<usize> = std::mem::take(&mut self.roots);
-            if !self.join_overlapping(pad) {
-                self.roots = before;
+            self.before.clear();
+            self.before.extend_from_slice(self.islands.roots());
+            if !self.islands.join(&self.layers, pad) {
                 return Ok(stats);
             }
             for i in 0..count {
-                let root = self.find(i);
-                if root != before[i] {
+                let root = self.islands.find(i);
+                if root != self.before[i] {
                     self.pending[root] = true;
                 }
             }
             for i in 0..count {
-                let root = self.find(i);
+                let root = self.islands.find(i);
                 self.pending[i] = self.pending[root];
                 if self.pending[i] {
                     let (state, controller) = &self.saved[i];
@@ -162,120 +217,35 @@ impl World {
                     self.sims[i].controller = *controller;
                 }
             }
-            self.roots = before;
         }
         Ok(stats)
     }
 
-    /// The largest centre-line distance at which two of the rods can
-    /// touch through the barrier, m.
-    fn range(&self) -> f64 {
-        let radius = self
-            .sims
-            .iter()
-            .map(|s| s.rod.material().rod_radius)
-            .fold(0.0, f64::max);
-        (2.0 + REACH_PER_RADIUS) * radius
-    }
-
-    /// Each rod's box over its nodes now and continued by velocity and
-    /// gravity over `duration`.
-    fn predict_boxes(&mut self, duration: f64) {
-        self.boxes.clear();
-        for sim in &self.sims {
-            let g = sim.env.gravity;
-            let mut b = bounds(&sim.state.positions);
-            for (x, v) in sim.state.positions.iter().zip(&sim.state.velocities) {
-                let e = x + duration * v + 0.5 * duration * duration * g;
-                b = grow(b, std::slice::from_ref(&e));
-            }
-            self.boxes.push(b);
-        }
-    }
-
-    /// Joins the islands of rods whose boxes, inflated by `pad`, overlap
-    /// (sort and sweep on the smallest x). Returns whether two islands
-    /// were joined.
-    fn join_overlapping(&mut self, pad: f64) -> bool {
-        self.order.clear();
-        self.order.extend(0..self.boxes.len());
-        let boxes = &self.boxes;
-        self.order
-            .sort_unstable_by(|&a, &b| boxes[a][0].total_cmp(&boxes[b][0]));
-        let mut joined = false;
-        for k in 0..self.order.len() {
-            let a = self.order[k];
-            for l in k + 1..self.order.len() {
-                let b = self.order[l];
-                let (ba, bb) = (self.boxes[a], self.boxes[b]);
-                if bb[0] - pad > ba[1] + pad {
-                    break;
-                }
-                if bb[2] - pad > ba[3] + pad || ba[2] - pad > bb[3] + pad {
-                    continue;
-                }
-                let (ra, rb) = (self.find(a), self.find(b));
-                if ra != rb {
-                    self.parent[ra.max(rb)] = ra.min(rb);
-                    joined = true;
-                }
-            }
-        }
-        joined
-    }
-
-    /// The island root of rod `i` (the lowest index in it).
-    fn find(&mut self, mut i: usize) -> usize {
-        while self.parent[i] != i {
-            self.parent[i] = self.parent[self.parent[i]];
-            i = self.parent[i];
-        }
-        i
-    }
-
-    /// Groups the rods by island (members in index order).
-    fn group(&mut self) {
-        let count = self.sims.len();
-        self.members.clear();
-        self.members.extend(0..count);
-        self.roots.clear();
-        for i in 0..count {
-            let root = self.find(i);
-            self.roots.push(root);
-        }
-        let roots = &self.roots;
-        self.members.sort_by_key(|&i| (roots[i], i));
-        self.starts.clear();
-        for (p, &i) in self.members.iter().enumerate() {
-            if p == 0 || roots[self.members[p - 1]] != roots[i] {
-                self.starts.push(p);
-            }
-        }
-        self.starts.push(count);
-    }
-
-    /// Advances the island `members[range]` by `duration`, each accepted
-    /// step's positions added to its members' boxes.
+    /// Advances island `k` by `duration`, each accepted step's positions
+    /// added to its members' boxes.
     fn advance_island(
         &mut self,
-        range: std::ops::Range<usize>,
+        k: usize,
         duration: f64,
         observer: &mut impl FnMut(usize, &Rod, &RodState, &StepReport),
     ) -> Result<AdvanceStats, AdvanceError> {
-        let members = &self.members[range];
+        let (members, boxes) = self.islands.split(k);
         if let [i] = *members {
-            let (sim, b) = (&mut self.sims[i], &mut self.boxes[i]);
+            let (sim, b) = (&mut self.sims[i], &mut boxes[i]);
             return sim.advance_observing(duration, |rod, state, report| {
                 *b = grow(*b, &state.positions);
                 observer(i, rod, state, report)
             });
         }
         let first = members[0];
-        let env = std::mem::take(&mut self.sims[first].env);
         let settings = self.sims[first].settings;
+        self.coupling.contact.combine = self.friction_combine;
         let mut controller = self.sims[first].controller;
+        self.offsets.clear();
         for &i in members {
             controller.dt = controller.dt.min(self.sims[i].controller.dt);
+            self.offsets
+                .push(self.sims[i].state.time - self.sims[first].state.time);
         }
         let mut stepper = IslandStepper {
             group: Group {
@@ -283,14 +253,13 @@ impl World {
                 members,
             },
             coupling: &mut self.coupling,
-            env: &env,
             settings: &settings,
             reports: &mut self.reports,
-            boxes: &mut self.boxes,
+            offsets: &self.offsets,
+            boxes,
             observer,
         };
         let result = drive(&mut stepper, &settings, &mut controller, duration);
-        self.sims[first].env = env;
         for &i in members {
             self.sims[i].controller = controller;
         }
@@ -298,25 +267,9 @@ impl World {
     }
 }
 
-/// The bounds `[min x, max x, min y, max y]` of `points`.
-fn bounds(points: &[crate::math::Vec2]) -> [f64; 4] {
-    grow(
-        [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
-        points,
-    )
-}
-
-/// `b` grown to hold `points`.
-fn grow(mut b: [f64; 4], points: &[crate::math::Vec2]) -> [f64; 4] {
-    for p in points {
-        b = [b[0].min(p.x), b[1].max(p.x), b[2].min(p.y), b[3].max(p.y)];
-    }
-    b
-}
-
 /// The members of an island, in the world's storage.
 struct Group<'a> {
-    sims: &'a mut [Simulation],
+    sims: &'a mut [Box<Simulation>],
     members: &'a [usize],
 }
 
@@ -324,16 +277,16 @@ impl Members for Group<'_> {
     fn len(&self) -> usize {
         self.members.len()
     }
-    fn get(&mut self, j: usize) -> (&Rod, &RodState, &mut Workspace) {
+    fn get(&mut self, j: usize) -> (&Rod, &RodState, &mut Workspace, &Environment) {
         let sim = &mut self.sims[self.members[j]];
-        (&sim.rod, &sim.state, &mut sim.workspace)
+        (&sim.rod, &sim.state, &mut sim.workspace, &sim.env)
     }
 }
 
 impl Rings for Group<'_> {
-    fn get_mut(&mut self, j: usize) -> (&Rod, &mut RodState, &mut Workspace) {
+    fn get_mut(&mut self, j: usize) -> (&Rod, &mut RodState, &mut Workspace, &Environment) {
         let sim = &mut self.sims[self.members[j]];
-        (&sim.rod, &mut sim.state, &mut sim.workspace)
+        (&sim.rod, &mut sim.state, &mut sim.workspace, &sim.env)
     }
 }
 
@@ -341,9 +294,9 @@ impl Rings for Group<'_> {
 struct IslandStepper<'a, O> {
     group: Group<'a>,
     coupling: &'a mut Coupling,
-    env: &'a Environment,
     settings: &'a SolverSettings,
     reports: &'a mut Vec<StepReport>,
+    offsets: &'a [f64],
     boxes: &'a mut [[f64; 4]],
     observer: &'a mut O,
 }
@@ -354,8 +307,10 @@ impl<O: FnMut(usize, &Rod, &RodState, &StepReport)> Stepper for IslandStepper<'_
     }
 
     fn set_time(&mut self, time: f64) {
-        for &i in self.group.members {
-            self.group.sims[i].state.time = time;
+        // Each member's clock keeps its offset from the first's (rods
+        // built at different times count time from their own start).
+        for (&i, &offset) in self.group.members.iter().zip(self.offsets) {
+            self.group.sims[i].state.time = time + offset;
         }
     }
 
@@ -365,7 +320,6 @@ impl<O: FnMut(usize, &Rod, &RodState, &StepReport)> Stepper for IslandStepper<'_
         step_rings(
             &mut self.group,
             Some(&mut *self.coupling),
-            self.env,
             self.settings,
             dt,
             limit,

@@ -520,6 +520,30 @@ fn barrier_gradient_and_hessian_match_finite_differences() {
             (&h - h.transpose()).amax() <= 1e-12 * h.amax(),
             "case {case}: Hessian not symmetric"
         );
+        // Ring–ring contact's normal form: `κ b' (w ⊗ n)` is the gradient
+        // (against the differences) and `κ b'' (w ⊗ n)(w ⊗ n)ᵀ` the Hessian
+        // less exactly its curvature part `κ b' ∇²d`.
+        let normal = barrier.normal_derivatives(x0).expect("within reach");
+        let t = normal.along;
+        let v = DVector::from_column_slice(&[
+            normal.normal.x,
+            normal.normal.y,
+            (t - 1.0) * normal.normal.x,
+            (t - 1.0) * normal.normal.y,
+            -t * normal.normal.x,
+            -t * normal.normal.y,
+        ]);
+        let e = rel_err_vec(&(normal.first * &v), &g_fd);
+        assert!(
+            e < 1e-6,
+            "case {case} ({feature:?}): normal-form gradient relative error {e:e}"
+        );
+        let curvature = &h - normal.second * &v * v.transpose();
+        let e = rel_err_mat(&curvature, &(normal.first * &hd));
+        assert!(
+            e < 1e-9,
+            "case {case} ({feature:?}): the Gauss–Newton part misses by {e:e}"
+        );
         // The repulsion: the energy falls as the node moves away.
         let away = (p - a - (p - a).dot(&along).clamp(0.0, length) * along).normalize();
         assert!(

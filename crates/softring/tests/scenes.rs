@@ -16,28 +16,79 @@ fn bundled() -> Vec<PathBuf> {
     v
 }
 
+/// Every bundled scene, run as the command runs it (its rings in one
+/// world, touching each other): no node sinks into a surface by more than
+/// 1e-6 m, no two rings' edges ever cross, and their centre lines stay two
+/// rod radii apart (the summary's smallest ring gap is never negative).
 #[test]
-fn bundled_scenes_never_sink_a_node_into_a_surface() {
+fn bundled_scenes_never_sink_a_node_into_a_surface_or_cross_two_rings() {
     for path in bundled() {
         let scene = Scene::load(&path).unwrap();
-        for mut sim in scene.build().unwrap() {
-            let surfaces = sim.env.surfaces.clone();
-            let mut deepest: f64 = 0.0;
-            sim.advance_with(scene.duration, |state, _| {
-                for s in &surfaces {
+        let mut world = scene.build_world().unwrap();
+        let surfaces: Vec<_> = world.sims.iter().map(|s| s.env.surfaces.clone()).collect();
+        let mut deepest: f64 = 0.0;
+        let stats = world
+            .advance(scene.duration, |i, _, state, _| {
+                for s in &surfaces[i] {
+                    let at = s.placement(state.time);
                     for x in &state.positions {
-                        deepest = deepest.max(-s.signed_distance(*x));
+                        deepest = deepest.max(-s.probe(&at, *x, 0.0).distance);
                     }
                 }
             })
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            assert!(
-                deepest <= 1e-6,
-                "{}: a node went {deepest:e} m deep",
-                path.display()
-            );
+        assert!(
+            deepest <= 1e-6,
+            "{}: a node went {deepest:e} m deep",
+            path.display()
+        );
+        assert!(
+            stats.min_ring_gap >= 0.0,
+            "{}: two rings' gap reached {:e} m",
+            path.display(),
+            stats.min_ring_gap
+        );
+        let sims = &world.sims;
+        for a in 0..sims.len() {
+            for b in a + 1..sims.len() {
+                let ra = sims[a].rod.material().rod_radius + sims[b].rod.material().rod_radius;
+                let (closest, crossed) = clearance(&sims[a].state.positions, &sims[b].state.positions);
+                assert!(!crossed, "{}: rings {a} and {b} cross", path.display());
+                assert!(
+                    closest >= ra - 1e-6,
+                    "{}: rings {a} and {b} came within {closest:e} m",
+                    path.display()
+                );
+            }
         }
     }
+}
+
+/// The smallest distance from a node of either polyline to an edge of the
+/// other (closed outlines), and whether two of their edges cross.
+fn clearance(x: &[softring::Vec2], y: &[softring::Vec2]) -> (f64, bool) {
+    use softring::Vec2;
+    let point_segment = |p: Vec2, a: Vec2, b: Vec2| {
+        let e = b - a;
+        let t = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+        (p - a - t * e).norm()
+    };
+    let orient = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp(&(c - a));
+    let straddles = |p, q, r, s| orient(p, q, r) * orient(p, q, s) < 0.0;
+    let (mut closest, mut crossed) = (f64::INFINITY, false);
+    for (u, w) in [(x, y), (y, x)] {
+        for e in 0..w.len() {
+            let (a, b) = (w[e], w[(e + 1) % w.len()]);
+            for &p in u {
+                closest = closest.min(point_segment(p, a, b));
+            }
+            for f in 0..u.len() {
+                let (c, d) = (u[f], u[(f + 1) % u.len()]);
+                crossed |= straddles(a, b, c, d) && straddles(c, d, a, b);
+            }
+        }
+    }
+    (closest, crossed)
 }
 
 #[test]

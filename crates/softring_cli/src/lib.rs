@@ -4,10 +4,10 @@
 
 pub mod output;
 
+use softring::AdvanceStats;
 use softring::scene::{Scene, SceneError};
 pub use softring::summary::Failure;
 use softring::summary::{RingSummary, Summary};
-use softring::{AdvanceStats, Simulation};
 use std::time::Instant;
 
 /// What a run produced.
@@ -24,52 +24,47 @@ pub struct Run {
 /// Runs `scene` for its duration, calling `progress(done, total)` after
 /// each output frame.
 pub fn simulate(scene: &Scene, mut progress: impl FnMut(u64, u64)) -> Result<Run, SceneError> {
-    let mut sims = scene.build()?;
+    let mut world = scene.build_world()?;
     let wall = Instant::now();
-    let mut trackers = vec![RingSummary::default(); sims.len()];
+    let count = world.sims.len();
+    let mut trackers = vec![RingSummary::default(); count];
+    let mut touching = vec![0usize; count];
+    let mut ring_contacts_max = 0;
     let mut stats = AdvanceStats::new();
-    let mut frames = vec![output::frame(0.0, &sims)];
+    let mut frames = vec![output::frame(0.0, &world.sims)];
     let frame_count = (scene.duration / scene.output_interval - 1e-9).ceil().max(1.0) as u64;
     let mut failure = None;
-    'frames: for k in 1..=frame_count {
+    for k in 1..=frame_count {
         let target = (k as f64 * scene.output_interval).min(scene.duration);
-        for (i, (sim, tracker)) in sims.iter_mut().zip(&mut trackers).enumerate() {
-            if let Err(e) = advance_to(sim, tracker, &mut stats, target) {
+        let step = target - world.sims.first().map_or(target, |s| s.state.time);
+        let result = world.advance(step.max(0.0), |i, rod, state, report| {
+            trackers[i].observe(rod, state, report);
+            touching[i] = report.ring_contacts;
+        });
+        match result {
+            Ok(s) => stats.merge(&s),
+            Err(e) => {
+                // A failed advance still counts the steps it took.
+                stats.merge(&e.stats);
                 failure = Some(Failure {
-                    ring: i,
-                    time: e.time,
-                    reason: e.source.to_string(),
+                    ring: e.ring,
+                    time: e.source.time,
+                    reason: e.source.source.to_string(),
                 });
-                break 'frames;
+                break;
             }
         }
-        frames.push(output::frame(target, &sims));
+        // Each touching pair is counted by both of its rings.
+        ring_contacts_max = ring_contacts_max.max(touching.iter().sum::<usize>() / 2);
+        frames.push(output::frame(target, &world.sims));
         progress(k, frame_count);
     }
     let simulated = frames.last().map_or(0.0, |f| f.time);
-    let summary = Summary::new(simulated, wall.elapsed().as_secs_f64(), &stats, trackers);
+    let mut summary = Summary::new(simulated, wall.elapsed().as_secs_f64(), &stats, trackers);
+    summary.ring_contacts_max = ring_contacts_max;
     Ok(Run {
         frames,
         summary,
         failure,
     })
-}
-
-fn advance_to(
-    sim: &mut Simulation,
-    tracker: &mut RingSummary,
-    stats: &mut AdvanceStats,
-    target: f64,
-) -> Result<(), softring::AdvanceError> {
-    let step = target - sim.state.time;
-    if step <= 0.0 {
-        return Ok(());
-    }
-    let result = sim.advance_observing(step, |rod, state, report| tracker.observe(rod, state, report));
-    // A failed advance still counts the steps it took.
-    stats.merge(match &result {
-        Ok(s) => s,
-        Err(e) => &e.stats,
-    });
-    result.map(|_| ())
 }

@@ -19,7 +19,7 @@ pub struct Frame {
 }
 
 /// The frame of all bodies at `time`.
-pub fn frame(time: f64, sims: &[Simulation]) -> Frame {
+pub fn frame(time: f64, sims: &[Box<Simulation>]) -> Frame {
     Frame {
         time,
         data: sims
@@ -46,6 +46,8 @@ struct Stats<'a> {
     newton_iterations_mean: f64,
     wall_seconds: f64,
     simulated_seconds: f64,
+    min_ring_gap: Option<f64>,
+    ring_contacts_max: usize,
     failure: Option<FailureOut<'a>>,
 }
 
@@ -112,6 +114,8 @@ impl Output {
                 newton_iterations_mean: summary.newton_iterations_mean,
                 wall_seconds: summary.wall_seconds,
                 simulated_seconds: summary.simulated_seconds,
+                min_ring_gap: summary.min_ring_gap,
+                ring_contacts_max: summary.ring_contacts_max,
                 failure: failure.map(|(ring, time, reason)| FailureOut { ring, time, reason }),
             },
         };

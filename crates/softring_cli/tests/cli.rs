@@ -62,11 +62,24 @@ fn every_bundled_scene_runs_to_its_duration() {
             summary["realtime_factor"].as_f64().unwrap(),
             mean
         );
+        // Rings touching rings take more: the bound for a pile.
+        let piled = summary["ring_contacts_max"].as_u64().unwrap() > 0;
+        let bound = if piled { 6.0 } else { 4.0 };
         assert!(
-            mean <= 4.0,
+            mean <= bound,
             "{}: {mean} Newton iterations per solve",
             scene.display()
         );
+        let gap = summary["min_ring_gap"].as_f64().unwrap_or(f64::INFINITY);
+        assert!(gap >= -1e-6, "{}: two rings' gap reached {gap:e} m", scene.display());
+        if scene.ends_with("pile.ron") {
+            // The poured rings rest on each other.
+            assert!(
+                summary["ring_contacts_max"].as_u64().unwrap() >= 3 && gap.is_finite(),
+                "{}: {summary}",
+                scene.display()
+            );
+        }
     }
 }
 
@@ -89,6 +102,7 @@ fn summary_json_has_the_documented_keys() {
         "steps_accepted",
         "steps_rejected",
         "newton_iterations_mean",
+        "ring_contacts_max",
     ] {
         assert!(s[key].is_number(), "missing {key}: {s}");
     }

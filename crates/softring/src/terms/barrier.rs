@@ -173,6 +173,47 @@ impl Barrier {
     }
 }
 
+/// A pair's barrier along its normal: the energy's derivatives in the gap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NormalDerivatives {
+    /// The gap d, m.
+    pub gap: f64,
+    /// `κ b'(d)`, N (≤ 0: the barrier pushes the node away).
+    pub first: f64,
+    /// `κ b''(d)`, N/m (≥ 0).
+    pub second: f64,
+    /// The unit normal from the closest point on the edge to the node.
+    pub normal: Vec2,
+    /// The closest point's place on the edge (0 at a, 1 at b).
+    pub along: f64,
+}
+
+impl Barrier {
+    /// The barrier of the pair `[p, a, b]` in its normal direction, or
+    /// `None` outside `0 < d < d̂`. With `w = (1, t − 1, −t)` the weights of
+    /// the closest point `c = a + t(b − a)`, the gradient is
+    /// `∇E = κ b'(d) (w ⊗ n)` (exact, t clamped to the edge) and
+    /// `κ b''(d) (w ⊗ n)(w ⊗ n)ᵀ` the Gauss–Newton part of the Hessian.
+    pub fn normal_derivatives(&self, [p, a, b]: [Vec2; 3]) -> Option<NormalDerivatives> {
+        let e = b - a;
+        let along = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+        let offset = p - (a + along * e);
+        let distance = offset.norm();
+        let gap = distance - self.thickness;
+        if !(gap > 0.0) || gap >= self.reach {
+            return None;
+        }
+        let (_, first, second) = scalar(gap, self.reach);
+        Some(NormalDerivatives {
+            gap,
+            first: self.stiffness * first,
+            second: self.stiffness * second,
+            normal: offset / distance,
+            along,
+        })
+    }
+}
+
 /// The positive part of a symmetric 6×6 matrix as eigenpairs `(λ, v)`,
 /// `λ > 0` (a Newton matrix needs the barrier's Hessian positive
 /// semi-definite, as IPC projects it). Eigenvalues below `1e-12 λ_max` are
