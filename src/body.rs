@@ -76,6 +76,10 @@ pub struct RingBody {
     /// The pose and node positions the step left for Writeback.
     #[reflect(ignore)]
     pub(crate) staged: Staged,
+    /// Stepped in this tick with other rings it may touch (see
+    /// `crate::islands`), not alone.
+    #[reflect(ignore)]
+    pub(crate) in_island: bool,
 }
 
 /// The pose and motion Writeback last wrote.

@@ -186,6 +186,38 @@ impl RingGas {
 #[reflect(Component, Default)]
 pub struct RingDamping(pub Damping);
 
+/// How a ring touches other rings (optional; without it, friction
+/// [`softring::rod::DEFAULT_RING_FRICTION`] and every layer): its friction
+/// coefficient against other rings (two rings use the smaller of theirs)
+/// and its collision layers (as avian's `CollisionLayers`: two rings touch
+/// if each one's memberships meet the other's filters).
+#[derive(Component, Reflect, Debug, Clone, Copy, PartialEq)]
+#[reflect(Component, Default)]
+pub struct RingCollision {
+    /// Coulomb friction coefficient against other rings.
+    pub friction: f64,
+    /// Memberships and filters.
+    #[reflect(ignore)]
+    pub layers: softring::CollisionLayers,
+}
+
+impl Default for RingCollision {
+    fn default() -> Self {
+        RingCollision {
+            friction: softring::rod::DEFAULT_RING_FRICTION,
+            layers: softring::CollisionLayers::ALL,
+        }
+    }
+}
+
+impl RingCollision {
+    /// A ring that touches no other ring.
+    pub const GHOST: RingCollision = RingCollision {
+        friction: softring::rod::DEFAULT_RING_FRICTION,
+        layers: softring::CollisionLayers::NONE,
+    };
+}
+
 /// The ring's rigid motion: centre-of-mass velocity (m/s) and angular
 /// velocity about the centre of mass (rad/s, counter-clockwise), `ω = L/I`.
 ///

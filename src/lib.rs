@@ -51,6 +51,7 @@ mod components;
 #[cfg(feature = "render")]
 pub mod debug;
 mod diagnostics;
+mod islands;
 mod messages;
 mod prepare;
 #[cfg(feature = "render")]
@@ -60,11 +61,14 @@ mod systems;
 pub use body::{RingBody, RingNodes, RingStats};
 pub use colliders::{ColliderFriction, ColliderVelocity, SoftCollider};
 pub use components::{
-    NodeForces, NodeImpulses, NodePins, RingDamping, RingForce, RingGas, RingImpulse, RingMaterial,
-    RingSurfaces, RingVelocity, SoftRing, SoftRod, SoftSurface,
+    NodeForces, NodeImpulses, NodePins, RingCollision, RingDamping, RingForce, RingGas, RingImpulse,
+    RingMaterial, RingSurfaces, RingVelocity, SoftRing, SoftRod, SoftSurface,
 };
 pub use diagnostics::SoftRingDiagnosticsPlugin;
-pub use messages::{ContactEnded, ContactStarted, RingInvalid, RingRecovered, StepFailed};
+pub use islands::RingContacts;
+pub use messages::{
+    ContactEnded, ContactStarted, RingInvalid, RingRecovered, RingsSeparated, RingsTouched, StepFailed,
+};
 pub use softring;
 
 use bevy::app::{App, FixedUpdate, Plugin};
@@ -87,10 +91,10 @@ pub mod prelude {
     pub use crate::render::{CameraFollow, RingMesh, RodMesh, SoftRingRenderPlugin};
     pub use crate::{
         ColliderFriction, ColliderVelocity, ContactEnded, ContactStarted, NodeForces, NodeImpulses, NodePins,
-        RingBody, RingDamping, RingForce, RingGas, RingImpulse, RingInvalid, RingMaterial, RingNodes,
-        RingRecovered, RingStats, RingSurfaces, RingVelocity, SoftCollider, SoftRing,
-        SoftRingDiagnosticsPlugin, SoftRingGravity, SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftRod,
-        SoftSurface, StepFailed,
+        RingBody, RingCollision, RingContacts, RingDamping, RingForce, RingGas, RingImpulse, RingInvalid,
+        RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces, RingVelocity, RingsSeparated,
+        RingsTouched, SoftCollider, SoftRing, SoftRingDiagnosticsPlugin, SoftRingGravity, SoftRingPlugin,
+        SoftRingSolver, SoftRingSystems, SoftRod, SoftSurface, StepFailed,
     };
     pub use bevy::math::DVec2;
     pub use softring::{Damping, LinearSolverKind, Material, Pressure, SolverSettings};
@@ -240,6 +244,7 @@ impl Plugin for SoftRingPlugin {
             .register_type::<RingMaterial>()
             .register_type::<RingGas>()
             .register_type::<RingDamping>()
+            .register_type::<RingCollision>()
             .register_type::<RingVelocity>()
             .register_type::<RingForce>()
             .register_type::<NodeForces>()
@@ -260,6 +265,9 @@ impl Plugin for SoftRingPlugin {
             .add_message::<StepFailed>()
             .add_message::<RingRecovered>()
             .add_message::<RingInvalid>()
+            .add_message::<RingsTouched>()
+            .add_message::<RingsSeparated>()
+            .init_resource::<RingContacts>()
             .configure_sets(
                 self.schedule,
                 (
@@ -280,6 +288,7 @@ impl Plugin for SoftRingPlugin {
                     prepare::prepare::<SoftRod>,
                     prepare::motion,
                     prepare::pins,
+                    prepare::collision,
                 )
                     .chain()
                     .in_set(SoftRingSystems::Prepare),
@@ -289,7 +298,8 @@ impl Plugin for SoftRingPlugin {
             .add_systems(self.schedule, systems::step.in_set(SoftRingSystems::Step))
             .add_systems(
                 self.schedule,
-                (systems::writeback, colliders::move_kinematic).in_set(SoftRingSystems::Writeback),
+                (systems::writeback, islands::messages, colliders::move_kinematic)
+                    .in_set(SoftRingSystems::Writeback),
             );
     }
 }

@@ -61,3 +61,22 @@ pub struct RingRecovered {
     /// Why its step failed.
     pub reason: String,
 }
+
+/// Two rings started touching (came within the contact barrier's reach of
+/// each other) in this tick; `a < b`.
+#[derive(Message, Debug, Clone, PartialEq)]
+pub struct RingsTouched {
+    /// One ring.
+    pub a: Entity,
+    /// The other.
+    pub b: Entity,
+}
+
+/// Two rings that touched at the last tick no longer do; `a < b`.
+#[derive(Message, Debug, Clone, PartialEq)]
+pub struct RingsSeparated {
+    /// One ring.
+    pub a: Entity,
+    /// The other.
+    pub b: Entity,
+}

@@ -333,6 +333,33 @@ pub(crate) fn pressure(
 /// gets the velocity that takes it to that offset in the entity's pose at
 /// the tick's end. Nodes no longer pinned are freed (a rod's clamped
 /// nodes stay clamped).
+/// A [`RingCollision`](crate::components::RingCollision) edit, or a
+/// rebuild, sets the rod's friction and layers (a ring without one keeps
+/// the defaults the rod was built with).
+pub(crate) fn collision(
+    mut rings: bevy::prelude::Query<(
+        bevy::prelude::Ref<crate::components::RingCollision>,
+        &mut RingBody,
+    )>,
+) {
+    for (collision, mut body) in &mut rings {
+        if !collision.is_changed() && !body.rebuilt {
+            continue;
+        }
+        let Some(sim) = body.sim.as_deref_mut() else {
+            continue;
+        };
+        let rod = &sim.rod;
+        if rod.friction() == collision.friction && rod.layers() == collision.layers {
+            continue;
+        }
+        match rod.clone().with_friction(collision.friction) {
+            Ok(rod) => sim.rod = rod.with_layers(collision.layers),
+            Err(e) => bevy::log::error!("RingCollision.{e}"),
+        }
+    }
+}
+
 pub(crate) fn pins(
     time: Res<Time>,
     mut bodies: Query<(Entity, &mut RingBody, Option<&NodePins>, Option<&crate::SoftRod>)>,

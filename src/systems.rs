@@ -16,6 +16,7 @@ type ColliderParts = (
     Option<&'static ColliderVelocity>,
 );
 use crate::diagnostics::StepTime;
+use crate::islands::{RingContacts, RingParts};
 use crate::messages::{ContactEnded, ContactStarted, RingRecovered, StepFailed};
 use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::entity::Entity;
@@ -116,12 +117,15 @@ pub(crate) fn contacts(
 }
 
 /// `Step`: advances every ring by the schedule's delta (the fixed timestep
-/// in `FixedUpdate`) with adaptive substeps, rings in parallel on the task
-/// pool. Each ring's result depends on its own data only, so the thread
-/// count never changes it.
+/// in `FixedUpdate`) with adaptive substeps. Rings alone over the tick
+/// (see [`crate::islands`]) are stepped in parallel on the task pool; the
+/// rings of each island that may touch are stepped together after them.
+/// Each ring's (or island's) result depends on its own data only, so the
+/// thread count never changes it.
 pub(crate) fn step(
     time: Res<Time>,
-    mut rings: Query<(&mut RingBody, &mut RingStats, &RingNodes)>,
+    mut rings: Query<RingParts>,
+    mut contacts: ResMut<RingContacts>,
     mut wall: ResMut<StepTime>,
 ) {
     let dt = time.delta_secs_f64();
@@ -129,6 +133,7 @@ pub(crate) fn step(
         return;
     }
     let started = std::time::Instant::now();
+    crate::islands::plan(&mut contacts, &mut rings, dt);
     // Many small batches: rings cost from one to several Newton solves a
     // substep (flight, landing, rolling), and with one batch per thread the
     // thread with the harder half keeps the others waiting (512 rings on 2
@@ -138,9 +143,9 @@ pub(crate) fn step(
     rings
         .par_iter_mut()
         .batching_strategy(batches)
-        .for_each(|(mut body, mut stats, nodes)| {
+        .for_each(|(_, mut body, mut stats, nodes)| {
             let body = &mut *body;
-            if body.failed {
+            if body.failed || body.in_island {
                 return;
             }
             let Some(sim) = body.sim.as_deref_mut() else {
@@ -187,29 +192,42 @@ pub(crate) fn step(
                     body.recovered = Some((retry.time, retry.source.to_string()));
                 }
             }
-            stats.steps_accepted += totals.accepted;
-            stats.steps_rejected += totals.rejected;
-            stats.newton_iterations += totals.newton_iterations;
-            stats.factorizations += totals.factorizations;
-            stats.rounds += totals.rounds;
-            stats.tick = totals;
-            stats.last_dt_min = totals.dt_smallest;
-            stats.last_dt_max = totals.dt_largest;
-            stats.last_max_impulse = totals.max_impulse;
-            stats.last_max_force = force;
-            stats.time = sim.state.time;
-            stats.pressure = sim.state.pressure();
-            stats.area_ratio = if sim.rod.is_closed() {
-                sim.state.area() / sim.rod.rest_area()
-            } else {
-                1.0
-            };
-            // Writeback's figures, while the ring's data is in this thread's
-            // cache (Writeback itself then only copies them).
-            work_out_figures(body);
-            body.staged.revision = Some(body.revision);
+            finish(body, &mut stats, nodes, totals, force);
         });
+    crate::islands::step(&mut contacts, &mut rings, dt, finish);
     wall.0 = started.elapsed().as_secs_f64();
+}
+
+/// A stepped ring's tick: its statistics taken in, and Writeback's figures
+/// worked out while its data is in this thread's cache (Writeback itself
+/// then only copies them).
+fn finish(
+    body: &mut RingBody,
+    stats: &mut RingStats,
+    _nodes: &RingNodes,
+    totals: softring::AdvanceStats,
+    force: f64,
+) {
+    let Some(sim) = body.sim.as_deref() else { return };
+    stats.steps_accepted += totals.accepted;
+    stats.steps_rejected += totals.rejected;
+    stats.newton_iterations += totals.newton_iterations;
+    stats.factorizations += totals.factorizations;
+    stats.rounds += totals.rounds;
+    stats.tick = totals;
+    stats.last_dt_min = totals.dt_smallest;
+    stats.last_dt_max = totals.dt_largest;
+    stats.last_max_impulse = totals.max_impulse;
+    stats.last_max_force = force;
+    stats.time = sim.state.time;
+    stats.pressure = sim.state.pressure();
+    stats.area_ratio = if sim.rod.is_closed() {
+        sim.state.area() / sim.rod.rest_area()
+    } else {
+        1.0
+    };
+    work_out_figures(body);
+    body.staged.revision = Some(body.revision);
 }
 
 /// How far below its `dt_min` a ring whose advance failed is retried.

@@ -43,9 +43,11 @@ fn run(threads: usize) -> (usize, u64) {
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.3));
     let rings: Vec<Entity> = (0..64)
         .map(|k| {
-            let x = 0.4 * (k % 8) as f32;
-            let y = 0.3 + 0.2 * (k / 8) as f32;
-            let spin = 0.5 * k as f64 - 10.0;
+            // Thirty-two pairs, one above the other: each pair lands as a
+            // stack (rings touching rings, stepped together).
+            let x = 0.4 * (k % 32) as f32;
+            let y = 0.3 + 0.35 * (k / 32) as f32 + 0.01 * (k % 5) as f32;
+            let spin = (k % 7) as f64 - 3.0;
             app.world_mut()
                 .spawn((
                     SoftRing::circle(0.15, 32),

@@ -175,3 +175,107 @@ fn scene_colliders_step_in_the_plugin_as_in_the_solver() {
         assert!(landed, "the first ring never landed");
     }
 }
+
+#[derive(Resource, Default)]
+struct PairLog(Vec<(Entity, Entity, bool)>);
+
+fn record_pairs(
+    mut log: ResMut<PairLog>,
+    mut touched: MessageReader<RingsTouched>,
+    mut separated: MessageReader<RingsSeparated>,
+) {
+    for m in touched.read() {
+        log.0.push((m.a, m.b, true));
+    }
+    for m in separated.read() {
+        log.0.push((m.a, m.b, false));
+    }
+}
+
+/// Rings touch rings in the plugin (issue 15): a ring dropped straight
+/// onto one resting on the ground lands on it and stays on top, their centre lines
+/// never come closer than the two rod radii, `RingsTouched` names the
+/// pair first, and a third ring far away steps on its own all along and
+/// comes to rest as a lone ring does (the pair, undamped seed rings, goes
+/// on bouncing gently).
+#[test]
+fn a_ring_dropped_onto_another_rests_on_it_and_the_pair_is_reported() {
+    let mut app = app();
+    app.init_resource::<PairLog>()
+        .add_systems(FixedUpdate, record_pairs.after(SoftRingSystems::Writeback));
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.6));
+    let below = app.world_mut().spawn(seed_ring_at(0.0, 0.151)).id();
+    // Straight above, turned by half an edge (nodes over edge middles): a
+    // ring dropped off centre onto a round one rolls off it.
+    let turn = Quat::from_rotation_z(std::f32::consts::PI / 32.0);
+    let above = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            Transform::from_xyz(0.0, 0.6, 0.0).with_rotation(turn),
+        ))
+        .id();
+    let far = app.world_mut().spawn(seed_ring_at(3.0, 0.151)).id();
+    let r = softring::Material::SEED.rod_radius;
+    let mut closest = f64::INFINITY;
+    for _ in 0..(3.0 * HZ) as usize {
+        run_ticks(&mut app, 1);
+        let world = app.world();
+        let sim = |e| world.get::<RingBody>(e).unwrap().simulation().unwrap();
+        let (a, b) = (&sim(below).state.positions, &sim(above).state.positions);
+        for (x, y) in [(a, b), (b, a)] {
+            for &p in x.iter() {
+                for e in 0..y.len() {
+                    let d = softring::terms::barrier::distance(p, y[e], y[(e + 1) % y.len()]);
+                    closest = closest.min(d);
+                }
+            }
+        }
+    }
+    let world = app.world();
+    assert!(
+        world.resource::<Log>().0.is_empty(),
+        "{:?}",
+        world.resource::<Log>().0
+    );
+    assert!(
+        closest >= 2.0 * r - 1e-6,
+        "centre lines came within {closest:e} m"
+    );
+    let y = |e| world.get::<Transform>(e).unwrap().translation.y;
+    assert!(
+        y(above) > y(below) + 0.2,
+        "the upper ring is at {} m, the lower at {} m",
+        y(above),
+        y(below)
+    );
+    let pairs = &world.resource::<PairLog>().0;
+    let pair = (below.min(above), below.max(above));
+    assert!(
+        pairs.first() == Some(&(pair.0, pair.1, true)),
+        "RingsTouched first: {pairs:?}"
+    );
+    assert!(
+        world.resource::<RingContacts>().touching() == [pair],
+        "touching at the end: {:?}",
+        world.resource::<RingContacts>().touching()
+    );
+    let speed = |e| {
+        world
+            .get::<RingBody>(e)
+            .unwrap()
+            .simulation()
+            .unwrap()
+            .state
+            .velocities
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        speed(far) < 1e-3,
+        "the lone ring still moves at {} m/s",
+        speed(far)
+    );
+}

@@ -79,7 +79,13 @@ fn a_ring_spawns_at_its_transform_with_the_rest_shape_turned_by_its_angle() {
     ];
     let polyline = app
         .world_mut()
-        .spawn((SoftRing::polyline(kite), RingGas::ideal(5.0), pose))
+        .spawn((
+            SoftRing::polyline(kite),
+            RingGas::ideal(5.0),
+            pose,
+            // In the same place as the circle: it must not touch it.
+            RingCollision::GHOST,
+        ))
         .id();
     run_ticks(&mut app, 1);
     let (x0, y0, a) = (0.3f32 as f64, 1.2f32 as f64, angle(pose.rotation));
