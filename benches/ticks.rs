@@ -45,6 +45,10 @@ fn app(rings: usize, impulse_limit: f64) -> App {
             RingGas::ideal(10.0),
             RingVelocity::linear(DVec2::new(0.5 - ((k * 31) % 11) as f64 / 10.0, -1.0)),
             Transform::from_xyz(x as f32, y as f32, 0.0),
+            // The rings of a column overlap: this benchmark measures rings
+            // stepped alone (as before ring–ring contact), so they do not
+            // touch each other.
+            RingCollision::GHOST,
         ));
     }
     app

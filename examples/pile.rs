@@ -10,7 +10,7 @@
 
 use bevy::prelude::*;
 use bevy_softring::prelude::*;
-use softring_examples::{Controls, Example, run};
+use softring_examples::{Controls, Example, PALETTE, run};
 
 fn main() -> std::process::ExitCode {
     run(Example {
@@ -27,16 +27,18 @@ fn main() -> std::process::ExitCode {
 }
 
 /// Rings poured in all (the scene's own included).
-const POURED: usize = 24;
+const POURED: usize = 16;
 
 /// Seconds between two poured rings.
 const EVERY: f64 = 0.5;
 
-/// A new ring above the funnel every [`EVERY`] seconds, its place swinging
-/// from side to side, until [`POURED`] are in.
+/// A new ring above the funnel every [`EVERY`] seconds from 1 s on (the
+/// scene's own rings have left the spawn place by then), its place
+/// swinging from side to side, until [`POURED`] are in.
 fn pour(mut commands: Commands, time: Res<Time>, rings: Query<(), With<SoftRing>>, mut next: Local<f64>) {
     let count = rings.iter().count();
     let now = time.elapsed_secs_f64();
+    *next = next.max(1.0);
     if count == 0 || count >= POURED || now < *next {
         return;
     }
@@ -47,6 +49,7 @@ fn pour(mut commands: Commands, time: Res<Time>, rings: Query<(), With<SoftRing>
         RingGas::ideal(10.0),
         RingDamping(Damping::Deformation(2.0)),
         Transform::from_xyz(x as f32, 3.0, 0.0),
+        RingMesh::colored(PALETTE[count % PALETTE.len()]),
     ));
 }
 

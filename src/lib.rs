@@ -149,7 +149,7 @@ pub struct SoftRingSolver(pub softring::SolverSettings);
 /// the solver settings from it); returns the body entities in the order of
 /// [`Scene::build`](softring::scene::Scene::build): rings, then rods.
 /// Each ring is a [`SoftRing`] with its [`RingMaterial`], [`RingGas`],
-/// [`RingDamping`], [`RingVelocity`] and a `Transform` at its centre
+/// [`RingDamping`], [`RingVelocity`], [`RingCollision`] and a `Transform` at its centre
 /// (`Transform` is f32: a centre that f32 does not hold exactly is rounded
 /// to it); each rod a [`SoftRod`] through its points (identity
 /// `Transform`) with its clamps, and its loads as [`NodeForces`].
@@ -184,6 +184,7 @@ pub fn spawn_scene(
                     angular: r.angular_velocity,
                 },
                 Transform::from_xyz(r.center.0 as f32, r.center.1 as f32, 0.0),
+                collision(r.friction, r.collision_groups, r.collides_with),
             ));
             if let Some(only) = touching(&r.surfaces) {
                 ring.insert(only);
@@ -202,10 +203,19 @@ pub fn spawn_scene(
                 RingDamping(r.damping),
                 RingVelocity::linear(DVec2::new(r.velocity.0, r.velocity.1)),
                 NodeForces(r.loads.iter().map(|&(k, (x, y))| (k, DVec2::new(x, y))).collect()),
+                collision(r.friction, r.collision_groups, r.collides_with),
             ))
             .id()
     });
     Ok(rings.into_iter().chain(rods).collect())
+}
+
+/// A scene body's friction against other bodies and its layers.
+fn collision(friction: f64, memberships: u32, filters: u32) -> RingCollision {
+    RingCollision {
+        friction,
+        layers: softring::CollisionLayers { memberships, filters },
+    }
 }
 
 /// The plugin. Its systems run in `schedule` (default [`FixedUpdate`]), in

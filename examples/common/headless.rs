@@ -83,7 +83,7 @@ pub fn simulate(scene: &Scene) -> Result<(Summary, Option<Failure>), softring::s
     }
     let wall = wall.elapsed().as_secs_f64();
     let world = app.world();
-    let mut stats = AdvanceStats::default();
+    let mut stats = AdvanceStats::new();
     let mut per_ring = Vec::with_capacity(rings.len());
     let mut simulated: f64 = 0.0;
     for &ring in &rings {

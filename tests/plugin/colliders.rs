@@ -279,3 +279,69 @@ fn a_ring_dropped_onto_another_rests_on_it_and_the_pair_is_reported() {
         speed(far)
     );
 }
+
+/// Whether an edge of one closed outline crosses an edge of the other.
+fn outlines_cross(x: &[SVec2], y: &[SVec2]) -> bool {
+    let orient = |a: SVec2, b: SVec2, c: SVec2| (b - a).perp(&(c - a));
+    let straddles = |p, q, r, s| orient(p, q, r) * orient(p, q, s) < 0.0;
+    (0..x.len()).any(|e| {
+        let (a, b) = (x[e], x[(e + 1) % x.len()]);
+        (0..y.len()).any(|f| {
+            let (c, d) = (y[f], y[(f + 1) % y.len()]);
+            straddles(a, b, c, d) && straddles(c, d, a, b)
+        })
+    })
+}
+
+fn pour(mut commands: Commands, rings: Query<(), With<SoftRing>>, mut ticks: Local<usize>) {
+    *ticks += 1;
+    let count = rings.iter().count();
+    if count == 0 || count >= 16 || *ticks % 32 != 0 {
+        return;
+    }
+    let x = 0.3 * ((count as f64) * 2.4).sin();
+    commands.spawn((
+        SoftRing::circle(0.15, 32),
+        RingGas::ideal(10.0),
+        RingDamping(Damping::Deformation(2.0)),
+        Transform::from_xyz(x as f32, 3.0, 0.0),
+    ));
+}
+
+/// The `pile` example's scene and pouring: sixteen rings in a heap, and
+/// after every tick no two rings' outlines cross, whether they were
+/// stepped in one island or apart.
+#[test]
+fn rings_poured_into_a_pile_never_cross() {
+    let mut app = app();
+    app.add_systems(FixedUpdate, pour.in_set(SoftRingSystems::First));
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/pile.ron");
+    let scene = softring::scene::Scene::load(path).unwrap();
+    app.world_mut()
+        .run_system_cached_with(
+            |In(scene): In<softring::scene::Scene>, mut commands: Commands| {
+                bevy_softring::spawn_scene(&mut commands, &scene).unwrap();
+            },
+            scene,
+        )
+        .unwrap();
+    for tick in 0..(6.0 * HZ) as usize {
+        run_ticks(&mut app, 1);
+        let world = app.world_mut();
+        let mut q = world.query::<(Entity, &RingBody)>();
+        let outlines: Vec<(Entity, Vec<SVec2>)> = q
+            .iter(world)
+            .filter_map(|(e, b)| b.simulation().map(|s| (e, s.state.positions.clone())))
+            .collect();
+        for (i, (a, x)) in outlines.iter().enumerate() {
+            for (b, y) in &outlines[i + 1..] {
+                assert!(!outlines_cross(x, y), "rings {a} and {b} cross after tick {tick}");
+            }
+        }
+    }
+    assert!(
+        app.world().resource::<Log>().0.is_empty(),
+        "{:?}",
+        app.world().resource::<Log>().0
+    );
+}

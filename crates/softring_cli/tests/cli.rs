@@ -71,7 +71,11 @@ fn every_bundled_scene_runs_to_its_duration() {
             scene.display()
         );
         let gap = summary["min_ring_gap"].as_f64().unwrap_or(f64::INFINITY);
-        assert!(gap >= -1e-6, "{}: two rings' gap reached {gap:e} m", scene.display());
+        assert!(
+            gap >= -1e-6,
+            "{}: two rings' gap reached {gap:e} m",
+            scene.display()
+        );
         if scene.ends_with("pile.ron") {
             // The poured rings rest on each other.
             assert!(
