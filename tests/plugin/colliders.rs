@@ -296,7 +296,7 @@ fn outlines_cross(x: &[SVec2], y: &[SVec2]) -> bool {
 fn pour(mut commands: Commands, rings: Query<(), With<SoftRing>>, mut ticks: Local<usize>) {
     *ticks += 1;
     let count = rings.iter().count();
-    if count == 0 || count >= 16 || *ticks % 32 != 0 {
+    if count == 0 || count >= 16 || !(*ticks).is_multiple_of(32) {
         return;
     }
     let x = 0.3 * ((count as f64) * 2.4).sin();
