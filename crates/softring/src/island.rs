@@ -120,13 +120,7 @@ impl Coupling {
         let tolerance2 = CG_TOLERANCE * CG_TOLERANCE * b_norm2;
         let mut rz = 0.0;
         for j in 0..count {
-            let ws = rings.get(j).2;
-            z[j].copy_from_slice(&r[j]);
-            if ws
-                .woodbury
-                .solve_again(&mut ws.solver, &ws.low_rank, &mut z[j])
-                .is_err()
-            {
+            if !precondition(rings.get(j).2, &r[j], &mut z[j]) {
                 return false;
             }
             p[j].copy_from_slice(&z[j]);
@@ -157,13 +151,7 @@ impl Coupling {
                     *xi += alpha * pi;
                     *ri -= alpha * qi;
                 }
-                let ws = rings.get(j).2;
-                z[j].copy_from_slice(&r[j]);
-                if ws
-                    .woodbury
-                    .solve_again(&mut ws.solver, &ws.low_rank, &mut z[j])
-                    .is_err()
-                {
+                if !precondition(rings.get(j).2, &r[j], &mut z[j]) {
                     return false;
                 }
                 rz_next += dot(&r[j], &z[j]);
@@ -328,6 +316,13 @@ fn apply_own(ws: &crate::workspace::Workspace, v: &[f64], out: &mut [f64]) {
             *o += t * l;
         }
     }
+}
+
+/// `z = D⁻¹ r` for one member, with its own factors (and Woodbury
+/// correction); false if they cannot solve.
+fn precondition(ws: &mut crate::workspace::Workspace, r: &[f64], z: &mut [f64]) -> bool {
+    z.copy_from_slice(r);
+    ws.woodbury.solve_again(&mut ws.solver, &ws.low_rank, z).is_ok()
 }
 
 /// `out += sign Σ_c ũ_c (u_cᵀ v)` over the members' vectors.

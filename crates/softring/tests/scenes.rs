@@ -5,6 +5,8 @@
 use softring::scene::{Scene, SceneError};
 use std::path::{Path, PathBuf};
 
+mod common;
+
 fn bundled() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenes");
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -52,7 +54,8 @@ fn bundled_scenes_never_sink_a_node_into_a_surface_or_cross_two_rings() {
         for a in 0..sims.len() {
             for b in a + 1..sims.len() {
                 let ra = sims[a].rod.material().rod_radius + sims[b].rod.material().rod_radius;
-                let (closest, crossed) = clearance(&sims[a].state.positions, &sims[b].state.positions);
+                let (closest, crossed) =
+                    common::ring_clearance(&sims[a].state.positions, &sims[b].state.positions);
                 assert!(!crossed, "{}: rings {a} and {b} cross", path.display());
                 assert!(
                     closest >= ra - 1e-6,
@@ -62,33 +65,6 @@ fn bundled_scenes_never_sink_a_node_into_a_surface_or_cross_two_rings() {
             }
         }
     }
-}
-
-/// The smallest distance from a node of either polyline to an edge of the
-/// other (closed outlines), and whether two of their edges cross.
-fn clearance(x: &[softring::Vec2], y: &[softring::Vec2]) -> (f64, bool) {
-    use softring::Vec2;
-    let point_segment = |p: Vec2, a: Vec2, b: Vec2| {
-        let e = b - a;
-        let t = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
-        (p - a - t * e).norm()
-    };
-    let orient = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp(&(c - a));
-    let straddles = |p, q, r, s| orient(p, q, r) * orient(p, q, s) < 0.0;
-    let (mut closest, mut crossed) = (f64::INFINITY, false);
-    for (u, w) in [(x, y), (y, x)] {
-        for e in 0..w.len() {
-            let (a, b) = (w[e], w[(e + 1) % w.len()]);
-            for &p in u {
-                closest = closest.min(point_segment(p, a, b));
-            }
-            for f in 0..u.len() {
-                let (c, d) = (u[f], u[(f + 1) % u.len()]);
-                crossed |= straddles(a, b, c, d) && straddles(c, d, a, b);
-            }
-        }
-    }
-    (closest, crossed)
 }
 
 #[test]

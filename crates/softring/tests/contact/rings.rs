@@ -6,33 +6,7 @@ use softring::{
     Damping, Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Surface, Vec2, World,
 };
 
-/// The smallest centre-line distance from a node of either ring to an edge
-/// of the other, and whether an edge of one crosses an edge of the other:
-/// brute force, independent of the solver's sweep (between two polylines
-/// that do not cross, the closest points include a node).
-fn clearance(x: &[Vec2], y: &[Vec2]) -> (f64, bool) {
-    let point_segment = |p: Vec2, a: Vec2, b: Vec2| {
-        let e = b - a;
-        let t = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
-        (p - a - t * e).norm()
-    };
-    let orient = |a: Vec2, b: Vec2, c: Vec2| (b - a).perp(&(c - a));
-    let straddles = |p, q, r, s| orient(p, q, r) * orient(p, q, s) < 0.0;
-    let (mut closest, mut crossed) = (f64::INFINITY, false);
-    for (u, w) in [(x, y), (y, x)] {
-        for e in 0..w.len() {
-            let (a, b) = (w[e], w[(e + 1) % w.len()]);
-            for &p in u {
-                closest = closest.min(point_segment(p, a, b));
-            }
-            for f in 0..u.len() {
-                let (c, d) = (u[f], u[(f + 1) % u.len()]);
-                crossed |= straddles(a, b, c, d) && straddles(c, d, a, b);
-            }
-        }
-    }
-    (closest, crossed)
-}
+use super::common::ring_clearance as clearance;
 
 /// The seed's inflated ring (ideal gas 10 N/m) at `center` moving at
 /// `velocity`, in `env`.
