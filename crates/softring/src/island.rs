@@ -12,13 +12,15 @@
 //! Newton tolerance.
 
 use crate::error::StepError;
+use crate::linalg::capacitance::SparseCapacitance;
 use crate::linalg::woodbury::{lu_in_place, lu_solve};
 use crate::math::{Mat2, Vec2};
-use crate::newton::{
-    Residual, System, Update, apply_update, chord_update, factor_and_solve, force_scale, iterate, line_point,
-    residual_norms, set_starts, still_start,
-};
+use crate::newton::{Residual, System, Update};
 use crate::ring_contact::RingContact;
+use crate::rod_newton::{
+    apply_update, chord_update, factor_and_solve, force_scale, iterate, line_point, residual_norms,
+    set_starts, still_start,
+};
 use crate::step::Members;
 
 /// One pair term of the island's Newton matrix, `c u uᵀ` in
@@ -31,9 +33,34 @@ pub(crate) struct CrossTerm {
     pub(crate) entries: [Vec2; 3],
 }
 
+/// How an island's coupled linear system is solved (DESIGN §11): each
+/// member's own factors, and the pair terms by an outer Woodbury
+/// correction or by conjugate gradients preconditioned with the members'
+/// factors. Every choice solves the same system; they differ in speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum IslandSolver {
+    /// Woodbury with a dense capacitance up to [`DIRECT_TERMS`] pair
+    /// terms; beyond, conjugate gradients, and Woodbury with a sparse
+    /// capacitance where they do not converge (or the matrix is not
+    /// symmetric).
+    #[default]
+    Auto,
+    /// Woodbury, its capacitance (one row per pair term) dense.
+    Dense,
+    /// Woodbury, its capacitance sparse (faer's sparse LU): two terms
+    /// couple only through a member both touch.
+    Sparse,
+    /// Conjugate gradients at any size, Woodbury with a sparse
+    /// capacitance where they do not converge.
+    ConjugateGradients,
+}
+
 /// Reusable buffers of ring–ring contact and the island's coupled solve.
 #[derive(Debug, Default)]
 pub struct Coupling {
+    /// How the coupled system is solved.
+    pub solver: IslandSolver,
     /// Pair candidates, their paths and forces.
     pub(crate) contact: RingContact,
     /// The pair terms of the matrix at the last assembly, filtered by S.
@@ -46,6 +73,10 @@ pub struct Coupling {
     z_members: Vec<(usize, usize, usize)>,
     capacitance: Vec<f64>,
     pivots: Vec<usize>,
+    /// Beyond [`DIRECT_TERMS`] terms: per member, the terms touching it,
+    /// and the sparse capacitance.
+    member_terms: Vec<Vec<usize>>,
+    sparse: SparseCapacitance,
     projected: Vec<f64>,
     scratch: Vec<f64>,
     /// Per member, the conjugate gradients' vectors: iterate, residual,
@@ -78,15 +109,26 @@ impl Coupling {
     }
 
     /// `b ← (D + Ũ Uᵀ)⁻¹ b` given `b ← D⁻¹ b` in every member's `rhs`
-    /// (the members' factors held), for the terms assembled: by conjugate
-    /// gradients preconditioned with the members' own factors while the
-    /// terms are many (see [`DIRECT_TERMS`]) and the matrix symmetric, else
-    /// (or if they do not converge) by Woodbury.
+    /// (the members' factors held), for the terms assembled, as
+    /// [`IslandSolver`] says: by conjugate gradients preconditioned with
+    /// the members' own factors where it applies (a symmetric matrix) and
+    /// converges, else by Woodbury, its capacitance dense or sparse.
     fn solve(&mut self, rings: &mut impl Members, symmetric: bool) -> Result<(), StepError> {
-        if symmetric && self.terms.len() > DIRECT_TERMS && self.conjugate_gradients(rings) {
+        let many = self.terms.len() > DIRECT_TERMS;
+        let iterative = match self.solver {
+            IslandSolver::Auto => many,
+            IslandSolver::ConjugateGradients => true,
+            IslandSolver::Dense | IslandSolver::Sparse => false,
+        };
+        if symmetric && iterative && !self.terms.is_empty() && self.conjugate_gradients(rings) {
             return Ok(());
         }
-        self.correct(rings)
+        let sparse = match self.solver {
+            IslandSolver::Dense => false,
+            IslandSolver::Sparse => true,
+            IslandSolver::Auto | IslandSolver::ConjugateGradients => many,
+        };
+        self.correct(rings, sparse)
     }
 
     /// `K x = b` by conjugate gradients, `K = D + Ũ Uᵀ` (symmetric positive
@@ -169,7 +211,7 @@ impl Coupling {
 
     /// `b ← (D + Ũ Uᵀ)⁻¹ b` by Woodbury, given `b ← D⁻¹ b` in every
     /// member's `rhs`.
-    fn correct(&mut self, rings: &mut impl Members) -> Result<(), StepError> {
+    fn correct(&mut self, rings: &mut impl Members, sparse: bool) -> Result<(), StepError> {
         let k = self.terms.len();
         if k == 0 {
             return Ok(());
@@ -215,29 +257,11 @@ impl Coupling {
             }
             self.z_members[c] = (first, second, split);
         }
-        // C = I + Uᵀ Z and Uᵀ y.
-        self.capacitance.clear();
-        self.capacitance.resize(k * k, 0.0);
+        // Uᵀ y, then t = C⁻¹ Uᵀ y with C = I + Uᵀ Z.
         self.projected.clear();
         self.projected.resize(k, 0.0);
         for r in 0..k {
             let term = self.terms[r];
-            for c in 0..k {
-                let (first, second, split) = self.z_members[c];
-                let z = &self.z[c];
-                let mut sum = if r == c { 1.0 } else { 0.0 };
-                for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
-                    let base = if m == first {
-                        0
-                    } else if m == second {
-                        split
-                    } else {
-                        continue;
-                    };
-                    sum += e.x * z[base + 2 * node] + e.y * z[base + 2 * node + 1];
-                }
-                self.capacitance[r * k + c] = sum;
-            }
             let mut projected = 0.0;
             for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
                 let (_, _, ws, _) = rings.get(m);
@@ -245,9 +269,27 @@ impl Coupling {
             }
             self.projected[r] = projected;
         }
-        self.pivots.resize(k, 0);
-        lu_in_place(&mut self.capacitance, &mut self.pivots, k).map_err(|_| StepError::Singular)?;
-        lu_solve(&self.capacitance, &self.pivots, k, &mut self.projected);
+        if sparse {
+            self.sparse_capacitance(rings.len());
+            self.sparse
+                .factor_and_solve(&mut self.projected)
+                .map_err(|_| StepError::Singular)?;
+        } else {
+            self.capacitance.clear();
+            self.capacitance.resize(k * k, 0.0);
+            for r in 0..k {
+                let term = self.terms[r];
+                for c in 0..k {
+                    let (first, second, split) = self.z_members[c];
+                    let mut sum = if r == c { 1.0 } else { 0.0 };
+                    sum += term_dot(&term, first, second, split, &self.z[c]);
+                    self.capacitance[r * k + c] = sum;
+                }
+            }
+            self.pivots.resize(k, 0);
+            lu_in_place(&mut self.capacitance, &mut self.pivots, k).map_err(|_| StepError::Singular)?;
+            lu_solve(&self.capacitance, &self.pivots, k, &mut self.projected);
+        }
         if !self.projected.iter().all(|t| t.is_finite()) {
             return Err(StepError::Singular);
         }
@@ -267,6 +309,44 @@ impl Coupling {
             }
         }
         Ok(())
+    }
+
+    /// Assembles `C = I + Uᵀ Z` sparsely: term `r` meets column `c` only
+    /// through a member both touch.
+    fn sparse_capacitance(&mut self, members: usize) {
+        let k = self.terms.len();
+        while self.member_terms.len() < members {
+            self.member_terms.push(Vec::new());
+        }
+        for list in &mut self.member_terms[..members] {
+            list.clear();
+        }
+        for r in 0..self.terms.len() {
+            let (first, second, _) = self.z_members[r];
+            self.member_terms[first].push(r);
+            if second != first {
+                self.member_terms[second].push(r);
+            }
+        }
+        self.sparse.begin(k);
+        for c in 0..k {
+            let (first, second, split) = self.z_members[c];
+            self.sparse.add(c, 1.0);
+            let covered = if second == first { 1 } else { 2 };
+            for (member, base) in [(first, 0), (second, split)].into_iter().take(covered) {
+                for &r in &self.member_terms[member] {
+                    let term = &self.terms[r];
+                    let mut sum = 0.0;
+                    for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
+                        if m == member {
+                            sum += e.x * self.z[c][base + 2 * node] + e.y * self.z[c][base + 2 * node + 1];
+                        }
+                    }
+                    self.sparse.add(r, sum);
+                }
+            }
+            self.sparse.end_column();
+        }
     }
 
     /// Applies every member's filter to the assembled terms' vectors.
@@ -296,6 +376,23 @@ const CG_TOLERANCE: f64 = 1e-6;
 /// The conjugate gradients give up (and Woodbury solves) after this many
 /// iterations.
 const CG_MAX_ITERATIONS: usize = 400;
+
+/// `u_rᵀ z` for a term's vector `u_r` and a column `z` covering members
+/// `first` (from 0) and `second` (from `split`).
+fn term_dot(term: &CrossTerm, first: usize, second: usize, split: usize, z: &[f64]) -> f64 {
+    let mut sum = 0.0;
+    for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
+        let base = if m == first {
+            0
+        } else if m == second {
+            split
+        } else {
+            continue;
+        };
+        sum += e.x * z[base + 2 * node] + e.y * z[base + 2 * node + 1];
+    }
+    sum
+}
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -424,7 +521,7 @@ impl<R: Members> System for Island<'_, R> {
 
     fn swap_iterates(&mut self) {
         for j in 0..self.rings.len() {
-            crate::newton::swap_iterates(self.rings.get(j).2);
+            crate::rod_newton::swap_iterates(self.rings.get(j).2);
         }
     }
 

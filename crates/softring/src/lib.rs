@@ -47,6 +47,8 @@ pub mod pairs;
 pub mod recover;
 pub mod ring_contact;
 pub mod rod;
+#[doc(hidden)]
+pub mod rod_newton;
 #[cfg(feature = "serde")]
 pub mod scene;
 pub mod settings;
@@ -63,6 +65,7 @@ pub use advance::{
 };
 pub use collider::{Contact, Surface};
 pub use error::{BuildError, StepError};
+pub use island::IslandSolver;
 pub use linalg::LinearSolverKind;
 pub use math::{Mat2, Vec2};
 pub use ring_contact::FrictionCombine;

@@ -12,7 +12,8 @@ use crate::settings::{Environment, SolverSettings};
 use crate::state::{NodeConstraint, RodState};
 use crate::workspace::Workspace;
 
-pub use crate::newton::{Update, evaluate_forces, newton_iteration};
+pub use crate::newton::Update;
+pub use crate::rod_newton::{evaluate_forces, newton_iteration};
 
 /// What one accepted step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -356,7 +357,7 @@ fn check_end(
     } else {
         0.0
     };
-    let (self_gap, self_contacts) = crate::newton::self_contact_at_end(rod, state, ws, dt)?;
+    let (self_gap, self_contacts) = crate::rod_newton::self_contact_at_end(rod, state, ws, dt)?;
     ws.pending = Pending {
         contact_impulse,
         clamp_impulse,

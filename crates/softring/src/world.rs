@@ -14,7 +14,7 @@
 
 use crate::advance::{AdvanceError, AdvanceStats, Simulation, Stepper, TimeStepController, drive};
 use crate::error::StepError;
-use crate::island::Coupling;
+use crate::island::{Coupling, IslandSolver};
 use crate::islands::{Islands, contact_pad, grow};
 use crate::ring_contact::FrictionCombine;
 use crate::rod::{CollisionLayers, Rod};
@@ -46,6 +46,9 @@ pub struct World {
     /// s (default [`SYNC_INTERVAL`]): a longer advance is split into equal
     /// pieces, so that rods far apart over one piece step on their own.
     pub sync_interval: f64,
+    /// How islands' coupled linear systems are solved (default
+    /// [`IslandSolver::Auto`]).
+    pub island_solver: IslandSolver,
     coupling: Coupling,
     saved: Vec<(RodState, TimeStepController)>,
     islands: Islands,
@@ -97,6 +100,7 @@ impl World {
             ring_contact: true,
             friction_combine: FrictionCombine::Min,
             sync_interval: SYNC_INTERVAL,
+            island_solver: IslandSolver::Auto,
             coupling: Coupling::new(),
             saved: Vec::new(),
             islands: Islands::new(),
@@ -240,6 +244,7 @@ impl World {
         let first = members[0];
         let settings = self.sims[first].settings;
         self.coupling.contact.combine = self.friction_combine;
+        self.coupling.solver = self.island_solver;
         let mut controller = self.sims[first].controller;
         self.offsets.clear();
         for &i in members {

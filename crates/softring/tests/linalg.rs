@@ -236,7 +236,7 @@ fn block_ldlt_stays_on_the_symmetric_path_for_stiff_ring_matrices() {
         let mut band = BlockBand::new(nodes, true);
         let mut low_rank = softring::linalg::LowRank::new(nodes);
         let dt = 5e-3;
-        softring::newton::evaluate_forces(
+        softring::rod_newton::evaluate_forces(
             &rod,
             &state,
             &Environment::default(),

@@ -5,6 +5,7 @@
 
 pub mod banded;
 pub mod block_ldlt;
+pub mod capacitance;
 pub mod dense;
 pub mod sparse;
 pub mod woodbury;

@@ -3,7 +3,8 @@
 //! opposite forces.
 
 use softring::{
-    Damping, Environment, Material, Pressure, Rod, RodState, Simulation, SolverSettings, Surface, Vec2, World,
+    Damping, Environment, IslandSolver, Material, Pressure, Rod, RodState, Simulation, SolverSettings,
+    Surface, Vec2, World,
 };
 
 use super::common::ring_clearance as clearance;
@@ -175,4 +176,81 @@ fn a_stack_of_five_rings_rests_on_the_ground_with_its_whole_weight() {
         most_iterations <= 6,
         "{most_iterations} Newton iterations in a resting step"
     );
+}
+
+/// Every [`IslandSolver`] solves the same coupled system: six seed rings
+/// dropped in two staggered rows onto the ground (many pair terms once
+/// they land) take the same steps under each and end where the dense
+/// Woodbury puts them to 1e-9 m. Newton converges to the same point even
+/// with a poor linear solve, so the linear solve itself is checked by
+/// the residual after each step's first update, `r₁ ≈ C r₀² + ε r₀` with ε
+/// the solve's relative error: it agrees with the dense solve's to 1e-3
+/// (a capacitance off by 1 % moves it by far more).
+#[test]
+fn every_island_solver_takes_the_same_steps_to_the_same_pile() {
+    let ground = Surface::half_plane(Vec2::zeros(), Vec2::new(0.0, 1.0), 0.6, 0.6).unwrap();
+    let env = Environment::with_surfaces(vec![ground]);
+    let settings = SolverSettings::default();
+    let run = |solver: IslandSolver| {
+        let sims = (0..6)
+            .map(|k| {
+                let (row, col) = (k / 3, k % 3);
+                let x = -0.32 + 0.32 * col as f64 + 0.16 * row as f64;
+                let center = Vec2::new(x, 0.151 + 0.29 * row as f64);
+                seed_ring(center, Vec2::new(0.0, -0.5), &env, settings)
+            })
+            .collect();
+        let mut world = World::new(sims);
+        world.island_solver = solver;
+        let mut steps = 0;
+        let mut most_terms = 0;
+        let mut first_updates = Vec::new();
+        for _ in 0..24 {
+            world
+                .advance(1.0 / 64.0, |_, _, _, report| {
+                    steps += 1;
+                    most_terms = most_terms.max(report.ring_contacts);
+                })
+                .unwrap();
+            for sim in &world.sims {
+                first_updates.push(sim.workspace().residual_history().get(1).copied());
+            }
+        }
+        let positions: Vec<Vec2> = world
+            .sims
+            .iter()
+            .flat_map(|s| s.state.positions.clone())
+            .collect();
+        (steps, most_terms, positions, first_updates)
+    };
+    let (steps, contacts, dense, dense_r1) = run(IslandSolver::Dense);
+    assert!(
+        contacts >= 2,
+        "the rings barely touched: {contacts} members in reach"
+    );
+    for solver in [
+        IslandSolver::Sparse,
+        IslandSolver::ConjugateGradients,
+        IslandSolver::Auto,
+    ] {
+        let (s, _, x, r1) = run(solver);
+        assert_eq!(s, steps, "{solver:?} took {s} ring steps, dense {steps}");
+        let far = x
+            .iter()
+            .zip(&dense)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        assert!(far < 1e-9, "{solver:?} ends {far:e} m from the dense solve");
+        let mut compared = 0;
+        for (k, (a, b)) in r1.iter().zip(&dense_r1).enumerate() {
+            if let (Some(a), Some(b)) = (a, b) {
+                assert!(
+                    (a - b).abs() <= 1e-3 * b + 1e-12,
+                    "{solver:?}: residual after the first update {a:e} N, dense {b:e} N (ring-tick {k})"
+                );
+                compared += 1;
+            }
+        }
+        assert!(compared > 24, "only {compared} first updates compared");
+    }
 }

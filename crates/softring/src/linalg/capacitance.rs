@@ -1,0 +1,193 @@
+//! A sparse square matrix built column by column and solved by faer's
+//! sparse LU: the capacitance `I + Uᵀ D⁻¹ Ũ` of an island with many pair
+//! terms (DESIGN §11). Two terms couple only where they touch a common
+//! ring, so the capacitance is as sparse as the contact graph.
+//!
+//! The symbolic analysis (column ordering, elimination structure) is kept
+//! while the pattern is unchanged, as it is from one Newton iteration to
+//! the next of a resting pile; only a new pattern allocates.
+
+use super::FactorError;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par};
+
+/// A sparse matrix assembled column by column, then factored and solved.
+#[derive(Default)]
+pub struct SparseCapacitance {
+    n: usize,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+    /// The column being assembled: (row, value), rows unsorted and
+    /// possibly repeated.
+    column: Vec<(usize, f64)>,
+    /// The symbolic analysis of the last pattern, with its scratch.
+    analysed: Option<Analysis>,
+    numeric: NumericLu<usize, f64>,
+}
+
+/// A pattern and its symbolic LU.
+struct Analysis {
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    mem: MemBuffer,
+}
+
+impl std::fmt::Debug for SparseCapacitance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SparseCapacitance")
+            .field("n", &self.n)
+            .field("nnz", &self.values.len())
+            .finish()
+    }
+}
+
+impl SparseCapacitance {
+    /// Starts an `n × n` matrix with no columns yet.
+    pub fn begin(&mut self, n: usize) {
+        self.n = n;
+        self.col_ptr.clear();
+        self.col_ptr.push(0);
+        self.row_idx.clear();
+        self.values.clear();
+        self.column.clear();
+    }
+
+    /// Adds `value` at `row` of the column being assembled (repeated rows
+    /// add).
+    #[inline]
+    pub fn add(&mut self, row: usize, value: f64) {
+        self.column.push((row, value));
+    }
+
+    /// Closes the column being assembled.
+    pub fn end_column(&mut self) {
+        self.column.sort_unstable_by_key(|e| e.0);
+        let mut last = usize::MAX;
+        for &(row, value) in &self.column {
+            if row == last {
+                *self.values.last_mut().expect("a previous entry") += value;
+            } else {
+                self.row_idx.push(row);
+                self.values.push(value);
+                last = row;
+            }
+        }
+        self.column.clear();
+        self.col_ptr.push(self.row_idx.len());
+    }
+
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Factors the assembled matrix (all `n` columns closed) and overwrites
+    /// `b` with its solution.
+    pub fn factor_and_solve(&mut self, b: &mut [f64]) -> Result<(), FactorError> {
+        let n = self.n;
+        assert_eq!(self.col_ptr.len(), n + 1, "every column closed");
+        assert_eq!(b.len(), n, "right-hand side of the matrix's size");
+        if !self.values.iter().all(|v| v.is_finite()) {
+            return Err(FactorError::Singular);
+        }
+        let same = self
+            .analysed
+            .as_ref()
+            .is_some_and(|a| a.pattern.col_ptr() == self.col_ptr && a.pattern.row_idx() == self.row_idx);
+        if !same {
+            let pattern =
+                SymbolicSparseColMat::new_checked(n, n, self.col_ptr.clone(), None, self.row_idx.clone());
+            let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default())
+                .map_err(|_| FactorError::Singular)?;
+            let req = StackReq::any_of(&[
+                symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+                symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+            ]);
+            self.analysed = Some(Analysis {
+                pattern,
+                symbolic,
+                mem: MemBuffer::new(req),
+            });
+            // faer's numeric LU keeps its factors' sizes: a new pattern
+            // needs a new one.
+            self.numeric = NumericLu::new();
+        }
+        let Analysis {
+            pattern,
+            symbolic,
+            mem,
+        } = self.analysed.as_mut().expect("analysed above");
+        let mat = SparseColMatRef::new(pattern.as_ref(), &self.values);
+        symbolic
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                mat,
+                Par::Seq,
+                MemStack::new(mem),
+                Default::default(),
+            )
+            .map_err(|_| FactorError::Singular)?;
+        let lu = LuRef::new_unchecked(symbolic, &self.numeric);
+        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
+        lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
+        if b.iter().all(|t| t.is_finite()) {
+            Ok(())
+        } else {
+            Err(FactorError::Singular)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small nonsymmetric sparse system against its known solution,
+    /// solved twice (the second time on the kept analysis).
+    #[test]
+    fn solves_a_sparse_system_and_reuses_its_analysis() {
+        // A = [[4, 1, 0], [0, 3, 2], [1, 0, 5]] by columns, with a
+        // repeated entry that must add.
+        let mut m = SparseCapacitance::default();
+        for scale in [1.0, 2.0] {
+            m.begin(3);
+            m.add(0, 4.0 * scale);
+            m.add(2, 1.0 * scale);
+            m.end_column();
+            m.add(1, 2.0 * scale);
+            m.add(0, 1.0 * scale);
+            m.add(1, 1.0 * scale);
+            m.end_column();
+            m.add(2, 5.0 * scale);
+            m.add(1, 2.0 * scale);
+            m.end_column();
+            assert_eq!(m.nnz(), 6);
+            let x = [1.0, -2.0, 0.5];
+            let mut b = [
+                scale * (4.0 * x[0] + x[1]),
+                scale * (3.0 * x[1] + 2.0 * x[2]),
+                scale * (x[0] + 5.0 * x[2]),
+            ];
+            m.factor_and_solve(&mut b).unwrap();
+            for (bi, xi) in b.iter().zip(x) {
+                assert!((bi - xi).abs() < 1e-14, "{b:?} vs {x:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_singular_matrix_is_an_error() {
+        let mut m = SparseCapacitance::default();
+        m.begin(2);
+        m.add(0, 1.0);
+        m.add(1, 1.0);
+        m.end_column();
+        m.add(0, 1.0);
+        m.add(1, 1.0);
+        m.end_column();
+        assert!(m.factor_and_solve(&mut [1.0, 2.0]).is_err());
+    }
+}
