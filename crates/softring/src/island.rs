@@ -41,9 +41,8 @@ pub(crate) struct CrossTerm {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum IslandSolver {
     /// Woodbury with a dense capacitance up to [`DIRECT_TERMS`] pair
-    /// terms; beyond, conjugate gradients, and Woodbury with a sparse
-    /// capacitance where they do not converge (or the matrix is not
-    /// symmetric).
+    /// terms; beyond, conjugate gradients, and the dense Woodbury where
+    /// they do not converge (or the matrix is not symmetric).
     #[default]
     Auto,
     /// Woodbury, its capacitance (one row per pair term) dense.
@@ -51,8 +50,10 @@ pub enum IslandSolver {
     /// Woodbury, its capacitance sparse (faer's sparse LU): two terms
     /// couple only through a member both touch.
     Sparse,
-    /// Conjugate gradients at any size, Woodbury with a sparse
-    /// capacitance where they do not converge.
+    /// Conjugate gradients at any size; where they do not converge (or
+    /// the matrix is not symmetric), Woodbury, its capacitance dense up to
+    /// [`DIRECT_TERMS`] terms and sparse beyond: the fastest for large
+    /// islands at a game's steps (docs/PERFORMANCE.md).
     ConjugateGradients,
 }
 
@@ -73,8 +74,8 @@ pub struct Coupling {
     z_members: Vec<(usize, usize, usize)>,
     capacitance: Vec<f64>,
     pivots: Vec<usize>,
-    /// Beyond [`DIRECT_TERMS`] terms: per member, the terms touching it,
-    /// and the sparse capacitance.
+    /// For a sparse capacitance: per member, the terms touching it, and
+    /// the capacitance.
     member_terms: Vec<Vec<usize>>,
     sparse: SparseCapacitance,
     projected: Vec<f64>,
@@ -124,9 +125,9 @@ impl Coupling {
             return Ok(());
         }
         let sparse = match self.solver {
-            IslandSolver::Dense => false,
+            IslandSolver::Auto | IslandSolver::Dense => false,
             IslandSolver::Sparse => true,
-            IslandSolver::Auto | IslandSolver::ConjugateGradients => many,
+            IslandSolver::ConjugateGradients => many,
         };
         self.correct(rings, sparse)
     }
@@ -281,9 +282,8 @@ impl Coupling {
                 let term = self.terms[r];
                 for c in 0..k {
                     let (first, second, split) = self.z_members[c];
-                    let mut sum = if r == c { 1.0 } else { 0.0 };
-                    sum += term_dot(&term, first, second, split, &self.z[c]);
-                    self.capacitance[r * k + c] = sum;
+                    let start = if r == c { 1.0 } else { 0.0 };
+                    self.capacitance[r * k + c] = term_dot(start, &term, first, second, split, &self.z[c]);
                 }
             }
             self.pivots.resize(k, 0);
@@ -377,10 +377,11 @@ const CG_TOLERANCE: f64 = 1e-6;
 /// iterations.
 const CG_MAX_ITERATIONS: usize = 400;
 
-/// `u_rᵀ z` for a term's vector `u_r` and a column `z` covering members
-/// `first` (from 0) and `second` (from `split`).
-fn term_dot(term: &CrossTerm, first: usize, second: usize, split: usize, z: &[f64]) -> f64 {
-    let mut sum = 0.0;
+/// `start + u_rᵀ z` for a term's vector `u_r` and a column `z` covering
+/// members `first` (from 0) and `second` (from `split`), summed from
+/// `start` on.
+fn term_dot(start: f64, term: &CrossTerm, first: usize, second: usize, split: usize, z: &[f64]) -> f64 {
+    let mut sum = start;
     for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
         let base = if m == first {
             0
