@@ -334,15 +334,11 @@ impl Coupling {
             self.sparse.add(c, 1.0);
             let covered = if second == first { 1 } else { 2 };
             for (member, base) in [(first, 0), (second, split)].into_iter().take(covered) {
+                // The column's segment for this member alone.
+                let z = &self.z[c][base..];
                 for &r in &self.member_terms[member] {
-                    let term = &self.terms[r];
-                    let mut sum = 0.0;
-                    for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
-                        if m == member {
-                            sum += e.x * self.z[c][base + 2 * node] + e.y * self.z[c][base + 2 * node + 1];
-                        }
-                    }
-                    self.sparse.add(r, sum);
+                    self.sparse
+                        .add(r, term_dot(0.0, &self.terms[r], member, usize::MAX, 0, z));
                 }
             }
             self.sparse.end_column();
@@ -378,8 +374,8 @@ const CG_TOLERANCE: f64 = 1e-6;
 const CG_MAX_ITERATIONS: usize = 400;
 
 /// `start + u_rᵀ z` for a term's vector `u_r` and a column `z` covering
-/// members `first` (from 0) and `second` (from `split`), summed from
-/// `start` on.
+/// members `first` (from 0) and `second` (from `split`; `usize::MAX` for a
+/// column of `first` alone), summed from `start` on.
 fn term_dot(start: f64, term: &CrossTerm, first: usize, second: usize, split: usize, z: &[f64]) -> f64 {
     let mut sum = start;
     for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
