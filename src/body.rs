@@ -80,6 +80,14 @@ pub struct RingBody {
     /// `crate::islands`), not alone.
     #[reflect(ignore)]
     pub(crate) in_island: bool,
+    /// This tick's step statistics and largest contact force, until
+    /// `finish` takes them in (`None`: not stepped yet).
+    #[reflect(ignore)]
+    pub(crate) tick_result: Option<(softring::AdvanceStats, f64)>,
+    /// The box `[min x, max x, min y, max y]` of the ring's nodes over
+    /// this tick's accepted steps.
+    #[reflect(ignore)]
+    pub(crate) sweep: [f64; 4],
 }
 
 /// The pose and motion Writeback last wrote.

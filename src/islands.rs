@@ -3,7 +3,12 @@
 //! islands ([`softring::islands::Islands`]). A ring alone is stepped on its
 //! own, in parallel with the others (`systems::step`); the rings of an
 //! island are moved into a [`softring::World`] and stepped together, one
-//! island after another, and moved back. After the tick the rings of each
+//! island after another, and moved back. Then the rings' actual sweeps are
+//! compared: islands whose rings came within reach of each other although
+//! their predictions did not (a ring thrown up by the floor faster than
+//! velocity and gravity foretold) are merged and stepped again from the
+//! tick's start, so no contact is missed (each pass merges two islands or
+//! ends: at most one pass per ring). After the tick the rings of each
 //! island that touch (within the contact barrier's reach) are listed;
 //! `Writeback` turns the changes into [`RingsTouched`] and
 //! [`RingsSeparated`] messages.
@@ -12,8 +17,9 @@ use crate::body::{RingBody, RingNodes, RingStats};
 use crate::messages::{RingsSeparated, RingsTouched};
 use bevy::ecs::entity::Entity;
 use bevy::prelude::{MessageWriter, Res, Resource};
-use softring::islands::{Islands, pad_for_radius};
-use softring::{AdvanceStats, CollisionLayers, Simulation, World};
+use softring::islands::{Islands, bounds, grow, pad_for_radius};
+use softring::summary::RingSummary;
+use softring::{AdvanceStats, Checkpoint, CollisionLayers, Simulation, World};
 
 /// The rings' islands of this tick and the ring pairs touching, kept from
 /// tick to tick (all buffers reused).
@@ -23,7 +29,16 @@ pub struct RingContacts {
     order: Vec<Entity>,
     layers: Vec<CollisionLayers>,
     islands: Islands,
+    /// The pad of the islands' boxes this tick, m.
+    pad: f64,
     world: Option<World>,
+    /// Per ring of `order`: its simulation and run summary at the tick's
+    /// start, to step it again from there.
+    saved: Vec<(Checkpoint, RingSummary)>,
+    /// Per ring of `order`, whether its island is stepped in this pass.
+    pending: Vec<bool>,
+    /// Island roots before a join.
+    before: Vec<usize>,
     /// Per island member: its tick statistics and largest contact force.
     totals: Vec<(AdvanceStats, f64)>,
     /// Ring pairs touching at the end of this tick and of the last one,
@@ -54,7 +69,8 @@ pub(crate) type RingParts = (
 pub(crate) type Rings<'w, 's> = bevy::prelude::Query<'w, 's, RingParts>;
 
 /// Groups the steppable rings into islands over a tick of `dt`, marking
-/// each ring's body with whether it is in one with others.
+/// each ring's body with whether it is in one with others, and saves each
+/// ring's start of the tick (when there are two or more).
 pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
     std::mem::swap(&mut contacts.touching, &mut contacts.touched_before);
     contacts.touching.clear();
@@ -70,15 +86,30 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
     contacts.order.sort_unstable();
     contacts.islands.clear();
     contacts.layers.clear();
+    let several = contacts.order.len() > 1;
+    contacts.saved.truncate(contacts.order.len());
     let mut radius: f64 = 0.0;
-    for &entity in &contacts.order {
-        let (_, body, _, _) = rings.get(entity).expect("a listed ring");
+    for (i, &entity) in contacts.order.iter().enumerate() {
+        let (_, mut body, stats, _) = rings.get_mut(entity).expect("a listed ring");
+        let body = &mut *body;
         let sim = body.sim.as_deref().expect("a built ring");
         contacts.islands.push(sim, dt);
         contacts.layers.push(sim.rod.layers());
         radius = radius.max(sim.rod.material().rod_radius);
+        body.sweep = bounds(&sim.state.positions);
+        body.tick_result = None;
+        if several {
+            match contacts.saved.get_mut(i) {
+                Some((checkpoint, summary)) => {
+                    sim.save(checkpoint);
+                    *summary = stats.summary;
+                }
+                None => contacts.saved.push((Checkpoint::of(sim), stats.summary)),
+            }
+        }
     }
-    contacts.islands.join(&contacts.layers, pad_for_radius(radius));
+    contacts.pad = pad_for_radius(radius);
+    contacts.islands.join(&contacts.layers, contacts.pad);
     contacts.islands.group();
     for k in 0..contacts.islands.count() {
         let island = contacts.islands.island(k);
@@ -94,83 +125,73 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
     }
 }
 
-/// Steps every island of more than one ring by `dt` (see the module
-/// docs); `finish` then takes each member's tick statistics and largest
-/// contact force, as `systems::step` does for a ring alone. A failed
-/// island's members that did not reach the end of the tick are recovered
-/// (see [`Simulation::recover`]) and reported.
-pub(crate) fn step(
-    contacts: &mut RingContacts,
-    rings: &mut Rings,
-    dt: f64,
-    finish: impl Fn(&mut RingBody, &mut RingStats, &RingNodes, AdvanceStats, f64),
-) {
+/// Steps every island of more than one ring by `dt`, then steps again the
+/// islands that met (see the module docs). Each stepped ring's body keeps
+/// its tick statistics and largest contact force for `finish`, as
+/// `systems::step` does for a ring alone. A failed island's members that
+/// did not reach the end of the tick are recovered (see
+/// [`Simulation::recover`]) and reported.
+pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
+    let count = contacts.order.len();
+    for k in 0..contacts.islands.count() {
+        if contacts.islands.island(k).len() > 1 {
+            step_island(contacts, k, rings, dt);
+        }
+    }
+    if count > 1 {
+        contacts.pending.clear();
+        contacts.pending.resize(count, false);
+    }
+    // Each pass either finds no new overlap or merges two islands.
+    for _ in 1..count {
+        for (i, &entity) in contacts.order.iter().enumerate() {
+            let (_, body, _, _) = rings.get(entity).expect("a listed ring");
+            contacts.islands.set_box(i, body.sweep);
+        }
+        contacts.before.clear();
+        contacts.before.extend_from_slice(contacts.islands.roots());
+        if !contacts.islands.join(&contacts.layers, contacts.pad) {
+            break;
+        }
+        let RingContacts {
+            islands,
+            pending,
+            before,
+            ..
+        } = contacts;
+        pending.fill(false);
+        for (i, &old) in before.iter().enumerate() {
+            let root = islands.find(i);
+            if root != old {
+                pending[root] = true;
+            }
+        }
+        for i in 0..count {
+            let root = islands.find(i);
+            pending[i] = pending[root];
+        }
+        for (i, &entity) in contacts.order.iter().enumerate() {
+            if contacts.pending[i] {
+                let (_, mut body, mut stats, _) = rings.get_mut(entity).expect("a listed ring");
+                restart(&mut body, &mut stats, &contacts.saved[i]);
+            }
+        }
+        contacts.islands.group();
+        for k in 0..contacts.islands.count() {
+            if contacts.pending[contacts.islands.island(k)[0]] {
+                step_island(contacts, k, rings, dt);
+            }
+        }
+    }
+    // The members touching each other now.
     let RingContacts {
         order,
         islands,
-        world,
-        totals,
         touching,
-        starts,
         ..
     } = contacts;
-    let world = world.get_or_insert_with(|| World::from_boxed(Vec::new()));
     for k in 0..islands.count() {
         let island = islands.island(k);
-        if island.len() < 2 {
-            continue;
-        }
-        world.sims.clear();
-        starts.clear();
-        for &i in island {
-            let (_, mut body, _, _) = rings.get_mut(order[i]).expect("a listed ring");
-            let sim = body.sim.take().expect("a built ring");
-            starts.push(sim.state.time);
-            world.sims.push(sim);
-        }
-        totals.clear();
-        totals.resize(island.len(), (AdvanceStats::new(), 0.0));
-        let result = world.advance(dt, |j, rod, state, report| {
-            let (_, mut body, mut stats, _) = rings.get_mut(order[island[j]]).expect("a listed ring");
-            let (tick, force) = &mut totals[j];
-            tick.record(report);
-            *force = force.max(report.max_contact_impulse / report.dt);
-            for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
-                if let Some(k) = c.surface() {
-                    body.tick_impulse[k] += f * report.dt;
-                }
-            }
-            stats.summary.observe(rod, state, report);
-        });
-        if let Err(e) = &result {
-            for (tick, _) in totals.iter_mut() {
-                tick.rejected += e.stats.rejected;
-            }
-        }
-        for (j, sim) in world.sims.drain(..).enumerate() {
-            let (_, mut body, mut stats, nodes) = rings.get_mut(order[island[j]]).expect("a listed ring");
-            body.sim = Some(sim);
-            if let Err(e) = &result {
-                let end = starts[j] + dt;
-                let body = &mut *body;
-                let sim = body.sim.as_deref_mut().expect("just put back");
-                if sim.state.time < end {
-                    let fallback = (nodes.current.len() == sim.rod.nodes()).then(|| {
-                        body.fallback.clear();
-                        body.fallback
-                            .extend(nodes.current.iter().map(|p| softring::Vec2::new(p.x, p.y)));
-                        body.fallback.as_slice()
-                    });
-                    let time = sim.state.time;
-                    sim.recover(fallback);
-                    sim.state.time = end;
-                    body.recovered = Some((time, e.source.source.to_string()));
-                }
-            }
-            let (tick, force) = totals[j];
-            finish(&mut body, &mut stats, nodes, tick, force);
-        }
-        // The members touching each other now.
         for (a, &i) in island.iter().enumerate() {
             for &j in &island[a + 1..] {
                 let (ea, eb) = (order[i], order[j]);
@@ -185,6 +206,87 @@ pub(crate) fn step(
         }
     }
     touching.sort_unstable();
+}
+
+/// A ring put back at the start of the tick, to be stepped again: its
+/// simulation and summary as saved, this tick's impulses, failures and
+/// statistics forgotten.
+fn restart(body: &mut RingBody, stats: &mut RingStats, (checkpoint, summary): &(Checkpoint, RingSummary)) {
+    let Some(sim) = body.sim.as_deref_mut() else {
+        return;
+    };
+    sim.restore(checkpoint);
+    body.sweep = bounds(&sim.state.positions);
+    body.tick_impulse.fill(0.0);
+    body.failure = None;
+    body.recovered = None;
+    body.tick_result = None;
+    stats.summary = *summary;
+}
+
+/// Steps island `k` of the last grouping by `dt` in the contacts' world.
+fn step_island(contacts: &mut RingContacts, k: usize, rings: &mut Rings, dt: f64) {
+    let RingContacts {
+        order,
+        islands,
+        world,
+        totals,
+        starts,
+        ..
+    } = contacts;
+    let island = islands.island(k);
+    let world = world.get_or_insert_with(|| World::from_boxed(Vec::new()));
+    world.sims.clear();
+    starts.clear();
+    for &i in island {
+        let (_, mut body, _, _) = rings.get_mut(order[i]).expect("a listed ring");
+        let sim = body.sim.take().expect("a built ring");
+        starts.push(sim.state.time);
+        world.sims.push(sim);
+    }
+    totals.clear();
+    totals.resize(island.len(), (AdvanceStats::new(), 0.0));
+    let result = world.advance(dt, |j, rod, state, report| {
+        let (_, mut body, mut stats, _) = rings.get_mut(order[island[j]]).expect("a listed ring");
+        let (tick, force) = &mut totals[j];
+        tick.record(report);
+        *force = force.max(report.max_contact_impulse / report.dt);
+        for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
+            if let Some(k) = c.surface() {
+                body.tick_impulse[k] += f * report.dt;
+            }
+        }
+        body.sweep = grow(body.sweep, &state.positions);
+        stats.summary.observe(rod, state, report);
+    });
+    if let Err(e) = &result {
+        for (tick, _) in totals.iter_mut() {
+            tick.rejected += e.stats.rejected;
+        }
+    }
+    for (j, sim) in world.sims.drain(..).enumerate() {
+        let (_, mut body, _, nodes) = rings.get_mut(order[island[j]]).expect("a listed ring");
+        let body = &mut *body;
+        body.sim = Some(sim);
+        if let Err(e) = &result {
+            let end = starts[j] + dt;
+            let sim = body.sim.as_deref_mut().expect("just put back");
+            if sim.state.time < end {
+                let fallback = (nodes.current.len() == sim.rod.nodes()).then(|| {
+                    body.fallback.clear();
+                    body.fallback
+                        .extend(nodes.current.iter().map(|p| softring::Vec2::new(p.x, p.y)));
+                    body.fallback.as_slice()
+                });
+                let time = sim.state.time;
+                sim.recover(fallback);
+                sim.state.time = end;
+                body.sweep = grow(body.sweep, &sim.state.positions);
+                body.recovered = Some((time, e.source.source.to_string()));
+            }
+        }
+        body.tick_result = Some(totals[j]);
+    }
 }
 
 /// Whether two rods are within the contact barrier's reach of each other

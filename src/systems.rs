@@ -142,7 +142,7 @@ pub(crate) fn step(
     let batches = BatchingStrategy::new().batches_per_thread(32);
     rings
         .par_iter_mut()
-        .batching_strategy(batches)
+        .batching_strategy(batches.clone())
         .for_each(|(_, mut body, mut stats, nodes)| {
             let body = &mut *body;
             if body.failed || body.in_island {
@@ -152,6 +152,7 @@ pub(crate) fn step(
                 return;
             };
             let impulses = &mut body.tick_impulse;
+            let sweep = &mut body.sweep;
             let summary = &mut stats.summary;
             let mut force: f64 = 0.0;
             let mut observer =
@@ -162,6 +163,7 @@ pub(crate) fn step(
                             impulses[k] += f * report.dt;
                         }
                     }
+                    *sweep = softring::islands::grow(*sweep, &state.positions);
                     summary.observe(rod, state, report);
                 };
             let start = sim.state.time;
@@ -189,25 +191,28 @@ pub(crate) fn step(
                     });
                     sim.recover(fallback);
                     sim.state.time = start + dt;
+                    body.sweep = softring::islands::grow(body.sweep, &sim.state.positions);
                     body.recovered = Some((retry.time, retry.source.to_string()));
                 }
             }
-            finish(body, &mut stats, nodes, totals, force);
+            body.tick_result = Some((totals, force));
         });
-    crate::islands::step(&mut contacts, &mut rings, dt, finish);
+    crate::islands::step(&mut contacts, &mut rings, dt);
+    rings
+        .par_iter_mut()
+        .batching_strategy(batches)
+        .for_each(|(_, mut body, mut stats, _)| {
+            if let Some((totals, force)) = body.tick_result.take() {
+                finish(&mut body, &mut stats, totals, force);
+            }
+        });
     wall.0 = started.elapsed().as_secs_f64();
 }
 
 /// A stepped ring's tick: its statistics taken in, and Writeback's figures
 /// worked out while its data is in this thread's cache (Writeback itself
 /// then only copies them).
-fn finish(
-    body: &mut RingBody,
-    stats: &mut RingStats,
-    _nodes: &RingNodes,
-    totals: softring::AdvanceStats,
-    force: f64,
-) {
+fn finish(body: &mut RingBody, stats: &mut RingStats, totals: softring::AdvanceStats, force: f64) {
     let Some(sim) = body.sim.as_deref() else { return };
     stats.steps_accepted += totals.accepted;
     stats.steps_rejected += totals.rejected;

@@ -293,6 +293,29 @@ fn outlines_cross(x: &[SVec2], y: &[SVec2]) -> bool {
     })
 }
 
+/// The smallest distance from a node of either closed outline to an edge
+/// of the other, m (infinite when their boxes, grown by `reach`, are apart).
+fn centre_line_distance(x: &[SVec2], y: &[SVec2], reach: f64) -> f64 {
+    let b = |p: &[SVec2]| {
+        p.iter().fold(
+            [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY],
+            |b, q| [b[0].min(q.x), b[1].max(q.x), b[2].min(q.y), b[3].max(q.y)],
+        )
+    };
+    let (bx, by) = (b(x), b(y));
+    if bx[0] > by[1] + reach || by[0] > bx[1] + reach || bx[2] > by[3] + reach || by[2] > bx[3] + reach {
+        return f64::INFINITY;
+    }
+    let one_way = |x: &[SVec2], y: &[SVec2]| {
+        x.iter()
+            .flat_map(|&p| {
+                (0..y.len()).map(move |e| softring::terms::barrier::distance(p, y[e], y[(e + 1) % y.len()]))
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    one_way(x, y).min(one_way(y, x))
+}
+
 fn pour(mut commands: Commands, rings: Query<(), With<SoftRing>>, mut ticks: Local<usize>) {
     *ticks += 1;
     let count = rings.iter().count();
@@ -309,8 +332,10 @@ fn pour(mut commands: Commands, rings: Query<(), With<SoftRing>>, mut ticks: Loc
 }
 
 /// The `pile` example's scene and pouring: sixteen rings in a heap, and
-/// after every tick no two rings' outlines cross, whether they were
-/// stepped in one island or apart.
+/// after every tick no two rings' outlines cross and their centre lines
+/// stay the two rod radii apart (within 1e-6 m), whether they were stepped
+/// in one island or apart (a ring thrown up by the floor faster than its
+/// island's prediction once overlapped its neighbour here).
 #[test]
 fn rings_poured_into_a_pile_never_cross() {
     let mut app = app();
@@ -325,23 +350,75 @@ fn rings_poured_into_a_pile_never_cross() {
             scene,
         )
         .unwrap();
+    let mut min_gap = f64::INFINITY;
     for tick in 0..(6.0 * HZ) as usize {
         run_ticks(&mut app, 1);
         let world = app.world_mut();
         let mut q = world.query::<(Entity, &RingBody)>();
-        let outlines: Vec<(Entity, Vec<SVec2>)> = q
+        let outlines: Vec<(Entity, Vec<SVec2>, f64)> = q
             .iter(world)
-            .filter_map(|(e, b)| b.simulation().map(|s| (e, s.state.positions.clone())))
+            .filter_map(|(e, b)| {
+                b.simulation()
+                    .map(|s| (e, s.state.positions.clone(), s.rod.material().rod_radius))
+            })
             .collect();
-        for (i, (a, x)) in outlines.iter().enumerate() {
-            for (b, y) in &outlines[i + 1..] {
+        for (i, (a, x, ra)) in outlines.iter().enumerate() {
+            for (b, y, rb) in &outlines[i + 1..] {
                 assert!(!outlines_cross(x, y), "rings {a} and {b} cross after tick {tick}");
+                let gap = centre_line_distance(x, y, ra + rb) - (ra + rb);
+                assert!(
+                    gap >= -1e-6,
+                    "rings {a} and {b} overlap by {:.3e} m after tick {tick}",
+                    -gap
+                );
+                min_gap = min_gap.min(gap);
             }
         }
     }
+    // The rings did touch: a heap, not sixteen rings apart.
+    assert!(min_gap < 1e-3, "the closest rings stayed {min_gap:.3e} m apart");
     assert!(
         app.world().resource::<Log>().0.is_empty(),
         "{:?}",
         app.world().resource::<Log>().0
     );
+}
+
+/// A kinematic paddle at 6 m/s strikes a resting ring 1 cm from another:
+/// over that tick the struck ring's velocity and gravity foretell no
+/// meeting, yet it reaches its neighbour within the tick. The islands of
+/// the actual sweeps are merged and stepped again, so the two rings'
+/// centre lines never come within the two rod radii (1e-6 m), and the
+/// neighbour is set moving.
+#[test]
+fn a_ring_struck_into_another_within_a_tick_never_overlaps_it() {
+    let mut app = app();
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.6));
+    app.world_mut().spawn((
+        SoftCollider::rectangle(0.1, 0.5),
+        ColliderVelocity {
+            linear: DVec2::new(6.0, 0.0),
+            angular: 0.0,
+        },
+        Transform::from_xyz(-0.2 - 0.002, 0.27, 0.0),
+    ));
+    let struck = app.world_mut().spawn(seed_ring_at(0.0, 0.151)).id();
+    let other = app.world_mut().spawn(seed_ring_at(0.31, 0.151)).id();
+    let r = softring::Material::SEED.rod_radius;
+    let mut closest = f64::INFINITY;
+    for tick in 0..8 {
+        run_ticks(&mut app, 1);
+        let world = app.world();
+        let sim = |e| world.get::<RingBody>(e).unwrap().simulation().unwrap();
+        let (a, b) = (&sim(struck).state.positions, &sim(other).state.positions);
+        let d = centre_line_distance(a, b, 2.0 * r);
+        assert!(
+            d >= 2.0 * r - 1e-6,
+            "after tick {tick} the centre lines are {d:e} m apart"
+        );
+        closest = closest.min(d);
+    }
+    let v = app.world().get::<RingVelocity>(other).unwrap().linear;
+    assert!(v.x > 0.5, "the neighbour was not set moving: {v:?}");
+    assert!(closest < 2.0 * r + 1e-3, "the rings never met: {closest:e} m");
 }

@@ -504,6 +504,21 @@ impl Simulation {
         &self.controller
     }
 
+    /// Saves the state and the controller into `checkpoint` (its buffers
+    /// reused), to go back to with [`Simulation::restore`].
+    pub fn save(&self, checkpoint: &mut Checkpoint) {
+        checkpoint.state.clone_from(&self.state);
+        checkpoint.controller = self.controller;
+    }
+
+    /// Back to the state and controller of `checkpoint`: the advances since
+    /// it was saved are undone (the rod, environment and settings are not
+    /// part of it).
+    pub fn restore(&mut self, checkpoint: &Checkpoint) {
+        self.state.clone_from(&checkpoint.state);
+        self.controller = checkpoint.controller;
+    }
+
     /// Centre of mass, m.
     pub fn center_of_mass(&self) -> Vec2 {
         self.state.center_of_mass(&self.rod)
@@ -512,6 +527,30 @@ impl Simulation {
     /// Heap bytes held by the rod, state and workspace.
     pub fn heap_bytes(&self) -> usize {
         self.rod.heap_bytes() + self.state.heap_bytes() + self.workspace.heap_bytes()
+    }
+}
+
+/// A simulation's state and time step controller, saved by
+/// [`Simulation::save`] to undo advances with [`Simulation::restore`] (an
+/// island advanced again after it met another, say).
+#[derive(Debug, Clone)]
+pub struct Checkpoint {
+    state: RodState,
+    controller: TimeStepController,
+}
+
+impl Checkpoint {
+    /// The checkpoint of `sim` now.
+    pub fn of(sim: &Simulation) -> Checkpoint {
+        Checkpoint {
+            state: sim.state.clone(),
+            controller: sim.controller,
+        }
+    }
+
+    /// The saved state.
+    pub fn state(&self) -> &RodState {
+        &self.state
     }
 }
 

@@ -95,6 +95,11 @@ impl Islands {
         self.boxes[i] = bounds(points);
     }
 
+    /// Rod `i`'s box set to `b` (`[min x, max x, min y, max y]`).
+    pub fn set_box(&mut self, i: usize, b: [f64; 4]) {
+        self.boxes[i] = b;
+    }
+
     /// Rod `i`'s box grown to hold `points`.
     pub fn grow_box(&mut self, i: usize, points: &[Vec2]) {
         self.boxes[i] = grow(self.boxes[i], points);

@@ -61,7 +61,8 @@ pub mod workspace;
 pub mod world;
 
 pub use advance::{
-    AdvanceError, AdvanceStats, Simulation, TimeStepController, advance, advance_with, step_budget,
+    AdvanceError, AdvanceStats, Checkpoint, Simulation, TimeStepController, advance, advance_with,
+    step_budget,
 };
 pub use collider::{Contact, Surface};
 pub use error::{BuildError, StepError};

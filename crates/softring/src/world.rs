@@ -12,7 +12,7 @@
 //! start, so that no contact between islands is missed. Each pass merges
 //! at least two islands: at most one pass per rod.
 
-use crate::advance::{AdvanceError, AdvanceStats, Simulation, Stepper, TimeStepController, drive};
+use crate::advance::{AdvanceError, AdvanceStats, Checkpoint, Simulation, Stepper, drive};
 use crate::error::StepError;
 use crate::island::{Coupling, IslandSolver};
 use crate::islands::{Islands, contact_pad, grow};
@@ -50,7 +50,7 @@ pub struct World {
     /// [`IslandSolver::Auto`]).
     pub island_solver: IslandSolver,
     coupling: Coupling,
-    saved: Vec<(RodState, TimeStepController)>,
+    saved: Vec<Checkpoint>,
     islands: Islands,
     layers: Vec<CollisionLayers>,
     /// Per rod, whether its island must be advanced in this pass.
@@ -166,11 +166,8 @@ impl World {
         self.saved.truncate(count);
         for (i, sim) in self.sims.iter().enumerate() {
             match self.saved.get_mut(i) {
-                Some((state, controller)) => {
-                    state.clone_from(&sim.state);
-                    *controller = sim.controller;
-                }
-                None => self.saved.push((sim.state.clone(), sim.controller)),
+                Some(checkpoint) => sim.save(checkpoint),
+                None => self.saved.push(Checkpoint::of(sim)),
             }
         }
         let pad = contact_pad(self.sims.iter().map(|s| &**s));
@@ -216,9 +213,7 @@ impl World {
                 let root = self.islands.find(i);
                 self.pending[i] = self.pending[root];
                 if self.pending[i] {
-                    let (state, controller) = &self.saved[i];
-                    self.sims[i].state.clone_from(state);
-                    self.sims[i].controller = *controller;
+                    self.sims[i].restore(&self.saved[i]);
                 }
             }
         }
