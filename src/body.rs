@@ -61,10 +61,11 @@ pub struct RingBody {
     #[reflect(ignore)]
     pub(crate) reset_requested: bool,
     /// The surface list generation the simulation's surfaces were taken
-    /// from, and whether through a [`RingSurfaces`](crate::RingSurfaces)
-    /// filter (`None`: not yet).
+    /// from, whether through a filter (a [`RingSurfaces`](crate::RingSurfaces)
+    /// or layers that leave surfaces out), and the ring's layers then
+    /// (`None`: not yet).
     #[reflect(ignore)]
-    pub(crate) synced: Option<(u64, bool)>,
+    pub(crate) synced: Option<(u64, bool, softring::CollisionLayers)>,
     /// Contact messages of this tick, found by the step (rings in
     /// parallel) and written in order by Writeback.
     #[reflect(ignore)]

@@ -45,6 +45,12 @@
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "avian")]
+mod avian;
+/// The avian2d this plugin's `avian` feature builds on (its colliders are
+/// surfaces rings touch; see the README).
+#[cfg(feature = "avian")]
+pub use avian2d;
 mod body;
 mod colliders;
 mod components;
@@ -311,5 +317,7 @@ impl Plugin for SoftRingPlugin {
                 (systems::writeback, islands::messages, colliders::move_kinematic)
                     .in_set(SoftRingSystems::Writeback),
             );
+        #[cfg(feature = "avian")]
+        avian::build(app, self.schedule);
     }
 }

@@ -25,6 +25,25 @@ use bevy::math::{DVec2, Quat, Vec3};
 use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, ResMut, Time, Transform};
 use softring::{Contact, Simulation, Vec2};
 
+/// Surfaces from outside the plugin's components (avian's colliders, with
+/// the `avian` feature), each with the layers a ring's must interact with
+/// to touch it; filled before `Contacts` every tick.
+#[derive(bevy::prelude::Resource, Default)]
+pub(crate) struct ExternalSurfaces(pub(crate) Vec<(Entity, softring::Surface, softring::CollisionLayers)>);
+
+/// The `Contacts` system's lists, kept from tick to tick.
+#[derive(Default)]
+pub(crate) struct SurfaceLists {
+    /// Every surface this tick, by entity.
+    all: Vec<(Entity, softring::Surface)>,
+    /// The list the rings were last given, and its generation.
+    current: (u64, Vec<(Entity, softring::Surface)>),
+    /// The surfaces that not every ring touches, with their layers.
+    layered: Vec<(Entity, softring::CollisionLayers)>,
+    /// One ring's list when it leaves surfaces out.
+    filtered: Vec<(Entity, softring::Surface)>,
+}
+
 /// `Contacts`: every ring may touch every surface and collider (each
 /// ring's step gathers the ones it can reach) or those its
 /// [`RingSurfaces`] names; the list is ordered by entity, and each node's
@@ -36,13 +55,29 @@ use softring::{Contact, Simulation, Vec2};
 pub(crate) fn contacts(
     surfaces: Query<(Entity, &SoftSurface)>,
     mut colliders: Query<ColliderParts>,
+    external: Option<Res<ExternalSurfaces>>,
     mut rings: Query<(&mut RingBody, Option<Ref<RingSurfaces>>)>,
-    mut all: Local<Vec<(Entity, softring::Surface)>>,
-    mut current: Local<(u64, Vec<(Entity, softring::Surface)>)>,
-    mut filtered: Local<Vec<(Entity, softring::Surface)>>,
+    mut lists: Local<SurfaceLists>,
 ) {
+    let SurfaceLists {
+        all,
+        current,
+        layered,
+        filtered,
+    } = &mut *lists;
     let list = &mut *all;
     list.clear();
+    layered.clear();
+    if let Some(external) = &external {
+        for (entity, surface, layers) in &external.0 {
+            list.push((*entity, surface.clone()));
+            if *layers != softring::CollisionLayers::ALL {
+                layered.push((*entity, *layers));
+            }
+        }
+    }
+    layered.sort_by_key(|(e, _)| *e);
+    layered.dedup_by_key(|(e, _)| *e);
     for (entity, surface) in &surfaces {
         match surface.to_solver() {
             Ok(s) => list.push((entity, s)),
@@ -66,34 +101,48 @@ pub(crate) fn contacts(
     list.sort_by_key(|(e, _)| *e);
     let (generation, list) = &mut *current;
     if *list != *all {
-        list.clone_from(&all);
+        list.clone_from(all);
         *generation += 1;
     }
     for (mut body, only) in &mut rings {
-        let wanted = (*generation, only.is_some());
-        if body.sim.is_none()
-            || (body.synced == Some(wanted) && !only.as_ref().is_some_and(|r| r.is_changed()))
-        {
+        let Some(layers) = body.sim.as_deref().map(|s| s.rod.layers()) else {
+            continue;
+        };
+        // Surfaces whose layers this ring's do not meet.
+        let excluded = |e: &Entity| {
+            layered
+                .binary_search_by_key(e, |(e, _)| *e)
+                .is_ok_and(|k| !layered[k].1.interacts_with(&layers))
+        };
+        let excludes = layered.iter().any(|(e, _)| excluded(e));
+        let wanted = (*generation, only.is_some() || excludes, layers);
+        if body.synced == Some(wanted) && !only.as_ref().is_some_and(|r| r.is_changed()) {
             continue;
         }
         let body = &mut *body;
         let Some(sim) = body.sim.as_deref_mut() else {
             continue;
         };
-        let list: &[(Entity, softring::Surface)] = match only {
-            Some(keep) => {
-                filtered.clear();
-                filtered.extend(list.iter().filter(|(e, _)| keep.0.contains(e)).cloned());
-                &filtered
-            }
-            None => list,
+        let list: &[(Entity, softring::Surface)] = if only.is_some() || excludes {
+            filtered.clear();
+            filtered.extend(
+                list.iter()
+                    .filter(|(e, _)| only.as_ref().is_none_or(|keep| keep.0.contains(e)) && !excluded(e))
+                    .cloned(),
+            );
+            filtered
+        } else {
+            list
         };
         for contact in &mut sim.state.contacts {
             let Some(k) = contact.surface() else { continue };
-            let moved = body
-                .surfaces
-                .get(k)
-                .and_then(|e| list.binary_search_by_key(e, |(e, _)| *e).ok());
+            // A collider of several parts (an avian compound) has as many
+            // surfaces, in order: the contact stays with the same part.
+            let moved = body.surfaces.get(k).and_then(|e| {
+                let part = body.surfaces[..k].iter().rev().take_while(|f| *f == e).count();
+                let j = list.partition_point(|(f, _)| f < e) + part;
+                (list.get(j).is_some_and(|(f, _)| f == e)).then_some(j)
+            });
             *contact = match (moved, *contact) {
                 (Some(j), Contact::Sliding(_)) => Contact::Sliding(j),
                 (Some(j), Contact::Sticking(_)) => Contact::Sticking(j),
@@ -392,7 +441,11 @@ fn contact_events(
 ) {
     let touches = |k: usize| sim.state.contacts.iter().any(|c| c.surface() == Some(k));
     touching.retain(|&(surface, total)| {
-        let still = surfaces.iter().position(|e| *e == surface).is_some_and(touches);
+        // (A collider of several parts is touched if any part is.)
+        let still = surfaces
+            .iter()
+            .enumerate()
+            .any(|(k, e)| *e == surface && touches(k));
         if !still {
             events.push(ContactEvent::Ended(surface, total));
         }

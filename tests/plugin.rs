@@ -7,6 +7,9 @@ use bevy_softring::prelude::*;
 use softring::Vec2 as SVec2;
 use std::time::Duration;
 
+#[cfg(feature = "avian")]
+#[path = "plugin/avian.rs"]
+mod avian;
 #[path = "plugin/colliders.rs"]
 mod colliders;
 #[path = "plugin/components.rs"]

@@ -1,0 +1,276 @@
+//! avian2d's colliders as ring surfaces (feature `avian`, issue 16): a
+//! static body's collider carries a resting ring, a kinematic body's moves
+//! it, avian's `Friction` and `CollisionLayers` are read, and a compound's
+//! parts are one collider to the contact messages.
+
+use super::*;
+use bevy_softring::avian2d::prelude::{
+    Collider, CollisionLayers, Friction, LinearVelocity, PhysicsPlugins, RigidBody,
+};
+
+/// The test app with avian's plugins, avian's gravity off (no avian body
+/// here is dynamic; the rings keep the plugin's gravity).
+fn avian_app() -> App {
+    let mut app = app();
+    app.add_plugins((TransformPlugin, PhysicsPlugins::default()))
+        .insert_resource(bevy_softring::avian2d::prelude::Gravity(bevy::math::Vec2::ZERO));
+    // avian's plugins insert some of their resources when the app is
+    // finished (`App::run` does it; a test updating by hand must).
+    app.finish();
+    app.cleanup();
+    app
+}
+
+/// The ring's lowest node's y and fastest node's speed.
+fn lowest_and_speed(app: &App, ring: Entity) -> (f64, f64) {
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    let lowest = sim
+        .state
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::INFINITY, f64::min);
+    let speed = sim.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    (lowest, speed)
+}
+
+/// A ring dropped onto a static avian box lands on its top face and rests
+/// there: its centre line a rod radius above the face (within 1e-6 m, never
+/// below it), at rest within 1 mm/s, and the contact message names the
+/// box.
+#[test]
+fn a_ring_lands_on_a_static_avian_box_and_rests_on_it() {
+    let mut app = avian_app();
+    let floor = app
+        .world_mut()
+        .spawn((
+            RigidBody::Static,
+            Collider::rectangle(2.0, 0.2),
+            Friction::new(0.8),
+            Transform::from_xyz(0.0, 0.4, 0.0),
+        ))
+        .id();
+    let ring = app.world_mut().spawn(seed_ring_at(0.1, 1.0)).id();
+    let top = 0.5;
+    let mut deepest = f64::INFINITY;
+    for _ in 0..(4.0 * HZ) as usize {
+        run_ticks(&mut app, 1);
+        deepest = deepest.min(lowest_and_speed(&app, ring).0);
+    }
+    let (lowest, speed) = lowest_and_speed(&app, ring);
+    assert!(
+        deepest >= top - 1e-6,
+        "a node came to {deepest} m, below the face at {top} m"
+    );
+    assert!(
+        (lowest - top).abs() < 1e-4,
+        "rests with its lowest node at {lowest} m"
+    );
+    assert!(speed < 1e-3, "still moving at {speed} m/s");
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+    assert!(log.1.first().is_some_and(|e| e.0 == ring && e.2), "{:?}", log.1);
+    let _ = floor;
+}
+
+/// A kinematic avian platform moving at 1 m/s carries a ring resting on
+/// it: after a second avian has moved the platform 1 m (within 1e-3 m)
+/// and the ring rides at its speed (within 1e-3 m/s) without sinking in.
+#[test]
+fn a_kinematic_avian_platform_carries_a_ring() {
+    let mut app = avian_app();
+    let platform = app
+        .world_mut()
+        .spawn((
+            RigidBody::Kinematic,
+            Collider::rectangle(1.2, 0.1),
+            Friction::new(0.8),
+            LinearVelocity(bevy::math::Vec2::new(1.0, 0.0)),
+            Transform::from_xyz(0.0, -0.05, 0.0),
+        ))
+        .id();
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            Transform::from_xyz(0.0, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
+                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
+            RingDamping(Damping::Deformation(20.0)),
+            RingVelocity::linear(DVec2::new(1.0, 0.0)),
+        ))
+        .id();
+
+    let mut deepest = f64::INFINITY;
+    for _ in 0..HZ as usize {
+        run_ticks(&mut app, 1);
+        deepest = deepest.min(lowest_and_speed(&app, ring).0);
+    }
+    let x = app.world().get::<Transform>(platform).unwrap().translation.x;
+    let v = app.world().get::<RingVelocity>(ring).unwrap().linear;
+    assert!(
+        (x - 1.0).abs() < 1e-3,
+        "avian moved the platform to x = {x} in 1 s"
+    );
+    assert!(
+        (v.x - 1.0).abs() < 1e-3 && v.y.abs() < 1e-3,
+        "the ring rides at {v:?}"
+    );
+    assert!(deepest >= -1e-6, "a node went down to {deepest} m");
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}
+
+/// avian's `Friction` is the contact's: on a static 30° ramp without
+/// friction a ring slides at g sin 30° (within 2 %) and does not turn, on
+/// one with μ = 0.8 it rolls (|ω| R within 10 % of its speed).
+#[test]
+fn avian_friction_decides_whether_a_ring_slides_or_rolls_down_a_ramp() {
+    let mut app = avian_app();
+    let slope = 30f32.to_radians();
+    let (s, c) = slope.sin_cos();
+    let mut rings = Vec::new();
+    for (x, friction) in [(0.0f32, Friction::ZERO), (10.0, Friction::new(0.8))] {
+        app.world_mut().spawn((
+            RigidBody::Static,
+            Collider::rectangle(8.0, 0.2),
+            friction,
+            Transform::from_xyz(x, 0.0, 0.0).with_rotation(Quat::from_rotation_z(slope)),
+        ));
+        // Resting on the ramp's face (0.1 m above its centre line) near
+        // its top end.
+        let along = 2.5f32;
+        let up = 0.1 + 0.15 + 1e-4;
+        let centre = Vec3::new(x + along * c - up * s, along * s + up * c, 0.0);
+        rings.push(
+            app.world_mut()
+                .spawn((
+                    SoftRing::circle(0.15, 32),
+                    RingGas::ideal(10.0),
+                    RingDamping(Damping::Deformation(20.0)),
+                    Transform::from_translation(centre),
+                ))
+                .id(),
+        );
+    }
+    run_ticks(&mut app, 8);
+    let speed = |app: &App, e| app.world().get::<RingVelocity>(e).unwrap().linear.length();
+    let before: Vec<f64> = rings.iter().map(|&e| speed(&app, e)).collect();
+    let ticks = (0.5 * HZ) as usize;
+    run_ticks(&mut app, ticks);
+    let g = 9.81 * (slope as f64).sin();
+    let slide = (speed(&app, rings[0]) - before[0]) / (ticks as f64 / HZ);
+    assert!(
+        (slide - g).abs() < 0.02 * g,
+        "slides at {slide} m/s², g sin 30° = {g}"
+    );
+    for (k, &e) in rings.iter().enumerate() {
+        let v = app.world().get::<RingVelocity>(e).unwrap();
+        let rolling = v.angular.abs() * 0.15 / v.linear.length();
+        if k == 0 {
+            assert!(rolling < 0.02, "the frictionless ring turns: ωR/v = {rolling}");
+        } else {
+            assert!(
+                (rolling - 1.0).abs() < 0.1,
+                "the ring on μ = 0.8 does not roll: ωR/v = {rolling}"
+            );
+        }
+    }
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}
+
+/// avian's `CollisionLayers` against the ring's [`RingCollision`] layers: a
+/// floor in layer 1 only is passed through by a ring in layer 2, a floor
+/// in layers 1 and 2 that filters both carries it (each side's
+/// memberships must meet the other's filters, as in avian).
+#[test]
+fn avian_collision_layers_decide_which_colliders_a_ring_touches() {
+    let mut app = avian_app();
+    let layers = RingCollision {
+        layers: softring::CollisionLayers {
+            memberships: 0b10,
+            filters: 0b10,
+        },
+        ..Default::default()
+    };
+    for (x, floor) in [
+        (0.0, CollisionLayers::from_bits(0b01, 0b01)),
+        (2.0, CollisionLayers::from_bits(0b11, 0b11)),
+    ] {
+        app.world_mut().spawn((
+            RigidBody::Static,
+            Collider::rectangle(1.0, 0.2),
+            floor,
+            Transform::from_xyz(x, 0.0, 0.0),
+        ));
+    }
+    let through = app.world_mut().spawn((seed_ring_at(0.0, 0.4), layers)).id();
+    let carried = app.world_mut().spawn((seed_ring_at(2.0, 0.4), layers)).id();
+    run_ticks(&mut app, (1.5 * HZ) as usize);
+    let y = |e| lowest_and_speed(&app, e).0;
+    assert!(
+        y(through) < -1.0,
+        "the ring in layer 2 stopped at {} m",
+        y(through)
+    );
+    assert!(
+        (y(carried) - 0.1).abs() < 1e-3,
+        "the ring on the floor in layers 1 and 2 is at {} m",
+        y(carried)
+    );
+}
+
+/// A compound of two boxes side by side is one collider: a ring rolling
+/// from one part onto the other keeps its contact (one `ContactStarted`
+/// for the compound, no `ContactEnded` while it rolls on) and never sinks
+/// into either part.
+#[test]
+fn a_ring_rolls_across_the_parts_of_an_avian_compound() {
+    let mut app = avian_app();
+    let part = Collider::rectangle(1.0, 0.2);
+    let floor = app
+        .world_mut()
+        .spawn((
+            RigidBody::Static,
+            Collider::compound(vec![
+                (bevy::math::Vec2::new(-0.5, 0.0), 0.0, part.clone()),
+                (bevy::math::Vec2::new(0.5, 0.0), 0.0, part),
+            ]),
+            Friction::new(0.8),
+            Transform::from_xyz(0.0, -0.1, 0.0),
+        ))
+        .id();
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingDamping(Damping::Deformation(20.0)),
+            // Turned by half an edge: an edge at the bottom, touching.
+            Transform::from_xyz(-0.6, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
+                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
+            RingVelocity {
+                linear: DVec2::new(1.0, 0.0),
+                angular: -1.0 / 0.15,
+            },
+        ))
+        .id();
+
+    let mut deepest = f64::INFINITY;
+    for _ in 0..HZ as usize {
+        run_ticks(&mut app, 1);
+        deepest = deepest.min(lowest_and_speed(&app, ring).0);
+    }
+    let x = app.world().get::<Transform>(ring).unwrap().translation.x;
+    assert!(x > 0.2, "the ring rolled to x = {x} only");
+    assert!(deepest >= -1e-6, "a node went down to {deepest} m");
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+    assert!(
+        log.1.len() == 1 && log.1[0].2,
+        "one ContactStarted and no ContactEnded: {:?}",
+        log.1
+    );
+    let _ = floor;
+}
