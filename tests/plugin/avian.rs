@@ -274,3 +274,62 @@ fn a_ring_rolls_across_the_parts_of_an_avian_compound() {
     );
     let _ = floor;
 }
+
+/// A kinematic avian paddle moving sideways at u = 2 m/s over frictionless
+/// ground strikes a resting ring and sets it moving (issue 16, Must show
+/// 3): an infinitely heavy wall leaves the ring between u (a perfectly
+/// inelastic hit) and 2u (an elastic one), within 2 %, sliding without a
+/// turn; no node is ever inside the paddle by more than 1e-6 m.
+#[test]
+fn a_kinematic_avian_paddle_pushes_a_ring_along() {
+    let mut app = avian_app();
+    app.world_mut().spawn((
+        RigidBody::Static,
+        Collider::rectangle(20.0, 0.2),
+        Friction::ZERO,
+        Transform::from_xyz(0.0, -0.1, 0.0),
+    ));
+    let paddle = app
+        .world_mut()
+        .spawn((
+            RigidBody::Kinematic,
+            Collider::rectangle(0.1, 0.4),
+            Friction::ZERO,
+            LinearVelocity(bevy::math::Vec2::new(2.0, 0.0)),
+            Transform::from_xyz(-0.25, 0.22, 0.0),
+        ))
+        .id();
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingDamping(Damping::Deformation(20.0)),
+            Transform::from_xyz(0.0, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
+                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
+        ))
+        .id();
+    let mut inside: f64 = f64::NEG_INFINITY;
+    for _ in 0..HZ as usize {
+        run_ticks(&mut app, 1);
+        let face = app.world().get::<Transform>(paddle).unwrap().translation.x as f64 + 0.05;
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        // Nodes level with the paddle (above the ground, below its top)
+        // must stay ahead of its front face.
+        for p in sim.state.positions.iter().filter(|p| p.y > 0.02 && p.y < 0.42) {
+            inside = inside.max(face - p.x);
+        }
+    }
+    let v = *app.world().get::<RingVelocity>(ring).unwrap();
+    assert!(
+        v.linear.x > 0.98 * 2.0 && v.linear.x < 1.02 * 4.0,
+        "the ring moves at {v:?}, the paddle at 2 m/s"
+    );
+    assert!(
+        v.angular.abs() * 0.15 < 0.02 * v.linear.x,
+        "the ring turns: {v:?}"
+    );
+    assert!(inside <= 1e-6, "a node was {inside:e} m inside the paddle");
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}
