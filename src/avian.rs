@@ -8,9 +8,13 @@
 //! `LinearVelocity` and `AngularVelocity` (about its centre of mass) during
 //! the rings' step, as a [`ColliderVelocity`](crate::ColliderVelocity)
 //! collider does, and avian moves it after. A `Dynamic` body's collider is
-//! met the same way, moving at the body's velocity: the ring feels the
-//! body, but the body does not feel the ring yet (the two-way coupling is
-//! to come).
+//! met the same way, moving at the body's velocity at the start of the
+//! tick, and the rings' contact reactions over the tick are applied to the
+//! body, equal and opposite, as a linear and an angular impulse about its
+//! centre of mass before avian steps it (`Writeback`): momentum is
+//! exchanged exactly, but the body's response is explicit (it reaches the
+//! ring's step one tick late), which a light body resting on a ring does
+//! not tolerate; the implicit coupling of DESIGN §12 is to come.
 //!
 //! Shapes: balls, cuboids, capsules, segments, triangles, convex polygons,
 //! polylines and heightfields (thin chains), half-spaces, and compounds of
@@ -18,11 +22,12 @@
 //! voxels are not supported: such a collider is reported once and left
 //! out.
 
+use crate::body::RingBody;
 use crate::systems::ExternalSurfaces;
 use avian2d::parry::shape::{SharedShape, TypedShape};
 use avian2d::prelude::{
-    AngularVelocity, Collider, ColliderOf, CollisionLayers, ComputedCenterOfMass, DefaultFriction, Friction,
-    LinearVelocity, Position, RigidBody, Rotation,
+    AngularVelocity, Collider, ColliderOf, CollisionLayers, ComputedCenterOfMass, DefaultFriction, Forces,
+    Friction, LinearVelocity, Position, RigidBody, Rotation, WriteRigidBodyForces,
 };
 use bevy::ecs::entity::{Entity, EntityHashMap};
 use bevy::log::error;
@@ -39,17 +44,24 @@ pub(crate) fn build(
 ) {
     use bevy::prelude::IntoScheduleConfigs;
     app.init_resource::<ExternalSurfaces>()
+        .init_resource::<DynamicBodies>()
         .add_systems(
             schedule,
             gather
                 .in_set(crate::SoftRingSystems::Contacts)
                 .before(crate::systems::contacts),
         )
+        .add_systems(schedule, push_bodies.in_set(crate::SoftRingSystems::Writeback))
         .configure_sets(
             schedule,
             crate::SoftRingSystems::Last.before(avian2d::prelude::PhysicsSystems::First),
         );
 }
+
+/// The dynamic bodies of the colliders rings may touch this tick: collider
+/// entity to body entity.
+#[derive(bevy::prelude::Resource, Default)]
+pub(crate) struct DynamicBodies(EntityHashMap<Entity>);
 
 /// What [`gather`] reads of a collider.
 type ColliderParts = (
@@ -79,10 +91,12 @@ pub(crate) fn gather(
     bodies: Query<BodyParts>,
     default_friction: Option<Res<DefaultFriction>>,
     mut out: ResMut<ExternalSurfaces>,
+    mut dynamic: ResMut<DynamicBodies>,
     mut parts: Local<EntityHashMap<Vec<(Pose, Shape)>>>,
 ) {
     let fallback = default_friction.map_or_else(Friction::default, |f| f.0);
     out.0.clear();
+    dynamic.0.clear();
     for (entity, collider, position, rotation, friction, layers, of) in &colliders {
         if collider.is_changed() || !parts.contains_key(&entity) {
             let mut list = Vec::new();
@@ -107,6 +121,9 @@ pub(crate) fn gather(
             .and_then(|(kind, at, turn, v, w, com)| {
                 if kind.is_static() {
                     return None;
+                }
+                if kind.is_dynamic() {
+                    dynamic.0.insert(entity, of.expect("a body").body);
                 }
                 let local = com.map_or(bevy::math::Vec2::ZERO, |c| c.0);
                 let c = at.0 + *turn * local;
@@ -139,6 +156,41 @@ pub(crate) fn gather(
         }
     }
     parts.retain(|e, _| colliders.contains(*e));
+}
+
+/// `Writeback`: the rings' contact reactions of this tick on the colliders
+/// of dynamic bodies, applied to the bodies equal and opposite (a linear
+/// impulse, and an angular one about the body's centre of mass).
+pub(crate) fn push_bodies(
+    mut rings: Query<&mut RingBody>,
+    dynamic: Res<DynamicBodies>,
+    mut bodies: Query<Forces>,
+    poses: Query<(&Position, &Rotation, &ComputedCenterOfMass)>,
+) {
+    if dynamic.0.is_empty() {
+        return;
+    }
+    for mut ring in &mut rings {
+        let ring = &mut *ring;
+        for (k, impulse) in ring.tick_impulse.iter_mut().enumerate() {
+            if impulse.linear == Vec2::zeros() && impulse.moment == 0.0 {
+                continue;
+            }
+            let (j, m) = (-impulse.linear, -impulse.moment);
+            impulse.linear = Vec2::zeros();
+            impulse.moment = 0.0;
+            let Some(body) = ring.surfaces.get(k).and_then(|c| dynamic.0.get(c)) else {
+                continue;
+            };
+            let (Ok(mut forces), Ok((at, turn, com))) = (bodies.get_mut(*body), poses.get(*body)) else {
+                continue;
+            };
+            let c = at.0 + *turn * com.0;
+            let (cx, cy) = (c.x as f64, c.y as f64);
+            forces.apply_linear_impulse(bevy::math::Vec2::new(j.x as f32, j.y as f32));
+            forces.apply_angular_impulse((m - (cx * j.y - cy * j.x)) as f32);
+        }
+    }
 }
 
 /// `outer` then `inner`: the pose of a part placed by `inner` in a frame

@@ -45,9 +45,9 @@ pub struct RingBody {
     /// gathered since the contact started.
     #[reflect(ignore)]
     pub(crate) touching: Vec<(Entity, f64)>,
-    /// Normal impulse per surface index in this tick.
+    /// The contact impulses per surface index in this tick.
     #[reflect(ignore)]
-    pub(crate) tick_impulse: Vec<f64>,
+    pub(crate) tick_impulse: Vec<SurfaceImpulse>,
     /// A step failure of this tick (time, reason), retried below dt_min.
     #[reflect(ignore)]
     pub(crate) failure: Option<(f64, String)>,
@@ -89,6 +89,32 @@ pub struct RingBody {
     /// this tick's accepted steps.
     #[reflect(ignore)]
     pub(crate) sweep: [f64; 4],
+}
+
+/// What a ring's contacts with one surface gave it over a tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct SurfaceImpulse {
+    /// The normal impulse, N·s (taken by the contact messages).
+    pub(crate) normal: f64,
+    /// The reaction impulse on the ring, N·s (taken by a dynamic body the
+    /// surface belongs to, with the `avian` feature).
+    pub(crate) linear: softring::Vec2,
+    /// Its moment about the world origin, N·m·s.
+    pub(crate) moment: f64,
+}
+
+/// Adds one accepted step's contact impulses (`state` after the step,
+/// whose reactions and normal forces are the step's) to `impulses`, per
+/// surface index.
+pub(crate) fn add_impulses(impulses: &mut [SurfaceImpulse], state: &softring::RodState, dt: f64) {
+    for (i, c) in state.contacts.iter().enumerate() {
+        let Some(k) = c.surface() else { continue };
+        let Some(s) = impulses.get_mut(k) else { continue };
+        let j = (state.reactions[i] + state.friction_forces[i]) * dt;
+        s.normal += state.normal_forces[i] * dt;
+        s.linear += j;
+        s.moment += state.positions[i].perp(&j);
+    }
 }
 
 /// The pose and motion Writeback last wrote.

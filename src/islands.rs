@@ -79,6 +79,12 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
         if body.in_island {
             body.in_island = false;
         }
+        // The reaction impulses are the tick's (a dynamic body took the
+        // last tick's in its Writeback).
+        for i in &mut body.tick_impulse {
+            i.linear = softring::Vec2::zeros();
+            i.moment = 0.0;
+        }
         if !body.failed && body.sim.is_some() {
             contacts.order.push(entity);
         }
@@ -217,7 +223,7 @@ fn restart(body: &mut RingBody, stats: &mut RingStats, (checkpoint, summary): &(
     };
     sim.restore(checkpoint);
     body.sweep = bounds(&sim.state.positions);
-    body.tick_impulse.fill(0.0);
+    body.tick_impulse.fill(Default::default());
     body.failure = None;
     body.recovered = None;
     body.tick_result = None;
@@ -251,11 +257,7 @@ fn step_island(contacts: &mut RingContacts, k: usize, rings: &mut Rings, dt: f64
         let (tick, force) = &mut totals[j];
         tick.record(report);
         *force = force.max(report.max_contact_impulse / report.dt);
-        for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
-            if let Some(k) = c.surface() {
-                body.tick_impulse[k] += f * report.dt;
-            }
-        }
+        crate::body::add_impulses(&mut body.tick_impulse, state, report.dt);
         body.sweep = grow(body.sweep, &state.positions);
         stats.summary.observe(rod, state, report);
     });

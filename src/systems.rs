@@ -160,7 +160,7 @@ pub(crate) fn contacts(
                 ..s.clone()
             }));
         body.tick_impulse.clear();
-        body.tick_impulse.resize(list.len(), 0.0);
+        body.tick_impulse.resize(list.len(), Default::default());
         body.synced = Some(wanted);
     }
 }
@@ -207,11 +207,7 @@ pub(crate) fn step(
             let mut observer =
                 |rod: &softring::Rod, state: &softring::RodState, report: &softring::StepReport| {
                     force = force.max(report.max_contact_impulse / report.dt);
-                    for (c, f) in state.contacts.iter().zip(&state.normal_forces) {
-                        if let Some(k) = c.surface() {
-                            impulses[k] += f * report.dt;
-                        }
-                    }
+                    crate::body::add_impulses(impulses, state, report.dt);
                     *sweep = softring::islands::grow(*sweep, &state.positions);
                     summary.observe(rod, state, report);
                 };
@@ -436,7 +432,7 @@ fn contact_events(
     sim: &Simulation,
     surfaces: &[Entity],
     touching: &mut Vec<(Entity, f64)>,
-    tick_impulse: &mut [f64],
+    tick_impulse: &mut [crate::body::SurfaceImpulse],
     events: &mut Vec<ContactEvent>,
 ) {
     let touches = |k: usize| sim.state.contacts.iter().any(|c| c.surface() == Some(k));
@@ -452,7 +448,9 @@ fn contact_events(
         still
     });
     for (k, &surface) in surfaces.iter().enumerate() {
-        let impulse = tick_impulse.get_mut(k).map_or(0.0, std::mem::take);
+        let impulse = tick_impulse
+            .get_mut(k)
+            .map_or(0.0, |i| std::mem::take(&mut i.normal));
         if let Some(entry) = touching.iter_mut().find(|(e, _)| *e == surface) {
             entry.1 += impulse;
         } else if touches(k) {

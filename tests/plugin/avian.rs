@@ -333,3 +333,162 @@ fn a_kinematic_avian_paddle_pushes_a_ring_along() {
     let log = app.world().resource::<Log>();
     assert!(log.0.is_empty(), "{:?}", log.0);
 }
+
+/// The momenta of a ring and of every dynamic avian body: linear, and
+/// angular about the origin.
+fn momenta(app: &mut App, ring: Entity) -> (DVec2, f64) {
+    use bevy_softring::avian2d::prelude::{
+        AngularVelocity, ComputedAngularInertia, ComputedCenterOfMass, ComputedMass, Position, Rotation,
+    };
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    let v = sim.state.center_of_mass_velocity(&sim.rod) * sim.rod.total_mass();
+    let mut linear = DVec2::new(v.x, v.y);
+    let mut angular = sim.state.angular_momentum(&sim.rod);
+    let world = app.world_mut();
+    let mut q = world.query::<(
+        &RigidBody,
+        &ComputedMass,
+        &ComputedAngularInertia,
+        &ComputedCenterOfMass,
+        &Position,
+        &Rotation,
+        &LinearVelocity,
+        &AngularVelocity,
+    )>();
+    for (kind, m, i, com, at, turn, v, w) in q.iter(world) {
+        if !kind.is_dynamic() {
+            continue;
+        }
+        let (m, c) = (m.value() as f64, (at.0 + *turn * com.0).as_dvec2());
+        let p = v.0.as_dvec2() * m;
+        linear += p;
+        angular += i.value() as f64 * w.0 as f64 + c.perp_dot(p);
+    }
+    (linear, angular)
+}
+
+/// In zero gravity a ring thrown off centre at a free avian box (issue 16,
+/// Must show 1): the box is set moving and turning, and the total linear
+/// momentum is the same after the hit within 0.1 %, the angular momentum
+/// about the origin within 1 % (the ring's reactions reach the box equal
+/// and opposite).
+#[test]
+fn a_ring_thrown_at_a_free_avian_box_keeps_the_total_momentum() {
+    let mut app = avian_app();
+    app.insert_resource(SoftRingGravity(DVec2::ZERO));
+    let crate_box = app
+        .world_mut()
+        .spawn((
+            RigidBody::Dynamic,
+            Collider::rectangle(0.3, 0.3),
+            Friction::new(0.5),
+            Transform::from_xyz(0.0, 0.0, 0.0),
+        ))
+        .id();
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            Transform::from_xyz(-0.5, 0.1, 0.0),
+            RingVelocity::linear(DVec2::new(2.0, 0.0)),
+        ))
+        .id();
+    run_ticks(&mut app, 1);
+    let (p0, l0) = momenta(&mut app, ring);
+    run_ticks(&mut app, (0.75 * HZ) as usize);
+    let (p1, l1) = momenta(&mut app, ring);
+    let v = app.world().get::<LinearVelocity>(crate_box).unwrap().0;
+    let w = app
+        .world()
+        .get::<bevy_softring::avian2d::prelude::AngularVelocity>(crate_box)
+        .unwrap()
+        .0;
+    assert!(
+        v.x > 0.2 && w.abs() > 0.1,
+        "the box was not set moving and turning: {v:?}, {w}"
+    );
+    assert!(
+        (p1 - p0).length() < 1e-3 * p0.length(),
+        "linear momentum {p0:?} → {p1:?}"
+    );
+    let scale = l0.abs().max(0.5 * p0.length());
+    assert!((l1 - l0).abs() < 1e-2 * scale, "angular momentum {l0} → {l1}");
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}
+
+/// A box of 1 % and one of 50 × the ring's mass resting on an inflated
+/// ring (150 N/m) on the ground (issue 16, Must show 2): both come to rest
+/// (below 1 mm/s), and the ground carries ring and box (within 0.5 %).
+/// Not met yet by the explicit coupling: the ring's reaction against a
+/// body it takes for still flings the light box off at 142 m/s, and the
+/// heavy one still bobs at 8.6 cm/s after 3 s (run it with `--ignored`).
+#[test]
+#[ignore = "needs the implicit ring–body coupling of DESIGN §12 (issue 16)"]
+fn boxes_light_and_heavy_rest_on_an_inflated_ring() {
+    use bevy_softring::avian2d::prelude::{ColliderDensity, Gravity};
+    let mut app = avian_app();
+    app.insert_resource(Gravity(bevy::math::Vec2::new(0.0, -9.81)));
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.6));
+    let ring_mass = softring::Rod::circle(SVec2::zeros(), 0.15, 32, softring::Material::SEED)
+        .unwrap()
+        .total_mass();
+    let (w, h) = (0.2f32, 0.05f32);
+    let mut cases = Vec::new();
+    for (k, ratio) in [0.01, 50.0].into_iter().enumerate() {
+        let x = 1.0 * k as f32;
+        let ring = app
+            .world_mut()
+            .spawn((
+                SoftRing::circle(0.15, 32),
+                RingGas::ideal(150.0),
+                RingDamping(Damping::Deformation(20.0)),
+                Transform::from_xyz(x, 0.15 + 1e-3, 0.0),
+            ))
+            .id();
+        let mass = ratio * ring_mass;
+        let body = app
+            .world_mut()
+            .spawn((
+                RigidBody::Dynamic,
+                Collider::rectangle(w, h),
+                ColliderDensity((mass / (w * h) as f64) as f32),
+                Friction::new(0.6),
+                Transform::from_xyz(x, 0.3 + 0.5 * h + 2e-3, 0.0),
+            ))
+            .id();
+        cases.push((ring, body, mass));
+    }
+    run_ticks(&mut app, (3.0 * HZ) as usize);
+    for &(ring, body, mass) in &cases {
+        let v = app.world().get::<LinearVelocity>(body).unwrap().0.length() as f64;
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        let ground = sim
+            .env
+            .surfaces
+            .iter()
+            .position(|s| matches!(s.shape, softring::collider::Shape::HalfPlane { .. }))
+            .unwrap();
+        let carried: f64 = sim
+            .state
+            .contacts
+            .iter()
+            .zip(sim.state.reactions.iter().zip(&sim.state.friction_forces))
+            .filter(|(c, _)| c.surface() == Some(ground))
+            .map(|(_, (r, f))| r.y + f.y)
+            .sum();
+        let weight = (ring_mass + mass) * 9.81;
+        let speed = sim.state.velocities.iter().map(|u| u.norm()).fold(0.0, f64::max);
+        assert!(
+            v < 1e-3 && speed < 1e-3,
+            "box of {mass} kg: box {v} m/s, ring {speed} m/s"
+        );
+        assert!(
+            (carried - weight).abs() < 5e-3 * weight,
+            "box of {mass} kg: ground carries {carried} N of {weight} N"
+        );
+    }
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}

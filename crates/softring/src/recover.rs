@@ -89,5 +89,6 @@ pub fn recover_rigid(
     state.normal_forces.fill(0.0);
     state.accelerations.fill(Vec2::zeros());
     state.reactions.fill(Vec2::zeros());
+    state.friction_forces.fill(Vec2::zeros());
     moved
 }

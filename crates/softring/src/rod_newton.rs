@@ -227,7 +227,7 @@ fn forces_at_iterate(
 ) -> Result<f64, StepError> {
     let pressure = {
         let friction = kinetic_friction(rod, &ws.trial, &ws.touches, &ws.lambda, env, dt);
-        evaluate_forces(
+        let pressure = evaluate_forces(
             rod,
             state,
             env,
@@ -236,7 +236,14 @@ fn forces_at_iterate(
             &mut ws.forces,
             friction.as_ref(),
             matrix.map(|(sx, sv)| (&mut ws.band, &mut ws.low_rank, sx, sv)),
-        )?
+        )?;
+        // The friction part alone: with the reaction, a contact's whole
+        // force on its node (see `RodState::friction_forces`).
+        ws.friction.fill(Vec2::zeros());
+        if let Some(kf) = &friction {
+            friction::accumulate(kf, &ws.v_theta, &mut ws.friction, None);
+        }
+        pressure
     };
     if discrete_gradient(theta) {
         let mut sink = matrix.map(|(sx, _)| MatrixSink {
@@ -352,6 +359,7 @@ pub(crate) fn still_start(state: &RodState, ws: &mut Workspace, theta: f64) {
 pub(crate) fn swap_iterates(ws: &mut Workspace) {
     std::mem::swap(&mut ws.dv, &mut ws.dv_base);
     std::mem::swap(&mut ws.forces, &mut ws.forces_spare);
+    std::mem::swap(&mut ws.friction, &mut ws.friction_spare);
     std::mem::swap(&mut ws.rhs, &mut ws.rhs_spare);
     std::mem::swap(&mut ws.x_theta, &mut ws.x_theta_spare);
     std::mem::swap(&mut ws.v_theta, &mut ws.v_theta_spare);

@@ -91,6 +91,11 @@ pub struct RodState {
     /// Normal contact force per node of the last accepted step, N (the
     /// lagged λ of kinetic friction).
     pub normal_forces: Vec<f64>,
+    /// Kinetic friction force per node of the last accepted step, N (zero
+    /// but at sliding nodes; part of the total force, not of the reaction):
+    /// a contact's whole force on its node is `reactions[i] +
+    /// friction_forces[i]`.
+    pub friction_forces: Vec<Vec2>,
 }
 
 impl Clone for RodState {
@@ -106,6 +111,7 @@ impl Clone for RodState {
             reactions: self.reactions.clone(),
             contacts: self.contacts.clone(),
             normal_forces: self.normal_forces.clone(),
+            friction_forces: self.friction_forces.clone(),
         }
     }
 
@@ -122,6 +128,7 @@ impl Clone for RodState {
         self.reactions.clone_from(&source.reactions);
         self.contacts.clone_from(&source.contacts);
         self.normal_forces.clone_from(&source.normal_forces);
+        self.friction_forces.clone_from(&source.friction_forces);
     }
 }
 
@@ -142,6 +149,7 @@ impl RodState {
             reactions: vec![Vec2::zeros(); n],
             contacts: vec![Contact::Free; n],
             normal_forces: vec![0.0; n],
+            friction_forces: vec![Vec2::zeros(); n],
         }
     }
 
@@ -317,7 +325,8 @@ impl RodState {
             + self.velocities.capacity()
             + self.external_forces.capacity()
             + self.accelerations.capacity()
-            + self.reactions.capacity())
+            + self.reactions.capacity()
+            + self.friction_forces.capacity())
             * v
             + self.constraints.capacity() * std::mem::size_of::<NodeConstraint>()
             + self.contacts.capacity() * std::mem::size_of::<Contact>()

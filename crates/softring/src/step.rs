@@ -387,6 +387,7 @@ fn commit(rod: &Rod, state: &mut RodState, ws: &mut Workspace, dt: f64) -> StepR
         *a = dv * inverse_dt;
         *reaction = m * *a - force;
     }
+    state.friction_forces.copy_from_slice(&ws.friction);
     let contacts = state
         .contacts
         .iter_mut()
@@ -518,6 +519,7 @@ fn check_inputs(
         state.reactions.len(),
         state.contacts.len(),
         state.normal_forces.len(),
+        state.friction_forces.len(),
     ];
     if let Some(&got) = lengths.iter().find(|&&len| len != n) {
         return Err(StepError::SizeMismatch { got, expected: n });

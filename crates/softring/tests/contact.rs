@@ -252,6 +252,51 @@ fn ring_slides_when_the_slope_is_too_steep_for_friction() {
     );
 }
 
+/// A ring thrown sliding along frictional ground: over every accepted step
+/// the contacts' whole force (each node's reaction plus its kinetic
+/// friction, `RodState::friction_forces`) is the ring's change of momentum
+/// less gravity's (to 1e-9 of the momentum), so a host can hand it on to
+/// the body the ring touches.
+#[test]
+fn reaction_and_friction_forces_are_the_contact_impulse() {
+    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.3, 0.3).unwrap();
+    let rod = Rod::circle(Vec2::new(0.0, R * (PI / 32.0).cos()), R, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(10.0))
+        .unwrap();
+    let state = RodState::at_rest(&rod)
+        .with_rigid_velocity(&rod, Vec2::new(2.0, 0.0), 0.0)
+        .unwrap();
+    let env = Environment::with_surfaces(vec![ground]);
+    let mut sim = Simulation::new(rod, state, env, SolverSettings::default()).unwrap();
+    let mass = sim.rod.total_mass();
+    let momentum = |s: &softring::RodState, rod: &Rod| s.center_of_mass_velocity(rod) * mass;
+    let (mut before, mut worst, mut friction, mut steps) =
+        (momentum(&sim.state, &sim.rod), 0.0f64, 0.0f64, 0);
+    let g = sim.env.gravity;
+    sim.advance_observing(0.1, |rod, state, report| {
+        let contact: Vec2 = state
+            .reactions
+            .iter()
+            .zip(&state.friction_forces)
+            .map(|(r, f)| r + f)
+            .sum::<Vec2>()
+            * report.dt;
+        friction += state.friction_forces.iter().map(|f| f.norm()).sum::<f64>() * report.dt;
+        let after = momentum(state, rod);
+        worst = worst.max((after - before - mass * g * report.dt - contact).norm());
+        before = after;
+        steps += 1;
+    })
+    .unwrap();
+    println!("{steps} steps, friction impulse {friction:.3e} N·s, worst balance {worst:.2e} N·s");
+    assert!(
+        friction > 0.05 * 2.0 * mass,
+        "the ring did not slide: friction impulse {friction}"
+    );
+    assert!(worst < 1e-9 * 2.0 * mass, "momentum balance off by {worst} N·s");
+}
+
 #[test]
 fn ring_thrown_along_the_ground_starts_rolling_at_half_speed() {
     let (v0, mu) = (2.0, 0.3);
