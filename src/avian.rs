@@ -116,14 +116,15 @@ pub(crate) fn gather(
             angle: rotation.as_radians() as f64,
         };
         // The body's motion: velocity at its centre of mass, and its turn.
-        let motion = of
-            .and_then(|of| bodies.get(of.body).ok())
-            .and_then(|(kind, at, turn, v, w, com)| {
+        let body = of.map(|of| of.body);
+        let motion = body
+            .and_then(|b| bodies.get(b).ok().map(|parts| (b, parts)))
+            .and_then(|(b, (kind, at, turn, v, w, com))| {
                 if kind.is_static() {
                     return None;
                 }
                 if kind.is_dynamic() {
-                    dynamic.0.insert(entity, of.expect("a body").body);
+                    dynamic.0.insert(entity, b);
                 }
                 let local = com.map_or(bevy::math::Vec2::ZERO, |c| c.0);
                 let c = at.0 + *turn * local;

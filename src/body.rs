@@ -163,6 +163,26 @@ impl RingBody {
         self.reset_requested = true;
     }
 
+    /// Puts a ring whose step failed at `time` back on its feet (see
+    /// [`Simulation::recover`]; non-finite positions fall back on the last
+    /// tick's `nodes`), its clock at `end`, its sweep grown to hold it, and
+    /// the recovery noted for Writeback to report.
+    pub(crate) fn recover(&mut self, nodes: &RingNodes, end: f64, time: f64, reason: String) {
+        let Some(sim) = self.sim.as_deref_mut() else {
+            return;
+        };
+        let fallback = (nodes.current.len() == sim.rod.nodes()).then(|| {
+            self.fallback.clear();
+            self.fallback
+                .extend(nodes.current.iter().map(|p| softring::Vec2::new(p.x, p.y)));
+            self.fallback.as_slice()
+        });
+        sim.recover(fallback);
+        sim.state.time = end;
+        self.sweep = softring::islands::grow(self.sweep, &sim.state.positions);
+        self.recovered = Some((time, reason));
+    }
+
     /// Mutable access to the simulation, for what the components do not
     /// offer (node constraints, say). Values written here are not
     /// checked: a non-finite one fails the next step, and the ring is

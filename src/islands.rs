@@ -271,20 +271,12 @@ fn step_island(contacts: &mut RingContacts, k: usize, rings: &mut Rings, dt: f64
         let body = &mut *body;
         body.sim = Some(sim);
         if let Err(e) = &result {
-            let end = starts[j] + dt;
-            let sim = body.sim.as_deref_mut().expect("just put back");
-            if sim.state.time < end {
-                let fallback = (nodes.current.len() == sim.rod.nodes()).then(|| {
-                    body.fallback.clear();
-                    body.fallback
-                        .extend(nodes.current.iter().map(|p| softring::Vec2::new(p.x, p.y)));
-                    body.fallback.as_slice()
-                });
-                let time = sim.state.time;
-                sim.recover(fallback);
-                sim.state.time = end;
-                body.sweep = grow(body.sweep, &sim.state.positions);
-                body.recovered = Some((time, e.source.source.to_string()));
+            let (end, time) = (
+                starts[j] + dt,
+                body.sim.as_deref().expect("just put back").state.time,
+            );
+            if time < end {
+                body.recover(nodes, end, time, e.source.source.to_string());
             }
         }
         body.tick_result = Some(totals[j]);

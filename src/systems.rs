@@ -23,7 +23,7 @@ use bevy::ecs::entity::Entity;
 use bevy::log::{error, warn};
 use bevy::math::{DVec2, Quat, Vec3};
 use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, ResMut, Time, Transform};
-use softring::{Contact, Simulation, Vec2};
+use softring::{Contact, Simulation};
 
 /// Surfaces from outside the plugin's components (avian's colliders, with
 /// the `avian` feature), each with the layers a ring's must interact with
@@ -228,16 +228,7 @@ pub(crate) fn step(
                 Ok(s) => totals.merge(&s),
                 Err(retry) => {
                     totals.merge(&retry.stats);
-                    let fallback = (nodes.current.len() == sim.rod.nodes()).then(|| {
-                        body.fallback.clear();
-                        body.fallback
-                            .extend(nodes.current.iter().map(|p| Vec2::new(p.x, p.y)));
-                        body.fallback.as_slice()
-                    });
-                    sim.recover(fallback);
-                    sim.state.time = start + dt;
-                    body.sweep = softring::islands::grow(body.sweep, &sim.state.positions);
-                    body.recovered = Some((retry.time, retry.source.to_string()));
+                    body.recover(nodes, start + dt, retry.time, retry.source.to_string());
                 }
             }
             body.tick_result = Some((totals, force));

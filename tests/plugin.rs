@@ -76,6 +76,18 @@ fn seed_ring_at(x: f32, y: f32) -> impl Bundle {
     )
 }
 
+/// The seed ring with deformation damping 20/s, turned by half an edge (an
+/// edge at the bottom, not a node), 0.1 mm above the surface y = 0 at `x`.
+fn ring_on_edge_at(x: f32) -> impl Bundle {
+    let turn = std::f32::consts::PI / 32.0;
+    (
+        SoftRing::circle(0.15, 32),
+        RingGas::ideal(10.0),
+        RingDamping(Damping::Deformation(20.0)),
+        Transform::from_xyz(x, 0.15 * turn.cos() + 1e-4, 0.0).with_rotation(Quat::from_rotation_z(turn)),
+    )
+}
+
 fn seed_ring() -> impl Bundle {
     seed_ring_at(0.0, 0.5)
 }

@@ -35,9 +35,9 @@ fn lowest_and_speed(app: &App, ring: Entity) -> (f64, f64) {
 }
 
 /// A ring dropped onto a static avian box lands on its top face and rests
-/// there: its centre line a rod radius above the face (within 1e-6 m, never
-/// below it), at rest within 1 mm/s, and the contact message names the
-/// box.
+/// there (a solid shape: the centre line never below the face by more than
+/// 1e-6 m, resting on it within 1e-4 m), at rest within 1 mm/s, with a
+/// contact message.
 #[test]
 fn a_ring_lands_on_a_static_avian_box_and_rests_on_it() {
     let mut app = avian_app();
@@ -91,14 +91,7 @@ fn a_kinematic_avian_platform_carries_a_ring() {
         .id();
     let ring = app
         .world_mut()
-        .spawn((
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            Transform::from_xyz(0.0, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
-                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
-            RingDamping(Damping::Deformation(20.0)),
-            RingVelocity::linear(DVec2::new(1.0, 0.0)),
-        ))
+        .spawn((ring_on_edge_at(0.0), RingVelocity::linear(DVec2::new(1.0, 0.0))))
         .id();
 
     let mut deepest = f64::INFINITY;
@@ -244,12 +237,7 @@ fn a_ring_rolls_across_the_parts_of_an_avian_compound() {
     let ring = app
         .world_mut()
         .spawn((
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            RingDamping(Damping::Deformation(20.0)),
-            // Turned by half an edge: an edge at the bottom, touching.
-            Transform::from_xyz(-0.6, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
-                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
+            ring_on_edge_at(-0.6),
             RingVelocity {
                 linear: DVec2::new(1.0, 0.0),
                 angular: -1.0 / 0.15,
@@ -299,16 +287,7 @@ fn a_kinematic_avian_paddle_pushes_a_ring_along() {
             Transform::from_xyz(-0.25, 0.22, 0.0),
         ))
         .id();
-    let ring = app
-        .world_mut()
-        .spawn((
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            RingDamping(Damping::Deformation(20.0)),
-            Transform::from_xyz(0.0, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
-                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
-        ))
-        .id();
+    let ring = app.world_mut().spawn(ring_on_edge_at(0.0)).id();
     let mut inside: f64 = f64::NEG_INFINITY;
     for _ in 0..HZ as usize {
         run_ticks(&mut app, 1);

@@ -86,15 +86,7 @@ fn a_kinematic_platform_carries_a_ring_and_its_despawn_ends_the_contacts() {
         .id();
     let ring = app
         .world_mut()
-        .spawn((
-            // Turned by half an edge: an edge at the bottom, not a node.
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            Transform::from_xyz(0.0, 0.15 * (std::f32::consts::PI / 32.0).cos() + 1e-4, 0.0)
-                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / 32.0)),
-            RingDamping(Damping::Deformation(20.0)),
-            RingVelocity::linear(DVec2::new(1.0, 0.0)),
-        ))
+        .spawn((ring_on_edge_at(0.0), RingVelocity::linear(DVec2::new(1.0, 0.0))))
         .id();
     let mut deepest = f64::NEG_INFINITY;
     for _ in 0..HZ as usize {
