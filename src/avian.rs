@@ -7,14 +7,16 @@
 //! still surface; one of a `Kinematic` body moves with the body's
 //! `LinearVelocity` and `AngularVelocity` (about its centre of mass) during
 //! the rings' step, as a [`ColliderVelocity`](crate::ColliderVelocity)
-//! collider does, and avian moves it after. A `Dynamic` body's collider is
-//! met the same way, moving at the body's velocity at the start of the
-//! tick, and the rings' contact reactions over the tick are applied to the
-//! body, equal and opposite, as a linear and an angular impulse about its
-//! centre of mass before avian steps it (`Writeback`): momentum is
-//! exchanged exactly, but the body's response is explicit (it reaches the
-//! ring's step one tick late), which a light body resting on a ring does
-//! not tolerate; the implicit coupling of DESIGN §12 is to come.
+//! collider does, and avian moves it after. A `Dynamic` body and the
+//! rings it touches are solved together over the tick (see
+//! [`crate::coupling`]): the ring's step sees the body's colliders moving
+//! as the body will, and the body gets from the rings what their contacts
+//! gave it, equal and opposite, as avian's forces and impulses
+//! (`Writeback`, before avian steps it), so a light body resting on a ring
+//! and a heavy one pressing it both come to rest. avian's `Gravity`,
+//! `GravityScale`, `LinearDamping`, `AngularDamping`, `LockedAxes` and
+//! `SubstepCount` enter the body's side of the tick as avian integrates
+//! them.
 //!
 //! Shapes: balls, cuboids, capsules, segments, triangles, convex polygons,
 //! polylines and heightfields (thin chains), half-spaces, and compounds of
@@ -23,15 +25,18 @@
 //! out.
 
 use crate::body::RingBody;
+use crate::coupling::{DynamicBodies, DynamicBody, damping_per_tick};
 use crate::systems::ExternalSurfaces;
 use avian2d::parry::shape::{SharedShape, TypedShape};
 use avian2d::prelude::{
-    AngularVelocity, Collider, ColliderOf, CollisionLayers, ComputedCenterOfMass, DefaultFriction, Forces,
-    Friction, LinearVelocity, Position, RigidBody, Rotation, WriteRigidBodyForces,
+    AngularDamping, AngularVelocity, Collider, ColliderOf, CollisionLayers, ComputedAngularInertia,
+    ComputedCenterOfMass, ComputedMass, DefaultFriction, Forces, Friction, Gravity, GravityScale,
+    LinearDamping, LinearVelocity, LockedAxes, Position, RigidBody, Rotation, SubstepCount,
+    WriteRigidBodyForces,
 };
 use bevy::ecs::entity::{Entity, EntityHashMap};
 use bevy::log::error;
-use bevy::prelude::{DetectChanges, Local, Query, Ref, Res, ResMut};
+use bevy::prelude::{DetectChanges, Local, Query, Ref, Res, ResMut, Time};
 use softring::collider::{Pose, Shape};
 use softring::{Surface, Vec2};
 
@@ -44,7 +49,6 @@ pub(crate) fn build(
 ) {
     use bevy::prelude::IntoScheduleConfigs;
     app.init_resource::<ExternalSurfaces>()
-        .init_resource::<DynamicBodies>()
         .add_systems(
             schedule,
             gather
@@ -57,11 +61,6 @@ pub(crate) fn build(
             crate::SoftRingSystems::Last.before(avian2d::prelude::PhysicsSystems::First),
         );
 }
-
-/// The dynamic bodies of the colliders rings may touch this tick: collider
-/// entity to body entity.
-#[derive(bevy::prelude::Resource, Default)]
-pub(crate) struct DynamicBodies(EntityHashMap<Entity>);
 
 /// What [`gather`] reads of a collider.
 type ColliderParts = (
@@ -82,6 +81,18 @@ type BodyParts = (
     Option<&'static LinearVelocity>,
     Option<&'static AngularVelocity>,
     Option<&'static ComputedCenterOfMass>,
+    Option<(&'static ComputedMass, &'static ComputedAngularInertia)>,
+    Option<&'static GravityScale>,
+    Option<&'static LockedAxes>,
+    Option<(Option<&'static LinearDamping>, Option<&'static AngularDamping>)>,
+);
+
+/// What [`gather`] reads of avian's settings.
+type AvianSettings<'w> = (
+    Res<'w, Time>,
+    Option<Res<'w, DefaultFriction>>,
+    Option<Res<'w, Gravity>>,
+    Option<Res<'w, SubstepCount>>,
 );
 
 /// `Contacts`, first: avian's colliders into the [`ExternalSurfaces`] (each
@@ -89,14 +100,25 @@ type BodyParts = (
 pub(crate) fn gather(
     colliders: Query<ColliderParts>,
     bodies: Query<BodyParts>,
-    default_friction: Option<Res<DefaultFriction>>,
+    (time, default_friction, gravity, substeps): AvianSettings,
     mut out: ResMut<ExternalSurfaces>,
     mut dynamic: ResMut<DynamicBodies>,
     mut parts: Local<EntityHashMap<Vec<(Pose, Shape)>>>,
 ) {
     let fallback = default_friction.map_or_else(Friction::default, |f| f.0);
+    let gravity = gravity.map_or(bevy::math::Vec2::ZERO, |g| g.0);
+    let substeps = substeps.map_or(1, |n| n.0);
+    let dt = time.delta_secs_f64();
     out.0.clear();
-    dynamic.0.clear();
+    let DynamicBodies {
+        bodies: list,
+        colliders: of_collider,
+        poses,
+        shares,
+    } = &mut *dynamic;
+    list.clear();
+    of_collider.clear();
+    poses.clear();
     for (entity, collider, position, rotation, friction, layers, of) in &colliders {
         if collider.is_changed() || !parts.contains_key(&entity) {
             let mut list = Vec::new();
@@ -119,29 +141,67 @@ pub(crate) fn gather(
         let body = of.map(|of| of.body);
         let motion = body
             .and_then(|b| bodies.get(b).ok().map(|parts| (b, parts)))
-            .and_then(|(b, (kind, at, turn, v, w, com))| {
+            .and_then(|(b, (kind, at, turn, v, w, com, mass, scale, locked, damped))| {
                 if kind.is_static() {
                     return None;
-                }
-                if kind.is_dynamic() {
-                    dynamic.0.insert(entity, b);
                 }
                 let local = com.map_or(bevy::math::Vec2::ZERO, |c| c.0);
                 let c = at.0 + *turn * local;
                 let v = v.map_or(bevy::math::Vec2::ZERO, |v| v.0);
                 let w = w.map_or(0.0, |w| w.0);
-                Some((
+                let (c, v, w) = (
                     Vec2::new(c.x as f64, c.y as f64),
                     Vec2::new(v.x as f64, v.y as f64),
                     w as f64,
-                ))
+                );
+                if let (true, Some((m, i))) = (kind.is_dynamic(), mass) {
+                    let index = match list.iter().position(|d| d.entity == b) {
+                        Some(k) => k,
+                        None => {
+                            let locked = locked.copied().unwrap_or_default();
+                            let free = |lock: bool, inverse: f32| if lock { 0.0 } else { inverse as f64 };
+                            let g = gravity * scale.map_or(1.0, |s| s.0);
+                            let damping = (
+                                damped.and_then(|d| d.0).map_or(0.0, |d| d.0 as f64),
+                                damped.and_then(|d| d.1).map_or(0.0, |d| d.0 as f64),
+                            );
+                            list.push(DynamicBody {
+                                entity: b,
+                                center: c,
+                                velocity: v,
+                                angular_velocity: w,
+                                inverse_mass: Vec2::new(
+                                    free(locked.is_translation_x_locked(), m.inverse()),
+                                    free(locked.is_translation_y_locked(), m.inverse()),
+                                ),
+                                inverse_inertia: free(locked.is_rotation_locked(), i.inverse()),
+                                acceleration: Vec2::new(g.x as f64, g.y as f64),
+                                linear_damping: damping_per_tick(damping.0, substeps, dt),
+                                angular_damping: damping_per_tick(damping.1, substeps, dt),
+                                size: if m.inverse() > 0.0 && i.inverse() > 0.0 {
+                                    (m.inverse() as f64 / i.inverse() as f64).sqrt()
+                                } else {
+                                    0.1
+                                },
+                                share: shares.get(&b).copied().unwrap_or(1).max(1) as f64,
+                            });
+                            list.len() - 1
+                        }
+                    };
+                    of_collider.insert(entity, (index, poses.len()));
+                }
+                Some((c, v, w))
             });
         let layers = softring::CollisionLayers {
             memberships: layers.memberships.0,
             filters: layers.filters.0,
         };
+        let dynamic_parts = of_collider.contains_key(&entity);
         for (local, shape) in &parts[&entity] {
             let placed = compose(pose, *local);
+            if dynamic_parts {
+                poses.push(placed);
+            }
             let surface = Surface::new(shape.clone(), placed, mu_s, mu_k).and_then(|s| match motion {
                 // The body's velocity field at the part's origin.
                 Some((c, v, w)) => {
@@ -159,37 +219,48 @@ pub(crate) fn gather(
     parts.retain(|e, _| colliders.contains(*e));
 }
 
-/// `Writeback`: the rings' contact reactions of this tick on the colliders
-/// of dynamic bodies, applied to the bodies equal and opposite (a linear
-/// impulse, and an angular one about the body's centre of mass).
+/// `Writeback`: what the rings give dynamic bodies this tick (see
+/// [`crate::coupling`]), applied to the bodies before avian steps them: an
+/// impulse at once, and a force and torque about the centre of mass over
+/// the step; the rings that pushed each body are counted for the next
+/// tick's sharing.
 pub(crate) fn push_bodies(
+    time: Res<Time>,
     mut rings: Query<&mut RingBody>,
-    dynamic: Res<DynamicBodies>,
+    mut dynamic: ResMut<DynamicBodies>,
     mut bodies: Query<Forces>,
-    poses: Query<(&Position, &Rotation, &ComputedCenterOfMass)>,
+    mut pushes: Local<Vec<crate::coupling::Push>>,
+    mut counts: Local<Vec<u32>>,
 ) {
-    if dynamic.0.is_empty() {
+    let dynamic = &mut *dynamic;
+    if dynamic.bodies.is_empty() || time.delta_secs_f64().is_nan() || time.delta_secs_f64() <= 0.0 {
+        dynamic.shares.clear();
         return;
     }
+    counts.clear();
+    counts.resize(dynamic.bodies.len(), 0);
     for mut ring in &mut rings {
-        let ring = &mut *ring;
-        for (k, impulse) in ring.tick_impulse.iter_mut().enumerate() {
-            if impulse.linear == Vec2::zeros() && impulse.moment == 0.0 {
-                continue;
-            }
-            let (j, m) = (-impulse.linear, -impulse.moment);
-            impulse.linear = Vec2::zeros();
-            impulse.moment = 0.0;
-            let Some(body) = ring.surfaces.get(k).and_then(|c| dynamic.0.get(c)) else {
-                continue;
-            };
-            let (Ok(mut forces), Ok((at, turn, com))) = (bodies.get_mut(*body), poses.get(*body)) else {
+        crate::coupling::applied(&ring, dynamic, &mut pushes);
+        for i in &mut ring.tick_impulse {
+            i.linear = Vec2::zeros();
+            i.moment = 0.0;
+        }
+        let f32s = |v: Vec2| bevy::math::Vec2::new(v.x as f32, v.y as f32);
+        for p in pushes.iter() {
+            counts[p.body] += 1;
+            let Ok(mut forces) = bodies.get_mut(dynamic.bodies[p.body].entity) else {
                 continue;
             };
-            let c = at.0 + *turn * com.0;
-            let (cx, cy) = (c.x as f64, c.y as f64);
-            forces.apply_linear_impulse(bevy::math::Vec2::new(j.x as f32, j.y as f32));
-            forces.apply_angular_impulse((m - (cx * j.y - cy * j.x)) as f32);
+            forces.apply_linear_impulse(f32s(p.impulse));
+            forces.apply_angular_impulse(p.angular_impulse as f32);
+            forces.apply_force(f32s(p.force));
+            forces.apply_torque(p.torque as f32);
+        }
+    }
+    dynamic.shares.clear();
+    for (d, &n) in dynamic.bodies.iter().zip(counts.iter()) {
+        if n > 1 {
+            dynamic.shares.insert(d.entity, n);
         }
     }
 }

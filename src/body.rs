@@ -89,6 +89,10 @@ pub struct RingBody {
     /// this tick's accepted steps.
     #[reflect(ignore)]
     pub(crate) sweep: [f64; 4],
+    /// The coupling with the dynamic bodies it touches (see
+    /// `crate::coupling`).
+    #[reflect(ignore)]
+    pub(crate) coupling: crate::coupling::RingCoupling,
 }
 
 /// What a ring's contacts with one surface gave it over a tick.
@@ -181,6 +185,33 @@ impl RingBody {
         sim.state.time = end;
         self.sweep = softring::islands::grow(self.sweep, &sim.state.positions);
         self.recovered = Some((time, reason));
+    }
+
+    /// Puts the ring back at the start of the tick (`checkpoint`,
+    /// `summary`) to be stepped again: this tick's impulses, failures and
+    /// statistics forgotten.
+    pub(crate) fn restart(
+        &mut self,
+        stats: &mut RingStats,
+        checkpoint: &softring::Checkpoint,
+        summary: &softring::summary::RingSummary,
+    ) {
+        let Some(sim) = self.sim.as_deref_mut() else {
+            return;
+        };
+        sim.restore(checkpoint);
+        self.sweep = softring::islands::bounds(&sim.state.positions);
+        self.tick_impulse.fill(Default::default());
+        self.failure = None;
+        self.recovered = None;
+        self.tick_result = None;
+        stats.summary = *summary;
+    }
+
+    /// Ring steps taken in the last tick beyond the first to agree with
+    /// the dynamic bodies it pushes (see the `avian` feature).
+    pub fn coupling_iterations(&self) -> usize {
+        self.coupling.iterations
     }
 
     /// Mutable access to the simulation, for what the components do not

@@ -14,6 +14,7 @@
 //! [`RingsSeparated`] messages.
 
 use crate::body::{RingBody, RingNodes, RingStats};
+use crate::coupling::DynamicBodies;
 use crate::messages::{RingsSeparated, RingsTouched};
 use bevy::ecs::entity::Entity;
 use bevy::prelude::{MessageWriter, Res, Resource};
@@ -69,9 +70,11 @@ pub(crate) type RingParts = (
 pub(crate) type Rings<'w, 's> = bevy::prelude::Query<'w, 's, RingParts>;
 
 /// Groups the steppable rings into islands over a tick of `dt`, marking
-/// each ring's body with whether it is in one with others, and saves each
-/// ring's start of the tick (when there are two or more).
-pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
+/// each ring's body with whether it is in one with others, puts the
+/// colliders of dynamic bodies at their poses of the tick's start (see
+/// [`crate::coupling::prepare`]), and saves each ring's start of the tick
+/// (when there are two or more).
+pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, bodies: &DynamicBodies, dt: f64) {
     std::mem::swap(&mut contacts.touching, &mut contacts.touched_before);
     contacts.touching.clear();
     contacts.order.clear();
@@ -87,6 +90,7 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
         }
         if !body.failed && body.sim.is_some() {
             contacts.order.push(entity);
+            crate::coupling::prepare(&mut body, bodies, dt);
         }
     }
     contacts.order.sort_unstable();
@@ -214,20 +218,9 @@ pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
     touching.sort_unstable();
 }
 
-/// A ring put back at the start of the tick, to be stepped again: its
-/// simulation and summary as saved, this tick's impulses, failures and
-/// statistics forgotten.
+/// A ring put back at the start of the tick, to be stepped again.
 fn restart(body: &mut RingBody, stats: &mut RingStats, (checkpoint, summary): &(Checkpoint, RingSummary)) {
-    let Some(sim) = body.sim.as_deref_mut() else {
-        return;
-    };
-    sim.restore(checkpoint);
-    body.sweep = bounds(&sim.state.positions);
-    body.tick_impulse.fill(Default::default());
-    body.failure = None;
-    body.recovered = None;
-    body.tick_result = None;
-    stats.summary = *summary;
+    body.restart(stats, checkpoint, summary);
 }
 
 /// Steps island `k` of the last grouping by `dt` in the contacts' world.

@@ -54,6 +54,7 @@ pub use avian2d;
 mod body;
 mod colliders;
 mod components;
+mod coupling;
 #[cfg(feature = "render")]
 pub mod debug;
 mod diagnostics;
@@ -284,6 +285,7 @@ impl Plugin for SoftRingPlugin {
             .add_message::<RingsTouched>()
             .add_message::<RingsSeparated>()
             .init_resource::<RingContacts>()
+            .init_resource::<coupling::DynamicBodies>()
             .configure_sets(
                 self.schedule,
                 (

@@ -176,13 +176,14 @@ pub(crate) fn step(
     mut rings: Query<RingParts>,
     mut contacts: ResMut<RingContacts>,
     mut wall: ResMut<StepTime>,
+    bodies: Res<crate::coupling::DynamicBodies>,
 ) {
     let dt = time.delta_secs_f64();
     if dt.is_nan() || dt <= 0.0 {
         return;
     }
     let started = std::time::Instant::now();
-    crate::islands::plan(&mut contacts, &mut rings, dt);
+    crate::islands::plan(&mut contacts, &mut rings, &bodies, dt);
     // Many small batches: rings cost from one to several Newton solves a
     // substep (flight, landing, rolling), and with one batch per thread the
     // thread with the harder half keeps the others waiting (512 rings on 2
@@ -194,44 +195,14 @@ pub(crate) fn step(
         .batching_strategy(batches.clone())
         .for_each(|(_, mut body, mut stats, nodes)| {
             let body = &mut *body;
-            if body.failed || body.in_island {
+            if body.failed || body.in_island || body.sim.is_none() {
                 return;
             }
-            let Some(sim) = body.sim.as_deref_mut() else {
-                return;
-            };
-            let impulses = &mut body.tick_impulse;
-            let sweep = &mut body.sweep;
-            let summary = &mut stats.summary;
-            let mut force: f64 = 0.0;
-            let mut observer =
-                |rod: &softring::Rod, state: &softring::RodState, report: &softring::StepReport| {
-                    force = force.max(report.max_contact_impulse / report.dt);
-                    crate::body::add_impulses(impulses, state, report.dt);
-                    *sweep = softring::islands::grow(*sweep, &state.positions);
-                    summary.observe(rod, state, report);
-                };
-            let start = sim.state.time;
-            let mut totals = softring::AdvanceStats::new();
-            let result = match sim.advance_observing(dt, &mut observer) {
-                Ok(s) => Ok(s),
-                Err(first) => {
-                    // Retried below dt_min, down to the hard floor; the
-                    // retry's step budget bounds its cost.
-                    totals.merge(&first.stats);
-                    body.failure = Some((first.time, first.source.to_string()));
-                    let remaining = start + dt - sim.state.time;
-                    retry_below_floor(sim, remaining, &mut observer)
-                }
-            };
-            match result {
-                Ok(s) => totals.merge(&s),
-                Err(retry) => {
-                    totals.merge(&retry.stats);
-                    body.recover(nodes, start + dt, retry.time, retry.source.to_string());
-                }
-            }
-            body.tick_result = Some((totals, force));
+            body.tick_result = Some(if body.coupling.has_links() {
+                crate::coupling::tick(body, &mut stats, nodes, dt, &bodies, advance_ring)
+            } else {
+                advance_ring(body, &mut stats, nodes, dt)
+            });
         });
     crate::islands::step(&mut contacts, &mut rings, dt);
     rings
@@ -243,6 +214,51 @@ pub(crate) fn step(
             }
         });
     wall.0 = started.elapsed().as_secs_f64();
+}
+
+/// A lone ring's tick of `dt`: adaptive substeps, a failure retried below
+/// `dt_min` and, if the retry fails too, the ring recovered. Returns the
+/// tick's statistics and largest contact force.
+fn advance_ring(
+    body: &mut RingBody,
+    stats: &mut RingStats,
+    nodes: &RingNodes,
+    dt: f64,
+) -> (softring::AdvanceStats, f64) {
+    let Some(sim) = body.sim.as_deref_mut() else {
+        return (softring::AdvanceStats::new(), 0.0);
+    };
+    let impulses = &mut body.tick_impulse;
+    let sweep = &mut body.sweep;
+    let summary = &mut stats.summary;
+    let mut force: f64 = 0.0;
+    let mut observer = |rod: &softring::Rod, state: &softring::RodState, report: &softring::StepReport| {
+        force = force.max(report.max_contact_impulse / report.dt);
+        crate::body::add_impulses(impulses, state, report.dt);
+        *sweep = softring::islands::grow(*sweep, &state.positions);
+        summary.observe(rod, state, report);
+    };
+    let start = sim.state.time;
+    let mut totals = softring::AdvanceStats::new();
+    let result = match sim.advance_observing(dt, &mut observer) {
+        Ok(s) => Ok(s),
+        Err(first) => {
+            // Retried below dt_min, down to the hard floor; the retry's
+            // step budget bounds its cost.
+            totals.merge(&first.stats);
+            body.failure = Some((first.time, first.source.to_string()));
+            let remaining = start + dt - sim.state.time;
+            retry_below_floor(sim, remaining, &mut observer)
+        }
+    };
+    match result {
+        Ok(s) => totals.merge(&s),
+        Err(retry) => {
+            totals.merge(&retry.stats);
+            body.recover(nodes, start + dt, retry.time, retry.source.to_string());
+        }
+    }
+    (totals, force)
 }
 
 /// A stepped ring's tick: its statistics taken in, and Writeback's figures

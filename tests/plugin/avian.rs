@@ -398,34 +398,46 @@ fn a_ring_thrown_at_a_free_avian_box_keeps_the_total_momentum() {
 }
 
 /// A box of 1 % and one of 50 × the ring's mass resting on an inflated
-/// ring (150 N/m) on the ground (issue 16, Must show 2): both come to rest
-/// (below 1 mm/s), and the ground carries ring and box (within 0.5 %).
-/// Not met yet by the explicit coupling: the ring's reaction against a
-/// body it takes for still flings the light box off at 142 m/s, and the
-/// heavy one still bobs at 8.6 cm/s after 3 s (run it with `--ignored`).
+/// ring (150 N/m) on the ground (issue 16, Must show 2), each dropped
+/// from 1 mm onto its ring once the ring has inflated and settled: both
+/// come to rest (below 1 mm/s), the ground carries ring and box (within
+/// 0.5 %), and the heavy box rests on a flat of the width the pressure
+/// balance asks for (p × width = weight within 5 %; the width is the
+/// outline length of the nodes touching the box, half an edge on either
+/// side of each).
 #[test]
-#[ignore = "needs the implicit ring–body coupling of DESIGN §12 (issue 16)"]
 fn boxes_light_and_heavy_rest_on_an_inflated_ring() {
-    use bevy_softring::avian2d::prelude::{ColliderDensity, Gravity};
+    use bevy_softring::avian2d::prelude::{AngularDamping, ColliderDensity, Gravity, LinearDamping};
     let mut app = avian_app();
     app.insert_resource(Gravity(bevy::math::Vec2::new(0.0, -9.81)));
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.6));
-    let ring_mass = softring::Rod::circle(SVec2::zeros(), 0.15, 32, softring::Material::SEED)
+    let nodes = 128;
+    let ring_mass = softring::Rod::circle(SVec2::zeros(), 0.15, nodes, softring::Material::SEED)
         .unwrap()
         .total_mass();
     let (w, h) = (0.2f32, 0.05f32);
-    let mut cases = Vec::new();
-    for (k, ratio) in [0.01, 50.0].into_iter().enumerate() {
-        let x = 1.0 * k as f32;
+    let mut rings = Vec::new();
+    for k in 0..2 {
         let ring = app
             .world_mut()
             .spawn((
-                SoftRing::circle(0.15, 32),
+                SoftRing::circle(0.15, nodes),
                 RingGas::ideal(150.0),
                 RingDamping(Damping::Deformation(20.0)),
-                Transform::from_xyz(x, 0.15 + 1e-3, 0.0),
+                // An edge at the top, not a node: a flat face rests on a
+                // polygon's edge (on a node alone it would balance).
+                Transform::from_xyz(1.0 * k as f32, 0.15 + 1e-3, 0.0)
+                    .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / nodes as f32)),
             ))
             .id();
+        rings.push(ring);
+    }
+    run_ticks(&mut app, HZ as usize);
+    let mut cases = Vec::new();
+    for (&ring, ratio) in rings.iter().zip([0.01, 50.0]) {
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        let top = sim.state.positions.iter().map(|p| p.y).fold(f64::MIN, f64::max);
+        let x = sim.state.center_of_mass(&sim.rod).x as f32;
         let mass = ratio * ring_mass;
         let body = app
             .world_mut()
@@ -434,31 +446,40 @@ fn boxes_light_and_heavy_rest_on_an_inflated_ring() {
                 Collider::rectangle(w, h),
                 ColliderDensity((mass / (w * h) as f64) as f32),
                 Friction::new(0.6),
-                Transform::from_xyz(x, 0.3 + 0.5 * h + 2e-3, 0.0),
+                LinearDamping(4.0),
+                AngularDamping(4.0),
+                Transform::from_xyz(x, top as f32 + 0.5 * h + 1e-3, 0.0),
             ))
             .id();
         cases.push((ring, body, mass));
     }
-    run_ticks(&mut app, (3.0 * HZ) as usize);
+    run_ticks(&mut app, (4.0 * HZ) as usize);
     for &(ring, body, mass) in &cases {
         let v = app.world().get::<LinearVelocity>(body).unwrap().0.length() as f64;
         let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        let state = &sim.state;
         let ground = sim
             .env
             .surfaces
             .iter()
             .position(|s| matches!(s.shape, softring::collider::Shape::HalfPlane { .. }))
             .unwrap();
-        let carried: f64 = sim
-            .state
+        let carried: f64 = state
             .contacts
             .iter()
-            .zip(sim.state.reactions.iter().zip(&sim.state.friction_forces))
+            .zip(state.reactions.iter().zip(&state.friction_forces))
             .filter(|(c, _)| c.surface() == Some(ground))
             .map(|(_, (r, f))| r.y + f.y)
             .sum();
         let weight = (ring_mass + mass) * 9.81;
-        let speed = sim.state.velocities.iter().map(|u| u.norm()).fold(0.0, f64::max);
+        let speed = state.velocities.iter().map(|u| u.norm()).fold(0.0, f64::max);
+        let n = state.positions.len();
+        let edge = |i: usize| (state.positions[(i + 1) % n] - state.positions[i]).norm();
+        let width: f64 = (0..n)
+            .filter(|&i| state.contacts[i].surface().is_some_and(|k| k != ground))
+            .map(|i| 0.5 * (edge((i + n - 1) % n) + edge(i)))
+            .sum();
+        let balance = state.pressure() * width / (mass * 9.81);
         assert!(
             v < 1e-3 && speed < 1e-3,
             "box of {mass} kg: box {v} m/s, ring {speed} m/s"
@@ -467,6 +488,13 @@ fn boxes_light_and_heavy_rest_on_an_inflated_ring() {
             (carried - weight).abs() < 5e-3 * weight,
             "box of {mass} kg: ground carries {carried} N of {weight} N"
         );
+        if mass > ring_mass {
+            assert!(
+                (balance - 1.0).abs() < 0.05,
+                "box of {mass} kg on a {width} m flat at {} N/m: p × width / weight = {balance}",
+                state.pressure()
+            );
+        }
     }
     let log = app.world().resource::<Log>();
     assert!(log.0.is_empty(), "{:?}", log.0);

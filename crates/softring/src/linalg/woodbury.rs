@@ -181,8 +181,12 @@ impl Woodbury {
     }
 }
 
-/// LU with partial pivoting of the k × k row-major `a`, in place.
-pub(crate) fn lu_in_place(a: &mut [f64], pivots: &mut [usize], k: usize) -> Result<(), FactorError> {
+/// LU with partial pivoting of the k × k row-major `a`, in place
+/// (`pivots` holds k entries).
+///
+/// # Errors
+/// [`FactorError::Singular`] when a pivot is zero or not finite.
+pub fn lu_in_place(a: &mut [f64], pivots: &mut [usize], k: usize) -> Result<(), FactorError> {
     for col in 0..k {
         let (mut best, mut size) = (col, a[col * k + col].abs());
         for r in col + 1..k {
@@ -212,7 +216,7 @@ pub(crate) fn lu_in_place(a: &mut [f64], pivots: &mut [usize], k: usize) -> Resu
 }
 
 /// Solves `A x = b` in place with the factors of [`lu_in_place`].
-pub(crate) fn lu_solve(a: &[f64], pivots: &[usize], k: usize, b: &mut [f64]) {
+pub fn lu_solve(a: &[f64], pivots: &[usize], k: usize, b: &mut [f64]) {
     for col in 0..k {
         b.swap(col, pivots[col]);
     }
