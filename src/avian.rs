@@ -25,13 +25,13 @@
 //! out.
 
 use crate::body::RingBody;
-use crate::coupling::{DynamicBodies, DynamicBody, damping_per_tick};
+use crate::coupling::{BodyContact, DynamicBodies, DynamicBody, damping_per_tick};
 use crate::systems::ExternalSurfaces;
 use avian2d::parry::shape::{SharedShape, TypedShape};
 use avian2d::prelude::{
     AngularDamping, AngularVelocity, Collider, ColliderOf, CollisionLayers, ComputedAngularInertia,
-    ComputedCenterOfMass, ComputedMass, DefaultFriction, Forces, Friction, Gravity, GravityScale,
-    LinearDamping, LinearVelocity, LockedAxes, Position, RigidBody, Rotation, SubstepCount,
+    ComputedCenterOfMass, ComputedMass, ContactGraph, DefaultFriction, Forces, Friction, Gravity,
+    GravityScale, LinearDamping, LinearVelocity, LockedAxes, Position, RigidBody, Rotation, SubstepCount,
     WriteRigidBodyForces,
 };
 use bevy::ecs::entity::{Entity, EntityHashMap};
@@ -56,6 +56,12 @@ pub(crate) fn build(
                 .before(crate::systems::contacts),
         )
         .add_systems(schedule, push_bodies.in_set(crate::SoftRingSystems::Writeback))
+        .add_systems(
+            bevy::app::FixedPostUpdate,
+            (observe, crate::systems::correct)
+                .chain()
+                .after(avian2d::prelude::PhysicsSystems::Last),
+        )
         .configure_sets(
             schedule,
             crate::SoftRingSystems::Last.before(avian2d::prelude::PhysicsSystems::First),
@@ -101,6 +107,7 @@ pub(crate) fn gather(
     colliders: Query<ColliderParts>,
     bodies: Query<BodyParts>,
     (time, default_friction, gravity, substeps): AvianSettings,
+    collisions: Option<Res<ContactGraph>>,
     mut out: ResMut<ExternalSurfaces>,
     mut dynamic: ResMut<DynamicBodies>,
     mut parts: Local<EntityHashMap<Vec<(Pose, Shape)>>>,
@@ -115,8 +122,10 @@ pub(crate) fn gather(
         colliders: of_collider,
         poses,
         shares,
+        contacts,
     } = &mut *dynamic;
     list.clear();
+    contacts.clear();
     of_collider.clear();
     poses.clear();
     for (entity, collider, position, rotation, friction, layers, of) in &colliders {
@@ -170,6 +179,8 @@ pub(crate) fn gather(
                                 center: c,
                                 velocity: v,
                                 angular_velocity: w,
+                                angle: turn.as_radians() as f64,
+                                end: None,
                                 inverse_mass: Vec2::new(
                                     free(locked.is_translation_x_locked(), m.inverse()),
                                     free(locked.is_translation_y_locked(), m.inverse()),
@@ -183,7 +194,8 @@ pub(crate) fn gather(
                                 } else {
                                     0.1
                                 },
-                                share: shares.get(&b).copied().unwrap_or(1).max(1) as f64,
+                                share: shares.get(&b).copied().unwrap_or(0) as f64,
+                                contacts: (0, 0),
                             });
                             list.len() - 1
                         }
@@ -217,6 +229,64 @@ pub(crate) fn gather(
         }
     }
     parts.retain(|e, _| colliders.contains(*e));
+    if let Some(graph) = &collisions {
+        gather_contacts(graph, &bodies, dt, list, contacts);
+    }
+}
+
+/// Every touching avian contact of a dynamic body in `list` with another
+/// body (or a collider without one), as a [`BodyContact`] of its motion,
+/// the body's contacts contiguous in `out`.
+fn gather_contacts(
+    graph: &ContactGraph,
+    bodies: &Query<BodyParts>,
+    dt: f64,
+    list: &mut [DynamicBody],
+    out: &mut Vec<BodyContact>,
+) {
+    if list.is_empty() || dt.is_nan() || dt <= 0.0 {
+        return;
+    }
+    let mut found: Vec<(usize, BodyContact)> = Vec::new();
+    let v = |p: bevy::math::Vec2| Vec2::new(p.x as f64, p.y as f64);
+    // The velocity of body `e`'s material at world `p` (still if none).
+    let velocity_at = |e: Option<Entity>, p: Vec2| {
+        let Some(Ok((_, at, turn, lin, ang, com, ..))) = e.map(|e| bodies.get(e)) else {
+            return Vec2::zeros();
+        };
+        let c = v(at.0 + *turn * com.map_or(bevy::math::Vec2::ZERO, |c| c.0));
+        let w = ang.map_or(0.0, |w| w.0 as f64);
+        let r = p - c;
+        lin.map_or(Vec2::zeros(), |l| v(l.0)) + w * Vec2::new(-r.y, r.x)
+    };
+    for pair in graph.iter_active_touching().chain(graph.iter_sleeping_touching()) {
+        for (ours, other, sign) in [(pair.body1, pair.body2, 1.0), (pair.body2, pair.body1, -1.0)] {
+            let Some(k) = ours.and_then(|b| list.iter().position(|d| d.entity == b)) else {
+                continue;
+            };
+            for manifold in &pair.manifolds {
+                let n = v(manifold.normal) * sign;
+                for point in &manifold.points {
+                    let p = v(point.point);
+                    let r = p - list[k].center;
+                    let gap = (-point.penetration as f64).max(0.0);
+                    found.push((
+                        k,
+                        BodyContact {
+                            a: [n.x, n.y, r.x * n.y - r.y * n.x],
+                            b: velocity_at(other, p).dot(&n) + gap / dt,
+                        },
+                    ));
+                }
+            }
+        }
+    }
+    found.sort_by_key(|(k, _)| *k);
+    for (k, d) in list.iter_mut().enumerate() {
+        let start = out.len();
+        out.extend(found.iter().filter(|(j, _)| *j == k).map(|(_, c)| *c));
+        d.contacts = (start, out.len());
+    }
 }
 
 /// `Writeback`: what the rings give dynamic bodies this tick (see
@@ -259,9 +329,23 @@ pub(crate) fn push_bodies(
     }
     dynamic.shares.clear();
     for (d, &n) in dynamic.bodies.iter().zip(counts.iter()) {
-        if n > 1 {
+        if n > 0 {
             dynamic.shares.insert(d.entity, n);
         }
+    }
+}
+
+/// After avian's step: where avian put each dynamic body the rings may
+/// have touched (for `systems::correct`).
+pub(crate) fn observe(
+    mut dynamic: ResMut<DynamicBodies>,
+    poses: Query<(&Position, &Rotation, &ComputedCenterOfMass)>,
+) {
+    for d in &mut dynamic.bodies {
+        d.end = poses.get(d.entity).ok().map(|(at, turn, com)| {
+            let c = at.0 + *turn * com.0;
+            (Vec2::new(c.x as f64, c.y as f64), turn.as_radians() as f64)
+        });
     }
 }
 

@@ -26,6 +26,9 @@
 //! together in an island push bodies with the impulse of their step at
 //! the predicted body motion (no iteration).
 
+// Filled and read by the `avian` feature; without it nothing is coupled.
+#![cfg_attr(not(feature = "avian"), allow(dead_code))]
+
 use crate::body::{RingBody, RingNodes, RingStats};
 use bevy::ecs::entity::{Entity, EntityHashMap};
 use bevy::prelude::Resource;
@@ -44,6 +47,11 @@ pub(crate) struct DynamicBody {
     pub(crate) velocity: Vec2,
     /// Angular velocity, rad/s.
     pub(crate) angular_velocity: f64,
+    /// Its rotation at the tick's start, rad.
+    pub(crate) angle: f64,
+    /// Where its engine put it at the tick's end (centre of mass, angle),
+    /// once known.
+    pub(crate) end: Option<(Vec2, f64)>,
     /// Inverse mass per axis (zero on a locked axis), 1/kg.
     pub(crate) inverse_mass: Vec2,
     /// Inverse angular inertia about the centre of mass, 1/(kg m²).
@@ -59,8 +67,64 @@ pub(crate) struct DynamicBody {
     /// Its radius of gyration, m: `|v|² + size² ω²` is its kinetic
     /// energy over half its mass (the metric of the iteration).
     pub(crate) size: f64,
-    /// How many rings share it (pushed it in the last tick, at least 1).
+    /// How many rings pushed it in the last tick (0: none).
     pub(crate) share: f64,
+    /// Its contacts with its engine's other bodies: a range of
+    /// `DynamicBodies::contacts`.
+    pub(crate) contacts: (usize, usize),
+}
+
+/// A touching contact of a dynamic body with another body of its engine
+/// (from the engine's last step), which the body's motion over the tick
+/// may not close: `a · (v, ω) ≤ b`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BodyContact {
+    /// The outward normal n (towards the other body) and the moment arm
+    /// `r × n` about the centre of mass.
+    pub(crate) a: [f64; 3],
+    /// The other body's speed along n at the point, plus the gap over dt.
+    pub(crate) b: f64,
+}
+
+/// Projected Gauss–Seidel sweeps over a body's contacts, at most.
+const CONTACT_SWEEPS: usize = 64;
+
+/// The body's contacts considered, at most (the deepest first).
+const MAX_CONTACTS: usize = 16;
+
+impl DynamicBody {
+    /// The motion nearest `q` (vx, vy, ω) in the body's mass metric that
+    /// closes none of its contacts (projected Gauss–Seidel on the
+    /// contacts' impulses; the other bodies held at their motion).
+    fn project(&self, contacts: &[BodyContact], q: &mut [f64]) {
+        let w = [self.inverse_mass.x, self.inverse_mass.y, self.inverse_inertia];
+        let list = &contacts[self.contacts.0..self.contacts.1];
+        let list = &list[..list.len().min(MAX_CONTACTS)];
+        if list.is_empty() {
+            return;
+        }
+        let mut lambda = [0.0; MAX_CONTACTS];
+        for _ in 0..CONTACT_SWEEPS {
+            let mut change: f64 = 0.0;
+            for (c, l) in list.iter().zip(&mut lambda) {
+                let effective: f64 = (0..3).map(|i| c.a[i] * c.a[i] * w[i]).sum();
+                if effective <= 0.0 {
+                    continue;
+                }
+                let excess: f64 = (0..3).map(|i| c.a[i] * q[i]).sum::<f64>() - c.b;
+                let next = (*l + excess / effective).max(0.0);
+                let step = next - *l;
+                *l = next;
+                for i in 0..3 {
+                    q[i] -= w[i] * c.a[i] * step;
+                }
+                change = change.max((step * effective).abs());
+            }
+            if change <= 1e-12 {
+                break;
+            }
+        }
+    }
 }
 
 impl DynamicBody {
@@ -113,6 +177,8 @@ pub(crate) struct DynamicBodies {
     pub(crate) poses: Vec<Pose>,
     /// Per body entity, the rings that pushed it in the last tick.
     pub(crate) shares: EntityHashMap<u32>,
+    /// The bodies' contacts with other bodies (see [`DynamicBody::contacts`]).
+    pub(crate) contacts: Vec<BodyContact>,
 }
 
 /// A ring's coupling with the dynamic bodies it may touch, kept from tick
@@ -138,8 +204,9 @@ pub(crate) struct RingCoupling {
     /// Its LU factors.
     factors: Vec<f64>,
     pivots: Vec<usize>,
-    /// The ring's start of the tick.
+    /// The ring's start of the tick, and its run summary then.
     checkpoint: Option<Checkpoint>,
+    summary: softring::summary::RingSummary,
     /// Whether this tick's `applied` impulses come from the iteration.
     solved: bool,
     /// The contact impulses on the bodies at the last step: (body index,
@@ -171,7 +238,12 @@ const PROBE: f64 = 1e-3;
 /// Finds `body`'s surfaces of dynamic bodies and puts them, for the
 /// tick's start, at their bodies' poses moving at the first guess of
 /// their motion (see [`guess`]). Returns whether there are any.
-pub(crate) fn prepare(body: &mut RingBody, bodies: &DynamicBodies, dt: f64) -> bool {
+pub(crate) fn prepare(
+    body: &mut RingBody,
+    summary: softring::summary::RingSummary,
+    bodies: &DynamicBodies,
+    dt: f64,
+) -> bool {
     let coupling = &mut body.coupling;
     coupling.links.clear();
     coupling.solved = false;
@@ -198,6 +270,13 @@ pub(crate) fn prepare(body: &mut RingBody, bodies: &DynamicBodies, dt: f64) -> b
     let Some(sim) = body.sim.as_deref_mut() else {
         return false;
     };
+    // The tick's start, to step again from (by the iteration, or after
+    // the engine's step if it moved a body elsewhere; see `correct`).
+    match &mut coupling.checkpoint {
+        Some(c) => sim.save(c),
+        None => coupling.checkpoint = Some(Checkpoint::of(sim)),
+    }
+    coupling.summary = summary;
     let t0 = sim.state.time;
     for &(k, b, pose) in &coupling.links {
         let d = &bodies.bodies[b];
@@ -216,6 +295,81 @@ fn place(s: &mut softring::Surface, pose: Pose, t0: f64, d: &DynamicBody, v: Vec
     s.epoch = t0;
     s.velocity = v + w * Vec2::new(-r.y, r.x);
     s.angular_velocity = w;
+}
+
+impl DynamicBody {
+    /// How a part at `pose` at the tick's start moved over the tick of
+    /// `dt` as the body's engine moved the body: its origin's mean
+    /// velocity and the turn rate (`None` before the engine has stepped).
+    fn actual_motion(&self, pose: Pose, dt: f64) -> Option<(Vec2, f64)> {
+        let (c1, a1) = self.end?;
+        let turn =
+            (a1 - self.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let r = pose.position - self.center;
+        let (s, c) = turn.sin_cos();
+        let p1 = c1 + Vec2::new(c * r.x - s * r.y, s * r.x + c * r.y);
+        Some(((p1 - pose.position) / dt, turn / dt))
+    }
+}
+
+/// How deep a node may end inside a dynamic body's collider before the
+/// ring is stepped again, m: above the rounding of the engine's `f32`
+/// poses a few metres from the origin (3e-7 m at 4 m).
+const CORRECTION_DEPTH: f64 = 5e-7;
+
+/// Whether a node of `body` ended the tick inside a dynamic body's
+/// collider where the body's engine actually put it (it moved the body
+/// otherwise than the ring's step assumed: the body's contacts with other
+/// bodies, say), after a tick of `dt`.
+pub(crate) fn needs_correction(body: &RingBody, bodies: &DynamicBodies, dt: f64) -> bool {
+    let Some(sim) = body.sim.as_deref() else {
+        return false;
+    };
+    body.coupling.links.iter().any(|&(k, b, pose)| {
+        let Some((v, w)) = bodies.bodies[b].actual_motion(pose, dt) else {
+            return false;
+        };
+        let mut end = sim.env.surfaces[k].clone();
+        end.pose = Pose {
+            position: pose.position + dt * v,
+            angle: pose.angle + dt * w,
+        };
+        (end.velocity, end.angular_velocity, end.epoch) = (Vec2::zeros(), 0.0, 0.0);
+        sim.state
+            .positions
+            .iter()
+            .any(|&x| end.signed_distance(x) < -CORRECTION_DEPTH)
+    })
+}
+
+/// Puts `body` back at the tick's start with its dynamic bodies'
+/// colliders moving as the bodies' engine actually moved them, to be
+/// stepped again (see [`needs_correction`]); false if it has no saved
+/// start.
+pub(crate) fn follow_actual(
+    body: &mut RingBody,
+    stats: &mut RingStats,
+    bodies: &DynamicBodies,
+    dt: f64,
+) -> bool {
+    let Some(checkpoint) = body.coupling.checkpoint.take() else {
+        return false;
+    };
+    let summary = body.coupling.summary;
+    body.restart(stats, &checkpoint, &summary);
+    body.coupling.checkpoint = Some(checkpoint);
+    let c = &body.coupling;
+    let Some(sim) = body.sim.as_deref_mut() else {
+        return false;
+    };
+    let t0 = sim.state.time;
+    for &(k, b, pose) in &c.links {
+        if let Some((v, w)) = bodies.bodies[b].actual_motion(pose, dt) {
+            let s = &mut sim.env.surfaces[k];
+            (s.pose, s.epoch, s.velocity, s.angular_velocity) = (pose, t0, v, w);
+        }
+    }
+    true
 }
 
 /// The impulse this tick's contacts of `body` gave each dynamic body
@@ -331,14 +485,10 @@ pub(crate) fn tick(
     bodies: &DynamicBodies,
     advance: impl Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats, f64),
 ) -> (AdvanceStats, f64) {
-    let Some(sim) = body.sim.as_deref() else {
+    if body.sim.is_none() || body.coupling.checkpoint.is_none() {
         return advance(body, stats, nodes, dt);
-    };
-    match &mut body.coupling.checkpoint {
-        Some(c) => sim.save(c),
-        None => body.coupling.checkpoint = Some(Checkpoint::of(sim)),
     }
-    let summary = stats.summary;
+    let summary = body.coupling.summary;
     let (totals, force) = advance(body, stats, nodes, dt);
     let mut pass = Pass {
         stats,
@@ -394,7 +544,7 @@ pub(crate) fn tick(
         let q = &c.q[3 * u..3 * u + 3];
         let mass = |inverse: f64| {
             if inverse > 0.0 {
-                1.0 / (inverse * d.share)
+                1.0 / (inverse * d.share.max(1.0))
             } else {
                 0.0
             }
@@ -419,11 +569,11 @@ pub(crate) fn tick(
     (pass.totals, pass.force)
 }
 
-/// The start of the iteration for body `d`: its motion continued if the
-/// ring pushed it in the last tick (`coupled` lists
-/// those), its free flight otherwise.
+/// The start of the iteration for body `d`: its motion continued if a
+/// ring pushed it in the last tick (`coupled` lists the ones this ring
+/// did), its free flight otherwise.
 fn guess(d: &DynamicBody, coupled: &[Entity], dt: f64) -> (Vec2, f64) {
-    if coupled.contains(&d.entity) {
+    if d.share > 0.0 || coupled.contains(&d.entity) {
         (d.velocity, d.angular_velocity)
     } else {
         d.free(dt)
@@ -563,9 +713,11 @@ fn metric_dot(c: &RingCoupling, bodies: &DynamicBodies, a: &[f64], b: &[f64]) ->
         .sum()
 }
 
-/// `g(q)` of the last evaluation, into `out`: per body and axis
-/// `(1 + k) q − q₀ − dt a − s w J`, k the damping over the tick, s the
-/// share, w the inverse mass or inertia (a locked axis keeps `q₀`).
+/// `g(q)` of the last evaluation, into `out`: per body `q − P(q̂)`, q̂ per
+/// axis `(q₀ + dt a + s w J)/(1 + k)`, k the damping over the tick, s the
+/// share, w the inverse mass or inertia (a locked axis keeps `q₀`), and P
+/// the projection that keeps the body's other contacts from closing
+/// ([`DynamicBody::project`]).
 fn residual(body: &mut RingBody, bodies: &DynamicBodies, dt: f64, out: &mut Vec<f64>) {
     let mut pushed = std::mem::take(&mut body.coupling.pushed);
     impulses(body, bodies, &mut pushed);
@@ -577,20 +729,22 @@ fn residual(body: &mut RingBody, bodies: &DynamicBodies, dt: f64, out: &mut Vec<
             .iter()
             .find(|e| e.0 == b)
             .map_or((Vec2::zeros(), 0.0), |e| (e.1, e.2));
-        let q = &c.q[3 * u..3 * u + 3];
-        let axis = |q: f64, k: f64, q0: f64, a: f64, w: f64, j: f64| {
+        let axis = |k: f64, q0: f64, a: f64, w: f64, j: f64| {
             if w > 0.0 {
-                (1.0 + k) * q - q0 - dt * a - d.share * w * j
+                (q0 + dt * a + d.share.max(1.0) * w * j) / (1.0 + k)
             } else {
-                q - q0
+                q0
             }
         };
         let (kl, ka) = (d.linear_damping, d.angular_damping);
-        out.extend([
-            axis(q[0], kl, d.velocity.x, d.acceleration.x, d.inverse_mass.x, j.x),
-            axis(q[1], kl, d.velocity.y, d.acceleration.y, d.inverse_mass.y, j.y),
-            axis(q[2], ka, d.angular_velocity, 0.0, d.inverse_inertia, m),
-        ]);
+        let mut target = [
+            axis(kl, d.velocity.x, d.acceleration.x, d.inverse_mass.x, j.x),
+            axis(kl, d.velocity.y, d.acceleration.y, d.inverse_mass.y, j.y),
+            axis(ka, d.angular_velocity, 0.0, d.inverse_inertia, m),
+        ];
+        d.project(&bodies.contacts, &mut target);
+        let q = &c.q[3 * u..3 * u + 3];
+        out.extend([q[0] - target[0], q[1] - target[1], q[2] - target[2]]);
     }
     c.pushed = pushed;
 }

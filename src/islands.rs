@@ -78,7 +78,7 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, bodies: &Dyna
     std::mem::swap(&mut contacts.touching, &mut contacts.touched_before);
     contacts.touching.clear();
     contacts.order.clear();
-    for (entity, mut body, _, _) in rings.iter_mut() {
+    for (entity, mut body, stats, _) in rings.iter_mut() {
         if body.in_island {
             body.in_island = false;
         }
@@ -90,7 +90,8 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, bodies: &Dyna
         }
         if !body.failed && body.sim.is_some() {
             contacts.order.push(entity);
-            crate::coupling::prepare(&mut body, bodies, dt);
+            let summary = stats.summary;
+            crate::coupling::prepare(&mut body, summary, bodies, dt);
         }
     }
     contacts.order.sort_unstable();
@@ -218,6 +219,71 @@ pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
     touching.sort_unstable();
 }
 
+/// Steps again, from the tick's start, every island of more than one ring
+/// holding a ring of `marked`, each member first put back by `prepare`
+/// (or from its saved start if `prepare` has none), and adds the members
+/// to `marked`; each member's tick is taken in as a step's
+/// (`systems::finish`).
+#[cfg(feature = "avian")]
+pub(crate) fn step_again(
+    contacts: &mut RingContacts,
+    rings: &mut Rings,
+    dt: f64,
+    marked: &mut Vec<Entity>,
+    prepare: impl Fn(&mut RingBody, &mut RingStats) -> bool,
+) {
+    if contacts.order.len() < 2 || contacts.saved.len() < contacts.order.len() {
+        return;
+    }
+    let mut todo: Vec<usize> = Vec::new();
+    for &entity in marked.iter() {
+        let Ok(i) = contacts.order.binary_search(&entity) else {
+            continue;
+        };
+        if let Some(k) = (0..contacts.islands.count())
+            .find(|&k| contacts.islands.island(k).len() > 1 && contacts.islands.island(k).contains(&i))
+        {
+            todo.push(k);
+        }
+    }
+    todo.sort_unstable();
+    todo.dedup();
+    // Each member's first step, kept in case the island fails again.
+    let mut kept: Vec<(Checkpoint, RingSummary)> = Vec::new();
+    for k in todo {
+        kept.clear();
+        for j in 0..contacts.islands.island(k).len() {
+            let i = contacts.islands.island(k)[j];
+            let (_, mut body, mut stats, _) = rings.get_mut(contacts.order[i]).expect("a listed ring");
+            kept.push((
+                Checkpoint::of(body.sim.as_deref().expect("a built ring")),
+                stats.summary,
+            ));
+            if !prepare(&mut body, &mut stats) {
+                restart(&mut body, &mut stats, &contacts.saved[i]);
+            }
+        }
+        step_island(contacts, k, rings, dt);
+        let failed = contacts.islands.island(k).iter().any(|&i| {
+            let (_, body, _, _) = rings.get(contacts.order[i]).expect("a listed ring");
+            body.recovered.is_some()
+        });
+        for (j, (checkpoint, summary)) in kept.iter().enumerate() {
+            let entity = contacts.order[contacts.islands.island(k)[j]];
+            let (_, mut body, mut stats, _) = rings.get_mut(entity).expect("a listed ring");
+            if failed {
+                crate::systems::keep_first_step(&mut body, &mut stats, checkpoint, summary, entity);
+            }
+            if let Some((totals, force)) = body.tick_result.take() {
+                crate::systems::finish(&mut body, &mut stats, totals, force);
+            }
+            marked.push(entity);
+        }
+    }
+    marked.sort_unstable();
+    marked.dedup();
+}
+
 /// A ring put back at the start of the tick, to be stepped again.
 fn restart(body: &mut RingBody, stats: &mut RingStats, (checkpoint, summary): &(Checkpoint, RingSummary)) {
     body.restart(stats, checkpoint, summary);
@@ -231,6 +297,7 @@ fn step_island(contacts: &mut RingContacts, k: usize, rings: &mut Rings, dt: f64
         world,
         totals,
         starts,
+        saved,
         ..
     } = contacts;
     let island = islands.island(k);
@@ -245,18 +312,41 @@ fn step_island(contacts: &mut RingContacts, k: usize, rings: &mut Rings, dt: f64
     }
     totals.clear();
     totals.resize(island.len(), (AdvanceStats::new(), 0.0));
-    let result = world.advance(dt, |j, rod, state, report| {
-        let (_, mut body, mut stats, _) = rings.get_mut(order[island[j]]).expect("a listed ring");
-        let (tick, force) = &mut totals[j];
-        tick.record(report);
-        *force = force.max(report.max_contact_impulse / report.dt);
-        crate::body::add_impulses(&mut body.tick_impulse, state, report.dt);
-        body.sweep = grow(body.sweep, &state.positions);
-        stats.summary.observe(rod, state, report);
-    });
-    if let Err(e) = &result {
-        for (tick, _) in totals.iter_mut() {
-            tick.rejected += e.stats.rejected;
+    let advance = |world: &mut World, totals: &mut Vec<(AdvanceStats, f64)>, rings: &mut Rings| {
+        let result = world.advance(dt, |j, rod, state, report| {
+            let (_, mut body, mut stats, _) = rings.get_mut(order[island[j]]).expect("a listed ring");
+            let (tick, force) = &mut totals[j];
+            tick.record(report);
+            *force = force.max(report.max_contact_impulse / report.dt);
+            crate::body::add_impulses(&mut body.tick_impulse, state, report.dt);
+            body.sweep = grow(body.sweep, &state.positions);
+            stats.summary.observe(rod, state, report);
+        });
+        if let Err(e) = &result {
+            for (tick, _) in totals.iter_mut() {
+                tick.rejected += e.stats.rejected;
+            }
+        }
+        result
+    };
+    let mut result = advance(world, totals, rings);
+    if result.is_err() && saved.len() == order.len() {
+        // Retried from the tick's start below dt_min, as a lone ring is.
+        let mut settings = Vec::with_capacity(island.len());
+        for (j, sim) in world.sims.iter_mut().enumerate() {
+            let (checkpoint, summary) = &saved[island[j]];
+            sim.restore(checkpoint);
+            settings.push(*sim.settings());
+            let _ = sim.set_settings(crate::systems::below_floor(*sim.settings()));
+            let (_, mut body, mut stats, _) = rings.get_mut(order[island[j]]).expect("a listed ring");
+            body.tick_impulse.fill(Default::default());
+            body.sweep = bounds(&sim.state.positions);
+            stats.summary = *summary;
+        }
+        result = advance(world, totals, rings);
+        for (sim, s) in world.sims.iter_mut().zip(settings) {
+            // The settings were valid before, so restoring them cannot fail.
+            let _ = sim.set_settings(s);
         }
     }
     for (j, sim) in world.sims.drain(..).enumerate() {

@@ -216,10 +216,151 @@ pub(crate) fn step(
     wall.0 = started.elapsed().as_secs_f64();
 }
 
+/// The staged pose written to the ring's components: `Transform` at the
+/// centre of mass with the best-fit rotation, [`RingVelocity`], and the
+/// node positions (the current ones become the previous ones if
+/// `advance`, else they are replaced).
+fn write_pose(
+    body: &mut RingBody,
+    nodes: &mut RingNodes,
+    transform: &mut Transform,
+    velocity: &mut RingVelocity,
+    advance: bool,
+) {
+    let staged = &mut body.staged;
+    staged.revision = None;
+    let c = staged.center;
+    transform.translation = Vec3::new(c.x as f32, c.y as f32, transform.translation.z);
+    transform.rotation = Quat::from_rotation_z(staged.angle as f32);
+    *velocity = staged.velocity;
+    if advance {
+        // The staged positions become the current ones; the buffer of the
+        // previous ones is staged into next time.
+        std::mem::swap(&mut nodes.previous, &mut nodes.current);
+        std::mem::swap(&mut nodes.current, &mut staged.positions);
+        nodes.previous_center = nodes.current_center;
+    } else {
+        nodes.current.clone_from(&staged.positions);
+    }
+    nodes.current_center = c;
+    if nodes.previous.len() != nodes.current.len() {
+        nodes.previous.clone_from(&nodes.current);
+        nodes.previous_center = nodes.current_center;
+    }
+    body.written = Some(Written {
+        translation: transform.translation.truncate(),
+        rotation: transform.rotation,
+        velocity: *velocity,
+    });
+}
+
+/// After the dynamic bodies' engine has stepped (feature `avian`, in its
+/// schedule): a ring with a node inside a dynamic body's collider where
+/// the engine put the body (which it moved otherwise than the ring's step
+/// assumed, by its contacts with other bodies, say) is stepped again over
+/// the tick, alone or with its island, with the bodies' colliders moving
+/// as they actually did, and its pose written again. So no node ends a
+/// tick inside a collider, whatever the engine did with the body; the
+/// push the body got stays the first step's.
+#[cfg(feature = "avian")]
+pub(crate) fn correct(
+    time: Res<Time>,
+    mut rings: bevy::prelude::ParamSet<(Query<RingParts>, Query<RingPose>)>,
+    mut contacts: ResMut<RingContacts>,
+    bodies: Res<crate::coupling::DynamicBodies>,
+    mut marked: Local<Vec<Entity>>,
+) {
+    let dt = time.delta_secs_f64();
+    if bodies.bodies.is_empty() || dt.is_nan() || dt <= 0.0 {
+        return;
+    }
+    marked.clear();
+    {
+        let mut parts = rings.p0();
+        for (entity, body, _, _) in parts.iter() {
+            if !body.failed
+                && body.coupling.has_links()
+                && crate::coupling::needs_correction(body, &bodies, dt)
+            {
+                marked.push(entity);
+            }
+        }
+        if marked.is_empty() {
+            return;
+        }
+        for &entity in marked.iter() {
+            let Ok((_, mut body, mut stats, nodes)) = parts.get_mut(entity) else {
+                continue;
+            };
+            let (body, stats) = (&mut *body, &mut *stats);
+            let Some(kept) = body
+                .sim
+                .as_deref()
+                .filter(|_| !body.in_island)
+                .map(softring::Checkpoint::of)
+            else {
+                continue;
+            };
+            let summary = stats.summary;
+            if !crate::coupling::follow_actual(body, stats, &bodies, dt) {
+                continue;
+            }
+            let (totals, force) = advance_ring(body, stats, nodes, dt);
+            if body.recovered.is_some() {
+                keep_first_step(body, stats, &kept, &summary, entity);
+            }
+            finish(body, stats, totals, force);
+        }
+        crate::islands::step_again(&mut contacts, &mut parts, dt, &mut marked, |body, stats| {
+            crate::coupling::follow_actual(body, stats, &bodies, dt)
+        });
+    }
+    let mut poses = rings.p1();
+    for &entity in marked.iter() {
+        if let Ok((mut body, mut nodes, mut transform, mut velocity)) = poses.get_mut(entity)
+            && body.staged.revision.is_some()
+        {
+            write_pose(&mut body, &mut nodes, &mut transform, &mut velocity, false);
+        }
+    }
+}
+
+/// What [`correct`] writes of a ring.
+#[cfg(feature = "avian")]
+type RingPose = (
+    &'static mut RingBody,
+    &'static mut RingNodes,
+    &'static mut Transform,
+    &'static mut RingVelocity,
+);
+
+/// A ring whose step again with the bodies' actual motion (see
+/// `correct`) failed keeps its first step (`kept`, `summary`): a body
+/// the engine pushed into it stays there for a tick, reported.
+#[cfg(feature = "avian")]
+pub(crate) fn keep_first_step(
+    body: &mut RingBody,
+    stats: &mut RingStats,
+    kept: &softring::Checkpoint,
+    summary: &softring::summary::RingSummary,
+    entity: Entity,
+) {
+    if let Some((time, reason)) = body.recovered.take() {
+        warn!(
+            "ring {entity}: cannot follow a dynamic body's actual motion at t = {time} s ({reason}); a node stays inside it"
+        );
+    }
+    body.failure = None;
+    if let Some(sim) = body.sim.as_deref_mut() {
+        sim.restore(kept);
+    }
+    stats.summary = *summary;
+}
+
 /// A lone ring's tick of `dt`: adaptive substeps, a failure retried below
 /// `dt_min` and, if the retry fails too, the ring recovered. Returns the
 /// tick's statistics and largest contact force.
-fn advance_ring(
+pub(crate) fn advance_ring(
     body: &mut RingBody,
     stats: &mut RingStats,
     nodes: &RingNodes,
@@ -264,7 +405,7 @@ fn advance_ring(
 /// A stepped ring's tick: its statistics taken in, and Writeback's figures
 /// worked out while its data is in this thread's cache (Writeback itself
 /// then only copies them).
-fn finish(body: &mut RingBody, stats: &mut RingStats, totals: softring::AdvanceStats, force: f64) {
+pub(crate) fn finish(body: &mut RingBody, stats: &mut RingStats, totals: softring::AdvanceStats, force: f64) {
     let Some(sim) = body.sim.as_deref() else { return };
     stats.steps_accepted += totals.accepted;
     stats.steps_rejected += totals.rejected;
@@ -293,6 +434,17 @@ const RETRY_FLOOR_FACTOR: f64 = 1.0 / 64.0;
 /// The smallest step a retry takes, s.
 const HARD_FLOOR: f64 = 1e-9;
 
+/// `settings` with `dt_min` lowered to [`RETRY_FLOOR_FACTOR`] of itself
+/// (not below [`HARD_FLOOR`]), for a retry.
+pub(crate) fn below_floor(settings: softring::SolverSettings) -> softring::SolverSettings {
+    softring::SolverSettings {
+        dt_min: (settings.dt_min * RETRY_FLOOR_FACTOR)
+            .max(HARD_FLOOR)
+            .min(settings.dt_min),
+        ..settings
+    }
+}
+
 /// Advances `sim` by `remaining` seconds with `dt_min` lowered to
 /// [`RETRY_FLOOR_FACTOR`] of itself (not below [`HARD_FLOOR`]), the
 /// settings restored afterwards.
@@ -302,13 +454,7 @@ fn retry_below_floor(
     observer: &mut impl FnMut(&softring::Rod, &softring::RodState, &softring::StepReport),
 ) -> Result<softring::AdvanceStats, softring::AdvanceError> {
     let settings = *sim.settings();
-    let lowered = softring::SolverSettings {
-        dt_min: (settings.dt_min * RETRY_FLOOR_FACTOR)
-            .max(HARD_FLOOR)
-            .min(settings.dt_min),
-        ..settings
-    };
-    let result = match sim.set_settings(lowered) {
+    let result = match sim.set_settings(below_floor(settings)) {
         Ok(()) if remaining > 0.0 => sim.advance_observing(remaining, &mut *observer),
         _ => Ok(softring::AdvanceStats::new()),
     };
@@ -359,28 +505,7 @@ pub(crate) fn writeback(
         if body.staged.revision != Some(body.revision) {
             work_out_figures(body);
         }
-        let staged = &mut body.staged;
-        staged.revision = None;
-        let c = staged.center;
-        transform.translation = Vec3::new(c.x as f32, c.y as f32, transform.translation.z);
-        transform.rotation = Quat::from_rotation_z(staged.angle as f32);
-        *velocity = staged.velocity;
-        // The staged positions become the current ones; the buffer of the
-        // previous ones is staged into next time.
-        let nodes = &mut *nodes;
-        std::mem::swap(&mut nodes.previous, &mut nodes.current);
-        std::mem::swap(&mut nodes.current, &mut staged.positions);
-        nodes.previous_center = nodes.current_center;
-        nodes.current_center = c;
-        if nodes.previous.len() != nodes.current.len() {
-            nodes.previous.clone_from(&nodes.current);
-            nodes.previous_center = nodes.current_center;
-        }
-        body.written = Some(Written {
-            translation: transform.translation.truncate(),
-            rotation: transform.rotation,
-            velocity: *velocity,
-        });
+        write_pose(body, &mut nodes, &mut transform, &mut velocity, true);
         for event in body.events.drain(..) {
             match event {
                 ContactEvent::Started(surface, impulse) => {

@@ -1,7 +1,9 @@
 //! Must show 3: 64 rings, one app whose compute pool has a single thread
-//! and one with four, give bit-identical node positions after 2 s. Bevy's
-//! task pools are process-wide (set once, by the first app), so each run
-//! is a child process of this test binary with its own pools.
+//! and one with four, give bit-identical node positions after 2 s; with
+//! the `avian` feature, 32 rings and 32 dynamic avian boxes on one thread
+//! and on two (issue 16, Must show 4). Bevy's task pools are process-wide
+//! (set once, by the first app), so each run is a child process of this
+//! test binary with its own pools.
 
 use bevy::app::{TaskPoolOptions, TaskPoolPlugin, TaskPoolThreadAssignmentPolicy};
 use bevy::prelude::*;
@@ -13,12 +15,20 @@ use std::time::Duration;
 
 const HZ: f64 = 64.0;
 const THREADS_VAR: &str = "SOFTRING_TEST_COMPUTE_THREADS";
-const TEST: &str = "sixty_four_rings_are_bit_identical_on_one_thread_and_on_many";
+/// FNV-1a over the bits of `values`, from `hash`.
+fn fnv(mut hash: u64, values: impl IntoIterator<Item = u64>) -> u64 {
+    for bits in values {
+        hash = (hash ^ bits).wrapping_mul(0x0100_0000_01b3);
+    }
+    hash
+}
 
-/// Runs the 64 rings for 2 s on a compute pool of `threads` threads;
-/// returns the pool's actual thread count and a hash of every node
-/// position's bits.
-fn run(threads: usize) -> (usize, u64) {
+/// The FNV-1a start.
+const FNV_START: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// An app with the plugin on a compute pool of `threads` threads, at a
+/// fixed 64 Hz tick.
+fn app_on(threads: usize) -> App {
     let pools = TaskPoolOptions {
         compute: TaskPoolThreadAssignmentPolicy {
             min_threads: threads,
@@ -40,6 +50,14 @@ fn run(threads: usize) -> (usize, u64) {
     .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
         1.0 / HZ,
     )));
+    app
+}
+
+/// Runs the 64 rings for 2 s on a compute pool of `threads` threads;
+/// returns the pool's actual thread count and a hash of every node
+/// position's bits.
+fn run(threads: usize) -> (usize, u64) {
+    let mut app = app_on(threads);
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.3));
     let rings: Vec<Entity> = (0..64)
         .map(|k| {
@@ -65,7 +83,7 @@ fn run(threads: usize) -> (usize, u64) {
         app.update();
     }
     // FNV-1a over the bits of every coordinate, ring by ring.
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut hash = FNV_START;
     for &e in &rings {
         let sim = app.world().get::<RingBody>(e).unwrap().simulation().unwrap();
         assert!(
@@ -73,52 +91,153 @@ fn run(threads: usize) -> (usize, u64) {
             "ring at t = {}",
             sim.state.time
         );
-        for p in &sim.state.positions {
-            for bits in [p.x.to_bits(), p.y.to_bits()] {
-                hash = (hash ^ bits).wrapping_mul(0x0100_0000_01b3);
-            }
-        }
+        hash = fnv(
+            hash,
+            sim.state
+                .positions
+                .iter()
+                .flat_map(|p| [p.x.to_bits(), p.y.to_bits()]),
+        );
     }
     (ComputeTaskPool::get().thread_num(), hash)
 }
 
-#[test]
-fn sixty_four_rings_are_bit_identical_on_one_thread_and_on_many() {
-    if let Ok(threads) = std::env::var(THREADS_VAR) {
-        // The child: one run, its figures on stdout for the parent.
-        let (pool, hash) = run(threads.parse().unwrap());
-        println!("RESULT {pool} {hash:016x}");
-        return;
+/// 32 rings and 32 dynamic avian boxes of about a ring's mass, dropped
+/// into an avian arena in a checkerboard, run for 0.5 s (the pile
+/// forming) on `threads` threads; returns the pool's thread count and a
+/// hash of every ring node's and box pose's bits.
+#[cfg(feature = "avian")]
+fn run_with_avian(threads: usize) -> (usize, u64) {
+    use bevy_softring::avian2d::prelude::*;
+    let mut app = app_on(threads);
+    app.add_plugins((TransformPlugin, PhysicsPlugins::default()));
+    app.finish();
+    app.cleanup();
+    for (w, h, x, y) in [
+        (3.6f32, 0.2f32, 0.0f32, -0.1f32),
+        (0.2, 4.0, -1.9, 2.0),
+        (0.2, 4.0, 1.9, 2.0),
+    ] {
+        app.world_mut().spawn((
+            RigidBody::Static,
+            Collider::rectangle(w, h),
+            Transform::from_xyz(x, y, 0.0),
+        ));
     }
-    let child = |threads: usize| {
-        let out = Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", TEST, "--nocapture", "--test-threads=1"])
-            .env(THREADS_VAR, threads.to_string())
-            .output()
-            .expect("run the test binary");
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success(),
-            "child with {threads} threads failed:\n{stdout}\n{}",
-            String::from_utf8_lossy(&out.stderr)
+    let (mut rings, mut boxes) = (Vec::new(), Vec::new());
+    for k in 0..64 {
+        let (col, row) = (k % 8, k / 8);
+        let at = Transform::from_xyz(-1.4 + 0.4 * col as f32, 0.25 + 0.4 * row as f32, 0.0);
+        if (col + row) % 2 == 0 {
+            rings.push(
+                app.world_mut()
+                    .spawn((SoftRing::circle(0.15, 32), RingGas::ideal(10.0), at))
+                    .id(),
+            );
+        } else {
+            let turned = at.with_rotation(Quat::from_rotation_z(0.1 * k as f32));
+            boxes.push(
+                app.world_mut()
+                    .spawn((
+                        RigidBody::Dynamic,
+                        Collider::rectangle(0.2, 0.2),
+                        ColliderDensity(0.8),
+                        turned,
+                    ))
+                    .id(),
+            );
+        }
+    }
+    while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < 0.5 - 1e-9 {
+        app.update();
+    }
+    let mut hash = FNV_START;
+    for &e in &rings {
+        let sim = app.world().get::<RingBody>(e).unwrap().simulation().unwrap();
+        hash = fnv(
+            hash,
+            sim.state
+                .positions
+                .iter()
+                .flat_map(|p| [p.x.to_bits(), p.y.to_bits()]),
         );
-        let line = stdout
-            .lines()
-            .find_map(|l| l.split_once("RESULT ").map(|(_, r)| r))
-            .unwrap_or_else(|| panic!("no result from the child:\n{stdout}"))
-            .to_string();
-        let (pool, hash) = line.split_once(' ').unwrap();
-        (pool.parse::<usize>().unwrap(), hash.to_string())
+    }
+    for &e in &boxes {
+        let (at, turn) = (
+            app.world().get::<Position>(e).unwrap(),
+            app.world().get::<Rotation>(e).unwrap(),
+        );
+        hash = fnv(
+            hash,
+            [at.0.x, at.0.y, turn.as_radians()].map(|v| v.to_bits() as u64),
+        );
+    }
+    (ComputeTaskPool::get().thread_num(), hash)
+}
+
+/// Runs test `test` in a child process with `threads` compute threads
+/// (the child's `run` prints its figures); returns them.
+fn child(test: &str, threads: usize) -> (usize, String) {
+    let out = Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", test, "--nocapture", "--test-threads=1"])
+        .env(THREADS_VAR, threads.to_string())
+        .output()
+        .expect("run the test binary");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "child with {threads} threads failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line = stdout
+        .lines()
+        .find_map(|l| l.split_once("RESULT ").map(|(_, r)| r))
+        .unwrap_or_else(|| panic!("no result from the child:\n{stdout}"))
+        .to_string();
+    let (pool, hash) = line.split_once(' ').unwrap();
+    (pool.parse::<usize>().unwrap(), hash.to_string())
+}
+
+/// In a child (the thread count in [`THREADS_VAR`]): runs `run` and prints
+/// its figures, returning true. In the parent: false.
+fn as_child(run: impl Fn(usize) -> (usize, u64)) -> bool {
+    let Ok(threads) = std::env::var(THREADS_VAR) else {
+        return false;
     };
-    let (one_pool, one) = child(1);
-    let (many_pool, many) = child(4);
+    let (pool, hash) = run(threads.parse().unwrap());
+    println!("RESULT {pool} {hash:016x}");
+    true
+}
+
+/// The same figures from a child on one thread and one on `many`.
+fn compare(test: &str, many: usize) {
+    let (one_pool, one) = child(test, 1);
+    let (many_pool, more) = child(test, many);
     assert_eq!(
         one_pool, 1,
         "the single-thread run had {one_pool} compute threads"
     );
     assert_eq!(
-        many_pool, 4,
+        many_pool, many,
         "the many-thread run had {many_pool} compute threads"
     );
-    assert_eq!(one, many, "thread count changed the result");
+    assert_eq!(one, more, "thread count changed the result");
+}
+
+#[test]
+fn sixty_four_rings_are_bit_identical_on_one_thread_and_on_many() {
+    if !as_child(run) {
+        compare("sixty_four_rings_are_bit_identical_on_one_thread_and_on_many", 4);
+    }
+}
+
+#[cfg(feature = "avian")]
+#[test]
+fn rings_and_avian_boxes_are_bit_identical_on_one_thread_and_on_two() {
+    if !as_child(run_with_avian) {
+        compare(
+            "rings_and_avian_boxes_are_bit_identical_on_one_thread_and_on_two",
+            2,
+        );
+    }
 }

@@ -499,3 +499,83 @@ fn boxes_light_and_heavy_rest_on_an_inflated_ring() {
     let log = app.world().resource::<Log>();
     assert!(log.0.is_empty(), "{:?}", log.0);
 }
+
+/// How deep the deepest node of `rings` is inside any avian box of the
+/// world (half extents from the cuboid), m (negative: none inside).
+fn deepest_in_boxes(app: &mut App, rings: &[Entity]) -> f64 {
+    use bevy_softring::avian2d::prelude::{Position, Rotation};
+    let world = app.world_mut();
+    let mut q = world.query::<(&Collider, &Position, &Rotation)>();
+    let boxes: Vec<(bevy::math::Vec2, bevy::math::Vec2, Rotation)> = q
+        .iter(world)
+        .filter_map(|(c, p, r)| c.shape().as_cuboid().map(|b| (b.half_extents, p.0, *r)))
+        .collect();
+    let mut deepest = f64::NEG_INFINITY;
+    for &ring in rings {
+        let sim = world.get::<RingBody>(ring).unwrap().simulation().unwrap();
+        for x in &sim.state.positions {
+            for (half, at, turn) in &boxes {
+                let local = turn.inverse() * (bevy::math::Vec2::new(x.x as f32, x.y as f32) - *at);
+                let depth = (half.x - local.x.abs()).min(half.y - local.y.abs()) as f64;
+                deepest = deepest.max(depth);
+            }
+        }
+    }
+    deepest
+}
+
+/// Issue 16, Must show 4 (part): 32 rings and 32 dynamic boxes of about a
+/// ring's mass dropped into an avian arena: no ring node ever more than
+/// 1e-6 m inside a box after a tick. Not met yet: the pile's rings touch
+/// each other, and rings stepped together as an island push the boxes
+/// without the coupled iteration (it steps a lone ring only), so a box
+/// pressing an island moves at its predicted motion, crushes a ring flat
+/// (self contact refuses the step) and the island is recovered with
+/// nodes 4 cm inside the boxes at tick 38 (run it with `--ignored`).
+#[test]
+#[ignore = "islands push dynamic bodies without the coupled iteration (issue 16)"]
+fn thirty_two_rings_and_boxes_pile_up_without_a_node_inside_a_box() {
+    use bevy_softring::avian2d::prelude::{ColliderDensity, Gravity};
+    let mut app = avian_app();
+    app.insert_resource(Gravity(bevy::math::Vec2::new(0.0, -9.81)));
+    for (w, h, x, y) in [
+        (3.6f32, 0.2f32, 0.0f32, -0.1f32),
+        (0.2, 4.0, -1.9, 2.0),
+        (0.2, 4.0, 1.9, 2.0),
+    ] {
+        app.world_mut().spawn((
+            RigidBody::Static,
+            Collider::rectangle(w, h),
+            Friction::new(0.5),
+            Transform::from_xyz(x, y, 0.0),
+        ));
+    }
+    let mut rings = Vec::new();
+    for k in 0..64 {
+        let (col, row) = (k % 8, k / 8);
+        let x = -1.4 + 0.4 * col as f32;
+        let y = 0.25 + 0.4 * row as f32;
+        if (col + row) % 2 == 0 {
+            rings.push(app.world_mut().spawn(seed_ring_at(x, y)).id());
+        } else {
+            app.world_mut().spawn((
+                RigidBody::Dynamic,
+                Collider::rectangle(0.2, 0.2),
+                ColliderDensity(0.8),
+                Friction::new(0.5),
+                Transform::from_xyz(x, y, 0.0).with_rotation(Quat::from_rotation_z(0.1 * k as f32)),
+            ));
+        }
+    }
+    for t in 0..(2.0 * HZ) as usize {
+        run_ticks(&mut app, 1);
+        let d = deepest_in_boxes(&mut app, &rings);
+        assert!(
+            d <= 1e-6,
+            "tick {t}: a node {d:e} m inside a box; {:?}",
+            app.world().resource::<Log>().0
+        );
+    }
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}
