@@ -275,7 +275,7 @@ pub(crate) fn step_again(
                 crate::systems::keep_first_step(&mut body, &mut stats, checkpoint, summary, entity);
             }
             if let Some((totals, force)) = body.tick_result.take() {
-                crate::systems::finish(&mut body, &mut stats, totals, force);
+                crate::systems::finish(&mut body, &mut stats, totals, force, false);
             }
             marked.push(entity);
         }

@@ -210,7 +210,7 @@ pub(crate) fn step(
         .batching_strategy(batches)
         .for_each(|(_, mut body, mut stats, _)| {
             if let Some((totals, force)) = body.tick_result.take() {
-                finish(&mut body, &mut stats, totals, force);
+                finish(&mut body, &mut stats, totals, force, true);
             }
         });
     wall.0 = started.elapsed().as_secs_f64();
@@ -309,7 +309,7 @@ pub(crate) fn correct(
             if body.recovered.is_some() {
                 keep_first_step(body, stats, &kept, &summary, entity);
             }
-            finish(body, stats, totals, force);
+            finish(body, stats, totals, force, false);
         }
         crate::islands::step_again(&mut contacts, &mut parts, dt, &mut marked, |body, stats| {
             crate::coupling::follow_actual(body, stats, &bodies, dt)
@@ -405,7 +405,13 @@ pub(crate) fn advance_ring(
 /// A stepped ring's tick: its statistics taken in, and Writeback's figures
 /// worked out while its data is in this thread's cache (Writeback itself
 /// then only copies them).
-pub(crate) fn finish(body: &mut RingBody, stats: &mut RingStats, totals: softring::AdvanceStats, force: f64) {
+pub(crate) fn finish(
+    body: &mut RingBody,
+    stats: &mut RingStats,
+    totals: softring::AdvanceStats,
+    force: f64,
+    events: bool,
+) {
     let Some(sim) = body.sim.as_deref() else { return };
     stats.steps_accepted += totals.accepted;
     stats.steps_rejected += totals.rejected;
@@ -424,7 +430,11 @@ pub(crate) fn finish(body: &mut RingBody, stats: &mut RingStats, totals: softrin
     } else {
         1.0
     };
-    work_out_figures(body);
+    if events {
+        work_out_figures(body);
+    } else if let Some(sim) = body.sim.as_deref() {
+        stage(&mut body.staged, sim);
+    }
     body.staged.revision = Some(body.revision);
 }
 

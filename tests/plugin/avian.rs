@@ -579,3 +579,111 @@ fn thirty_two_rings_and_boxes_pile_up_without_a_node_inside_a_box() {
     let log = app.world().resource::<Log>();
     assert!(log.0.is_empty(), "{:?}", log.0);
 }
+
+/// The normal impulses of the contacts that ended with one surface.
+#[derive(Resource, Default)]
+struct EndedWith(Option<Entity>, Vec<f64>);
+
+fn record_ended(mut log: ResMut<EndedWith>, mut ended: MessageReader<ContactEnded>) {
+    for m in ended.read() {
+        if Some(m.surface) == log.0 {
+            log.1.push(m.impulse);
+        }
+    }
+}
+
+/// A ring rolling at 2 m/s on frictional ground into a free avian box of
+/// its mass standing on frictionless avian ground (issue 16, Must show 3):
+/// the box is set moving with exactly the impulse J the contact reports
+/// (within 2 %), and the ring slows by the part of J its ground does not
+/// give back. A hoop hit at the height of its centre loses J/2 if its
+/// ground keeps it rolling without slip and J on frictionless ground;
+/// with Coulomb friction (the impulse needed to keep rolling is here far
+/// beyond μ times the ground's) it loses between the two (within 0.05).
+#[test]
+fn a_rolling_ring_sets_a_free_avian_box_moving_and_slows() {
+    use bevy_softring::avian2d::prelude::{CoefficientCombine, ColliderDensity, LayerMask};
+    let mut app = avian_app();
+    app.init_resource::<EndedWith>()
+        .add_systems(FixedUpdate, record_ended.after(SoftRingSystems::Writeback));
+    // The ring's ground is its own; the box slides on avian's, which the
+    // ring does not touch.
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.8));
+    let ring_mass = softring::Rod::circle(SVec2::zeros(), 0.15, 32, softring::Material::SEED)
+        .unwrap()
+        .total_mass();
+    app.world_mut().spawn((
+        RigidBody::Static,
+        Collider::rectangle(4.0, 0.2),
+        Friction::new(0.0).with_combine_rule(CoefficientCombine::Min),
+        CollisionLayers::new(LayerMask(2), LayerMask::ALL),
+        Transform::from_xyz(0.0, -0.1, 0.0),
+    ));
+    let crate_box = app
+        .world_mut()
+        .spawn((
+            RigidBody::Dynamic,
+            Collider::rectangle(0.2, 0.2),
+            ColliderDensity((ring_mass / 0.04) as f32),
+            Friction::new(0.0).with_combine_rule(CoefficientCombine::Min),
+            Transform::from_xyz(0.6, 0.1, 0.0),
+        ))
+        .id();
+    app.world_mut().resource_mut::<EndedWith>().0 = Some(crate_box);
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(30.0),
+            RingCollision {
+                layers: softring::CollisionLayers {
+                    memberships: 1,
+                    filters: 1,
+                },
+                ..Default::default()
+            },
+            Transform::from_xyz(-0.2, 0.15 + 1e-4, 0.0),
+            RingVelocity {
+                linear: DVec2::new(2.0, 0.0),
+                angular: -2.0 / 0.15,
+            },
+        ))
+        .id();
+    let momentum = |app: &App| {
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        sim.state.center_of_mass_velocity(&sim.rod).x * sim.rod.total_mass()
+    };
+    run_ticks(&mut app, 2);
+    let before = momentum(&app);
+    for _ in 0..(1.0 * HZ) as usize {
+        run_ticks(&mut app, 1);
+        if !app.world().resource::<EndedWith>().1.is_empty() {
+            break;
+        }
+    }
+    run_ticks(&mut app, 2);
+    let ended = app.world().resource::<EndedWith>().1.clone();
+    assert_eq!(ended.len(), 1, "the ring met the box {} times", ended.len());
+    let j = ended[0];
+    let m = app
+        .world()
+        .get::<bevy_softring::avian2d::prelude::ComputedMass>(crate_box)
+        .unwrap()
+        .value() as f64;
+    let v = app.world().get::<LinearVelocity>(crate_box).unwrap().0.x as f64;
+    assert!(v > 0.3, "the box moves at {v} m/s");
+    assert!(
+        (m * v - j).abs() < 0.02 * j,
+        "box momentum {} N·s, contact impulse {j} N·s",
+        m * v
+    );
+    let after = momentum(&app);
+    let lost = (before - after) / j;
+    assert!(after < before, "the ring went from {before} to {after} N·s");
+    assert!(
+        (0.45..=1.05).contains(&lost),
+        "the ring lost {lost} of the impulse"
+    );
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}
