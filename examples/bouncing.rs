@@ -13,6 +13,7 @@ fn main() -> std::process::ExitCode {
         labels: &["frictionless", "mu = 0.2"],
         follow: false,
         replay: true,
+        framing: None,
         setup: |_| {},
     })
 }

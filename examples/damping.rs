@@ -12,6 +12,7 @@ fn main() -> std::process::ExitCode {
         labels: &["no damping", "Deformation", "CenterOfMass", "Absolute"],
         follow: false,
         replay: true,
+        framing: None,
         setup: |_| {},
     })
 }

@@ -19,6 +19,7 @@ fn main() -> std::process::ExitCode {
         labels: &[],
         follow: false,
         replay: false,
+        framing: None,
         setup: |app| {
             app.add_systems(FixedUpdate, pour.in_set(SoftRingSystems::First))
                 .add_systems(Update, pile_hud);

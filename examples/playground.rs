@@ -19,6 +19,7 @@ fn main() -> std::process::ExitCode {
         labels: &["player", "ring", "rope"],
         follow: true,
         replay: false,
+        framing: None,
         setup: |app| {
             app.init_resource::<Grab>()
                 .add_systems(Update, (help, mouse, keys))

@@ -12,6 +12,7 @@ fn main() -> std::process::ExitCode {
         labels: &["constant pressure", "ideal gas"],
         follow: false,
         replay: true,
+        framing: None,
         setup: |_| {},
     })
 }

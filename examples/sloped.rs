@@ -12,6 +12,7 @@ fn main() -> std::process::ExitCode {
         labels: &["ideal gas, 10 N/m"],
         follow: true,
         replay: true,
+        framing: None,
         setup: |_| {},
     })
 }

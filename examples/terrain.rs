@@ -17,6 +17,7 @@ fn main() -> std::process::ExitCode {
         labels: &["hills", "elevator", "paddle", "loop"],
         follow: false,
         replay: false,
+        framing: None,
         setup: |app| {
             app.add_systems(Startup, spawn_elevator)
                 .add_systems(FixedUpdate, elevator.in_set(SoftRingSystems::First));

@@ -59,6 +59,8 @@ pub struct Example {
     pub labels: &'static [&'static str],
     /// Whether the camera follows ring 0 (key T toggles it).
     pub follow: bool,
+    /// The region the camera shows, if not the one the scene's rings visit.
+    pub framing: Option<Framing>,
     /// Start the scene over one second after its duration (the examples
     /// that replay the seed's videos); interactive ones keep running.
     pub replay: bool,
@@ -216,6 +218,7 @@ fn spawn(mut commands: Commands, mut pending: ResMut<Pending>) {
     // A tracking camera shows the ring's neighbourhood, not its whole path
     // (which is then not simulated ahead for the framing).
     let framing = match (example.follow, scene.rings.first()) {
+        _ if example.framing.is_some() => example.framing.expect("just checked"),
         (true, Some(r)) => Framing {
             center: Vec2::new(r.center.0 as f32, r.center.1 as f32),
             size: Vec2::new(3.2, 1.8),
