@@ -3,7 +3,7 @@
 //! the default task pool (all cores): milliseconds per fixed tick for the
 //! whole tick, for avian's step (`PhysicsSystems::First` to `Last`) and
 //! for the rest (the rings' systems, with the coupling and the steps again
-//! after avian's), over the first second (landing and piling up); beside
+//! after avian's), over the first half second (landing and piling up); beside
 //! it the same scene with the boxes static. Run with
 //! `cargo bench -p bevy_softring --bench avian --features avian`; prints
 //! a Markdown table.
@@ -97,7 +97,7 @@ fn app(count: usize, dynamic: bool) -> App {
 
 fn main() {
     let quick = !std::env::args().any(|a| a == "--bench");
-    let (count, ticks) = if quick { (8, 16) } else { (64, 64) };
+    let (count, ticks) = if quick { (8, 16) } else { (64, 32) };
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!(
         "| scene ({threads} threads) | ms per tick (median) | ms per tick (mean) | avian's step (mean) | the rest (mean) | real-time factor |"
