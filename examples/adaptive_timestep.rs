@@ -19,6 +19,7 @@ fn main() -> std::process::ExitCode {
         labels: &["seed ring"],
         follow: false,
         replay: true,
+        framing: None,
         setup: |app| {
             app.init_resource::<History>()
                 .init_resource::<Labels>()
