@@ -1,6 +1,7 @@
 //! [`SoftRingDebugPlugin`] (cargo feature `render`): gizmos over the rings
 //! in the way of avian's `PhysicsDebugPlugin`: nodes coloured by contact
-//! state, contact normals and reaction forces to scale, the centre of mass
+//! state, contact normals and reaction forces to scale (on a dynamic avian
+//! body also the equal and opposite force the body gets), the centre of mass
 //! and its velocity, and every [`SoftCollider`]'s outline. Needs an app that renders gizmos (`bevy_gizmos_render`).
 
 use crate::body::RingBody;
@@ -40,6 +41,10 @@ pub struct SoftRingDebugConfig {
     pub normal: Color,
     /// Reaction forces.
     pub force: Color,
+    /// The forces on a dynamic body (with the `avian` feature): a ring
+    /// contact's force (reaction and sliding friction), equal and
+    /// opposite, drawn from the contact into the body.
+    pub body_force: Color,
     /// The centre of mass and its velocity.
     pub center: Color,
     /// Collider outlines.
@@ -59,6 +64,7 @@ impl Default for SoftRingDebugConfig {
             sticking: Color::srgb(0.1, 0.7, 0.25),
             normal: Color::srgb(0.2, 0.4, 0.95),
             force: Color::srgb(0.85, 0.1, 0.1),
+            body_force: Color::srgb(0.55, 0.2, 0.85),
             center: Color::srgb(0.1, 0.1, 0.1),
             collider: Color::srgb(0.9, 0.3, 0.8),
         }
@@ -77,14 +83,20 @@ fn f(v: softring::Vec2) -> Vec2 {
     Vec2::new(v.x as f32, v.y as f32)
 }
 
-fn draw(config: Res<SoftRingDebugConfig>, bodies: Query<&RingBody>, mut gizmos: Gizmos) {
+fn draw(
+    config: Res<SoftRingDebugConfig>,
+    bodies: Query<&RingBody>,
+    dynamic: Option<Res<crate::coupling::DynamicBodies>>,
+    mut gizmos: Gizmos,
+) {
     if !config.enabled {
         return;
     }
     for body in &bodies {
         let Some(sim) = body.simulation() else { continue };
         let state = &sim.state;
-        for ((x, contact), reaction) in state.positions.iter().zip(&state.contacts).zip(&state.reactions) {
+        let nodes = state.positions.iter().zip(&state.contacts).zip(&state.reactions);
+        for (i, ((x, contact), reaction)) in nodes.enumerate() {
             let p = f(*x);
             let color = match contact {
                 Contact::Free => config.free,
@@ -101,6 +113,15 @@ fn draw(config: Res<SoftRingDebugConfig>, bodies: Query<&RingBody>, mut gizmos: 
             let r = config.force_scale * f(*reaction);
             if r.length() > config.node_radius {
                 gizmos.arrow_2d(p, p + r, config.force);
+            }
+            // The other side, on a dynamic body.
+            let on_body = contact
+                .surface()
+                .and_then(|k| body.surfaces.get(k))
+                .is_some_and(|e| dynamic.as_ref().is_some_and(|d| d.colliders.contains_key(e)));
+            let whole = config.force_scale * f(*reaction + state.friction_forces[i]);
+            if on_body && whole.length() > config.node_radius {
+                gizmos.arrow_2d(p, p - whole, config.body_force);
             }
         }
         let c = f(sim.center_of_mass());
