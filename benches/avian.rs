@@ -15,6 +15,9 @@ use bevy_softring::avian2d::prelude::*;
 use bevy_softring::prelude::*;
 use std::time::{Duration, Instant};
 
+#[path = "../tests/common/pile.rs"]
+mod pile;
+
 const HZ: f64 = 64.0;
 
 /// When avian's step of this tick began and how long it took, s.
@@ -53,45 +56,12 @@ fn app(count: usize, dynamic: bool) -> App {
     .add_systems(FixedPostUpdate, avian_ended.after(PhysicsSystems::Last));
     app.finish();
     app.cleanup();
-    let columns = 16;
-    let width = 0.4 * columns as f32;
-    for (w, h, x, y) in [
-        (width + 0.4, 0.2, 0.0, -0.1),
-        (0.2, 5.0, -0.5 * width - 0.1, 2.5),
-        (0.2, 5.0, 0.5 * width + 0.1, 2.5),
-    ] {
-        app.world_mut().spawn((
-            RigidBody::Static,
-            Collider::rectangle(w, h),
-            Friction::new(0.5),
-            Transform::from_xyz(x, y, 0.0),
-        ));
-    }
-    for k in 0..2 * count {
-        let (col, row) = (k % columns, k / columns);
-        let at = Transform::from_xyz(
-            -0.5 * width + 0.2 + 0.4 * col as f32,
-            0.25 + 0.4 * row as f32,
-            0.0,
-        );
-        if (col + row) % 2 == 0 {
-            app.world_mut()
-                .spawn((SoftRing::circle(0.15, 32), RingGas::ideal(10.0), at));
-        } else {
-            let kind = if dynamic {
-                RigidBody::Dynamic
-            } else {
-                RigidBody::Static
-            };
-            app.world_mut().spawn((
-                kind,
-                Collider::rectangle(0.2, 0.2),
-                ColliderDensity(0.8),
-                Friction::new(0.5),
-                at.with_rotation(Quat::from_rotation_z(0.1 * k as f32)),
-            ));
-        }
-    }
+    let kind = if dynamic {
+        RigidBody::Dynamic
+    } else {
+        RigidBody::Static
+    };
+    pile::spawn_rings_and_boxes(app.world_mut(), count, 16, kind);
     app
 }
 

@@ -101,6 +101,15 @@ type AvianSettings<'w> = (
     Option<Res<'w, SubstepCount>>,
 );
 
+/// [`gather`]'s buffers, kept from tick to tick: each collider's parts,
+/// the index of each dynamic body in [`DynamicBodies`], and the bodies'
+/// contacts found.
+type GatherBuffers<'s> = (
+    Local<'s, EntityHashMap<Vec<(Pose, Shape)>>>,
+    Local<'s, EntityHashMap<usize>>,
+    Local<'s, Vec<(usize, BodyContact)>>,
+);
+
 /// `Contacts`, first: avian's colliders into the [`ExternalSurfaces`] (each
 /// collider's shape converted once, again when its `Collider` changes).
 pub(crate) fn gather(
@@ -110,7 +119,7 @@ pub(crate) fn gather(
     collisions: Option<Res<ContactGraph>>,
     mut out: ResMut<ExternalSurfaces>,
     mut dynamic: ResMut<DynamicBodies>,
-    mut parts: Local<EntityHashMap<Vec<(Pose, Shape)>>>,
+    (mut parts, mut index, mut found): GatherBuffers,
 ) {
     let fallback = default_friction.map_or_else(Friction::default, |f| f.0);
     let gravity = gravity.map_or(bevy::math::Vec2::ZERO, |g| g.0);
@@ -125,6 +134,7 @@ pub(crate) fn gather(
         contacts,
     } = &mut *dynamic;
     list.clear();
+    index.clear();
     contacts.clear();
     of_collider.clear();
     poses.clear();
@@ -164,8 +174,8 @@ pub(crate) fn gather(
                     w as f64,
                 );
                 if let (true, Some((m, i))) = (kind.is_dynamic(), mass) {
-                    let index = match list.iter().position(|d| d.entity == b) {
-                        Some(k) => k,
+                    let at_index = match index.get(&b) {
+                        Some(&k) => k,
                         None => {
                             let locked = locked.copied().unwrap_or_default();
                             let free = |lock: bool, inverse: f32| if lock { 0.0 } else { inverse as f64 };
@@ -174,6 +184,7 @@ pub(crate) fn gather(
                                 damped.and_then(|d| d.0).map_or(0.0, |d| d.0 as f64),
                                 damped.and_then(|d| d.1).map_or(0.0, |d| d.0 as f64),
                             );
+                            index.insert(b, list.len());
                             list.push(DynamicBody {
                                 entity: b,
                                 center: c,
@@ -200,7 +211,7 @@ pub(crate) fn gather(
                             list.len() - 1
                         }
                     };
-                    of_collider.insert(entity, (index, poses.len()));
+                    of_collider.insert(entity, (at_index, poses.len()));
                 }
                 Some((c, v, w))
             });
@@ -230,24 +241,27 @@ pub(crate) fn gather(
     }
     parts.retain(|e, _| colliders.contains(*e));
     if let Some(graph) = &collisions {
-        gather_contacts(graph, &bodies, dt, list, contacts);
+        gather_contacts(graph, &bodies, dt, &index, &mut found, list, contacts);
     }
 }
 
 /// Every touching avian contact of a dynamic body in `list` with another
 /// body (or a collider without one), as a [`BodyContact`] of its motion,
-/// the body's contacts contiguous in `out`.
+/// the body's contacts contiguous in `out` (`index`: each body's place in
+/// `list`; `found`: a buffer).
 fn gather_contacts(
     graph: &ContactGraph,
     bodies: &Query<BodyParts>,
     dt: f64,
+    index: &EntityHashMap<usize>,
+    found: &mut Vec<(usize, BodyContact)>,
     list: &mut [DynamicBody],
     out: &mut Vec<BodyContact>,
 ) {
     if list.is_empty() || dt.is_nan() || dt <= 0.0 {
         return;
     }
-    let mut found: Vec<(usize, BodyContact)> = Vec::new();
+    found.clear();
     let v = |p: bevy::math::Vec2| Vec2::new(p.x as f64, p.y as f64);
     // The velocity of body `e`'s material at world `p` (still if none).
     let velocity_at = |e: Option<Entity>, p: Vec2| {
@@ -261,7 +275,7 @@ fn gather_contacts(
     };
     for pair in graph.iter_active_touching().chain(graph.iter_sleeping_touching()) {
         for (ours, other, sign) in [(pair.body1, pair.body2, 1.0), (pair.body2, pair.body1, -1.0)] {
-            let Some(k) = ours.and_then(|b| list.iter().position(|d| d.entity == b)) else {
+            let Some(&k) = ours.and_then(|b| index.get(&b)) else {
                 continue;
             };
             for manifold in &pair.manifolds {
@@ -281,11 +295,15 @@ fn gather_contacts(
             }
         }
     }
+    // Stable: each body's contacts stay in the order found.
     found.sort_by_key(|(k, _)| *k);
+    let base = out.len();
+    out.extend(found.iter().map(|(_, c)| *c));
+    let mut start = 0;
     for (k, d) in list.iter_mut().enumerate() {
-        let start = out.len();
-        out.extend(found.iter().filter(|(j, _)| *j == k).map(|(_, c)| *c));
-        d.contacts = (start, out.len());
+        let end = start + found[start..].iter().take_while(|(j, _)| *j == k).count();
+        d.contacts = (base + start, base + end);
+        start = end;
     }
 }
 

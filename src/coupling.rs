@@ -131,15 +131,26 @@ impl DynamicBody {
             }
         }
     }
-}
 
-impl DynamicBody {
     /// The body's motion at the end of the tick if no ring pushed it.
     fn free(&self, dt: f64) -> (Vec2, f64) {
         (
             (self.velocity + dt * self.acceleration) / (1.0 + self.linear_damping),
             self.angular_velocity / (1.0 + self.angular_damping),
         )
+    }
+
+    /// How a part at `pose` at the tick's start moved over the tick of
+    /// `dt` as the body's engine moved the body: its origin's mean
+    /// velocity and the turn rate (`None` before the engine has stepped).
+    fn actual_motion(&self, pose: Pose, dt: f64) -> Option<(Vec2, f64)> {
+        let (c1, a1) = self.end?;
+        let turn =
+            (a1 - self.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let r = pose.position - self.center;
+        let (s, c) = turn.sin_cos();
+        let p1 = c1 + Vec2::new(c * r.x - s * r.y, s * r.x + c * r.y);
+        Some(((p1 - pose.position) / dt, turn / dt))
     }
 }
 
@@ -233,19 +244,19 @@ impl RingCoupling {
 
 /// Finds `body`'s surfaces of dynamic bodies and puts them, for the
 /// tick's start, at their bodies' poses moving at the first guess of
-/// their motion (see [`guess`]). Returns whether there are any.
+/// their motion (see [`guess`]), the tick's start saved if there are any.
 pub(crate) fn prepare(
     body: &mut RingBody,
     summary: softring::summary::RingSummary,
     bodies: &DynamicBodies,
     dt: f64,
-) -> bool {
+) {
     let coupling = &mut body.coupling;
     coupling.links.clear();
     coupling.solved = false;
     coupling.iterations = 0;
     if bodies.bodies.is_empty() {
-        return false;
+        return;
     }
     for (k, entity) in body.surfaces.iter().enumerate() {
         let Some(&(b, first)) = bodies.colliders.get(entity) else {
@@ -261,10 +272,10 @@ pub(crate) fn prepare(
         }
     }
     if coupling.links.is_empty() {
-        return false;
+        return;
     }
     let Some(sim) = body.sim.as_deref_mut() else {
-        return false;
+        return;
     };
     // The tick's start, to step again from (by the iteration, or after
     // the engine's step if it moved a body elsewhere; see `correct`).
@@ -279,7 +290,6 @@ pub(crate) fn prepare(
         let (v, w) = guess(d, &coupling.jacobian_of, dt);
         place(&mut sim.env.surfaces[k], pose, t0, d, v, w);
     }
-    true
 }
 
 /// Puts surface `s` (a part of body `d` at `pose` at time `t0`) in motion
@@ -291,21 +301,6 @@ fn place(s: &mut softring::Surface, pose: Pose, t0: f64, d: &DynamicBody, v: Vec
     s.epoch = t0;
     s.velocity = v + w * Vec2::new(-r.y, r.x);
     s.angular_velocity = w;
-}
-
-impl DynamicBody {
-    /// How a part at `pose` at the tick's start moved over the tick of
-    /// `dt` as the body's engine moved the body: its origin's mean
-    /// velocity and the turn rate (`None` before the engine has stepped).
-    fn actual_motion(&self, pose: Pose, dt: f64) -> Option<(Vec2, f64)> {
-        let (c1, a1) = self.end?;
-        let turn =
-            (a1 - self.angle + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-        let r = pose.position - self.center;
-        let (s, c) = turn.sin_cos();
-        let p1 = c1 + Vec2::new(c * r.x - s * r.y, s * r.x + c * r.y);
-        Some(((p1 - pose.position) / dt, turn / dt))
-    }
 }
 
 /// How deep a node may end inside a dynamic body's collider before the
@@ -338,6 +333,34 @@ pub(crate) fn needs_correction(body: &RingBody, bodies: &DynamicBodies, dt: f64)
     })
 }
 
+/// Puts `body` back at the tick's start saved by [`prepare`] (its
+/// simulation and run summary), and each of its dynamic bodies'
+/// colliders in motion from there by `set(surface, t0, the ring's
+/// coupling, body index, body, pose at t0)`; false if there is no saved
+/// start.
+fn back_to_start(
+    body: &mut RingBody,
+    stats: &mut RingStats,
+    bodies: &DynamicBodies,
+    mut set: impl FnMut(&mut softring::Surface, f64, &RingCoupling, usize, &DynamicBody, Pose),
+) -> bool {
+    let Some(checkpoint) = body.coupling.checkpoint.take() else {
+        return false;
+    };
+    let summary = body.coupling.summary;
+    body.restart(stats, &checkpoint, &summary);
+    body.coupling.checkpoint = Some(checkpoint);
+    let Some(sim) = body.sim.as_deref_mut() else {
+        return false;
+    };
+    let t0 = sim.state.time;
+    let c = &body.coupling;
+    for &(k, b, pose) in &c.links {
+        set(&mut sim.env.surfaces[k], t0, c, b, &bodies.bodies[b], pose);
+    }
+    true
+}
+
 /// Puts `body` back at the tick's start with its dynamic bodies'
 /// colliders moving as the bodies' engine actually moved them, to be
 /// stepped again (see [`needs_correction`]); false if it has no saved
@@ -348,24 +371,11 @@ pub(crate) fn follow_actual(
     bodies: &DynamicBodies,
     dt: f64,
 ) -> bool {
-    let Some(checkpoint) = body.coupling.checkpoint.take() else {
-        return false;
-    };
-    let summary = body.coupling.summary;
-    body.restart(stats, &checkpoint, &summary);
-    body.coupling.checkpoint = Some(checkpoint);
-    let c = &body.coupling;
-    let Some(sim) = body.sim.as_deref_mut() else {
-        return false;
-    };
-    let t0 = sim.state.time;
-    for &(k, b, pose) in &c.links {
-        if let Some((v, w)) = bodies.bodies[b].actual_motion(pose, dt) {
-            let s = &mut sim.env.surfaces[k];
+    back_to_start(body, stats, bodies, |s, t0, _, _, d, pose| {
+        if let Some((v, w)) = d.actual_motion(pose, dt) {
             (s.pose, s.epoch, s.velocity, s.angular_velocity) = (pose, t0, v, w);
         }
-    }
-    true
+    })
 }
 
 /// The impulse this tick's contacts of `body` gave each dynamic body

@@ -13,6 +13,10 @@ use bevy_softring::prelude::*;
 use std::process::Command;
 use std::time::Duration;
 
+#[cfg(feature = "avian")]
+#[path = "common/pile.rs"]
+mod pile;
+
 const HZ: f64 = 64.0;
 const THREADS_VAR: &str = "SOFTRING_TEST_COMPUTE_THREADS";
 /// FNV-1a over the bits of `values`, from `hash`.
@@ -21,6 +25,14 @@ fn fnv(mut hash: u64, values: impl IntoIterator<Item = u64>) -> u64 {
         hash = (hash ^ bits).wrapping_mul(0x0100_0000_01b3);
     }
     hash
+}
+
+/// The bits of every node coordinate of `sim`.
+fn node_bits(sim: &softring::Simulation) -> impl Iterator<Item = u64> + '_ {
+    sim.state
+        .positions
+        .iter()
+        .flat_map(|p| [p.x.to_bits(), p.y.to_bits()])
 }
 
 /// The FNV-1a start.
@@ -91,13 +103,7 @@ fn run(threads: usize) -> (usize, u64) {
             "ring at t = {}",
             sim.state.time
         );
-        hash = fnv(
-            hash,
-            sim.state
-                .positions
-                .iter()
-                .flat_map(|p| [p.x.to_bits(), p.y.to_bits()]),
-        );
+        hash = fnv(hash, node_bits(sim));
     }
     (ComputeTaskPool::get().thread_num(), hash)
 }
@@ -113,54 +119,14 @@ fn run_with_avian(threads: usize) -> (usize, u64) {
     app.add_plugins((TransformPlugin, PhysicsPlugins::default()));
     app.finish();
     app.cleanup();
-    for (w, h, x, y) in [
-        (3.6f32, 0.2f32, 0.0f32, -0.1f32),
-        (0.2, 4.0, -1.9, 2.0),
-        (0.2, 4.0, 1.9, 2.0),
-    ] {
-        app.world_mut().spawn((
-            RigidBody::Static,
-            Collider::rectangle(w, h),
-            Transform::from_xyz(x, y, 0.0),
-        ));
-    }
-    let (mut rings, mut boxes) = (Vec::new(), Vec::new());
-    for k in 0..64 {
-        let (col, row) = (k % 8, k / 8);
-        let at = Transform::from_xyz(-1.4 + 0.4 * col as f32, 0.25 + 0.4 * row as f32, 0.0);
-        if (col + row) % 2 == 0 {
-            rings.push(
-                app.world_mut()
-                    .spawn((SoftRing::circle(0.15, 32), RingGas::ideal(10.0), at))
-                    .id(),
-            );
-        } else {
-            let turned = at.with_rotation(Quat::from_rotation_z(0.1 * k as f32));
-            boxes.push(
-                app.world_mut()
-                    .spawn((
-                        RigidBody::Dynamic,
-                        Collider::rectangle(0.2, 0.2),
-                        ColliderDensity(0.8),
-                        turned,
-                    ))
-                    .id(),
-            );
-        }
-    }
+    let (rings, boxes) = pile::spawn_rings_and_boxes(app.world_mut(), 32, 8, RigidBody::Dynamic);
     while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < 0.5 - 1e-9 {
         app.update();
     }
     let mut hash = FNV_START;
     for &e in &rings {
         let sim = app.world().get::<RingBody>(e).unwrap().simulation().unwrap();
-        hash = fnv(
-            hash,
-            sim.state
-                .positions
-                .iter()
-                .flat_map(|p| [p.x.to_bits(), p.y.to_bits()]),
-        );
+        hash = fnv(hash, node_bits(sim));
     }
     for &e in &boxes {
         let (at, turn) = (

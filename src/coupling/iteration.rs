@@ -2,7 +2,7 @@
 //! (see [`super`]): Newton's method on the bodies' end-of-tick motion,
 //! one ring step from the tick's start per evaluation.
 
-use super::{DynamicBodies, Push, RingCoupling, guess, impulses, place};
+use super::{DynamicBodies, Push, RingCoupling, back_to_start, guess, impulses, place};
 use crate::body::{RingBody, RingNodes, RingStats};
 use softring::linalg::woodbury::{lu_in_place, lu_solve};
 use softring::{AdvanceStats, Vec2};
@@ -23,8 +23,6 @@ struct Pass<'a, F> {
     nodes: &'a RingNodes,
     dt: f64,
     bodies: &'a DynamicBodies,
-    /// The run summary at the tick's start.
-    summary: softring::summary::RingSummary,
     advance: F,
     /// Every ring step's statistics, and the last one's largest force.
     totals: AdvanceStats,
@@ -39,25 +37,14 @@ impl<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats, f64
     /// the residual there into `out`. False if the ring's step failed (it
     /// was recovered; the iteration stops).
     fn at(&mut self, body: &mut RingBody, out: &mut Vec<f64>) -> bool {
-        let checkpoint = body
-            .coupling
-            .checkpoint
-            .take()
-            .expect("saved at the tick's start");
-        body.restart(self.stats, &checkpoint, &self.summary);
-        body.coupling.checkpoint = Some(checkpoint);
-        let c = &body.coupling;
-        if let Some(sim) = body.sim.as_deref_mut() {
-            let t0 = sim.state.time;
-            for &(k, b, pose) in &c.links {
-                let d = &self.bodies.bodies[b];
-                let (v, w) = match c.unknowns.binary_search(&b) {
-                    Ok(u) => (Vec2::new(c.q[3 * u], c.q[3 * u + 1]), c.q[3 * u + 2]),
-                    Err(_) => guess(d, &c.jacobian_of, self.dt),
-                };
-                place(&mut sim.env.surfaces[k], pose, t0, d, v, w);
-            }
-        }
+        let dt = self.dt;
+        back_to_start(body, self.stats, self.bodies, |s, t0, c, b, d, pose| {
+            let (v, w) = match c.unknowns.binary_search(&b) {
+                Ok(u) => (Vec2::new(c.q[3 * u], c.q[3 * u + 1]), c.q[3 * u + 2]),
+                Err(_) => guess(d, &c.jacobian_of, dt),
+            };
+            place(s, pose, t0, d, v, w);
+        });
         let (t, f) = (self.advance)(body, self.stats, self.nodes, self.dt);
         self.totals.merge(&t);
         self.force = f;
@@ -89,14 +76,12 @@ pub(crate) fn tick(
     if body.sim.is_none() || body.coupling.checkpoint.is_none() {
         return advance(body, stats, nodes, dt);
     }
-    let summary = body.coupling.summary;
     let (totals, force) = advance(body, stats, nodes, dt);
     let mut pass = Pass {
         stats,
         nodes,
         dt,
         bodies,
-        summary,
         advance,
         totals,
         force,

@@ -4,6 +4,9 @@
 //! parts are one collider to the contact messages.
 
 use super::*;
+
+#[path = "../common/pile.rs"]
+mod pile;
 use bevy_softring::avian2d::prelude::{
     Collider, CollisionLayers, Friction, LinearVelocity, PhysicsPlugins, RigidBody,
 };
@@ -531,42 +534,14 @@ fn deepest_in_boxes(app: &mut App, rings: &[Entity]) -> f64 {
 /// without the coupled iteration (it steps a lone ring only), so a box
 /// pressing an island moves at its predicted motion, crushes a ring flat
 /// (self contact refuses the step) and the island is recovered with
-/// nodes 4 cm inside the boxes at tick 38 (run it with `--ignored`).
+/// nodes 4 cm inside the boxes at tick 35 (run it with `--ignored`).
 #[test]
 #[ignore = "islands push dynamic bodies without the coupled iteration (issue 16)"]
 fn thirty_two_rings_and_boxes_pile_up_without_a_node_inside_a_box() {
-    use bevy_softring::avian2d::prelude::{ColliderDensity, Gravity};
+    use bevy_softring::avian2d::prelude::Gravity;
     let mut app = avian_app();
     app.insert_resource(Gravity(bevy::math::Vec2::new(0.0, -9.81)));
-    for (w, h, x, y) in [
-        (3.6f32, 0.2f32, 0.0f32, -0.1f32),
-        (0.2, 4.0, -1.9, 2.0),
-        (0.2, 4.0, 1.9, 2.0),
-    ] {
-        app.world_mut().spawn((
-            RigidBody::Static,
-            Collider::rectangle(w, h),
-            Friction::new(0.5),
-            Transform::from_xyz(x, y, 0.0),
-        ));
-    }
-    let mut rings = Vec::new();
-    for k in 0..64 {
-        let (col, row) = (k % 8, k / 8);
-        let x = -1.4 + 0.4 * col as f32;
-        let y = 0.25 + 0.4 * row as f32;
-        if (col + row) % 2 == 0 {
-            rings.push(app.world_mut().spawn(seed_ring_at(x, y)).id());
-        } else {
-            app.world_mut().spawn((
-                RigidBody::Dynamic,
-                Collider::rectangle(0.2, 0.2),
-                ColliderDensity(0.8),
-                Friction::new(0.5),
-                Transform::from_xyz(x, y, 0.0).with_rotation(Quat::from_rotation_z(0.1 * k as f32)),
-            ));
-        }
-    }
+    let (rings, _) = pile::spawn_rings_and_boxes(app.world_mut(), 32, 8, RigidBody::Dynamic);
     for t in 0..(2.0 * HZ) as usize {
         run_ticks(&mut app, 1);
         let d = deepest_in_boxes(&mut app, &rings);
