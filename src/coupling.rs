@@ -25,7 +25,10 @@
 //!
 //! A body several rings push at once is shared (mass splitting): each
 //! ring sees it with its mass and inertia divided by the number of rings
-//! that pushed it in the last tick, and the pushes add. Rings stepped
+//! that pushed it in the last tick, and the pushes add. The step
+//! controller's impulse limit leaves out contacts with a dynamic body's
+//! surfaces: the body moves at one velocity over the tick, so shorter
+//! substeps there would only cost more evaluations. Rings stepped
 //! together in an island push bodies with the impulse of their step at
 //! the guessed body motion (no iteration).
 
@@ -301,6 +304,9 @@ fn place(s: &mut softring::Surface, pose: Pose, t0: f64, d: &DynamicBody, v: Vec
     s.epoch = t0;
     s.velocity = v + w * Vec2::new(-r.y, r.x);
     s.angular_velocity = w;
+    // The body moves at one velocity over the whole tick: shorter ring
+    // substeps at its contacts would not make them more accurate.
+    s.impulse_limited = false;
 }
 
 /// How deep a node may end inside a dynamic body's collider before the

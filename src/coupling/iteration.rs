@@ -177,9 +177,11 @@ fn solve<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats,
     let mut best_q = body.coupling.q.clone();
     let mut best = norm(&body.coupling, bodies, g);
     let mut trial = std::mem::take(&mut body.coupling.trial);
+    let mut failed = false;
     while best > TOLERANCE && pass.evaluations < MAX_EVALUATIONS {
         if fresh {
             if !difference_jacobian(body, pass, g) {
+                failed = true;
                 break;
             }
             fresh = false;
@@ -215,7 +217,6 @@ fn solve<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats,
         let mut hi: Option<(f64, f64)> = None;
         let mut kept = 0i8;
         let (mut alpha, mut searched) = (1.0f64, 0);
-        let mut failed = false;
         loop {
             let c = &mut body.coupling;
             for ((q, b), d) in c.q.iter_mut().zip(&base_q).zip(&c.delta) {
@@ -269,8 +270,9 @@ fn solve<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats,
         // A search that took long: the linearisation is stale.
         fresh |= searched > 2;
     }
-    // Back to the best motion found, if the last was not it.
-    if body.coupling.q != best_q && body.recovered.is_none() {
+    // Back to the best motion found, if the last step was not its (a
+    // trial whose step failed is not the end: the best one's succeeded).
+    if body.coupling.q != best_q || failed {
         body.coupling.q.clone_from(&best_q);
         pass.at(body, g);
     }
@@ -342,9 +344,12 @@ fn norm(c: &RingCoupling, bodies: &DynamicBodies, g: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// `∂g/∂q` by forward differences about `q` (whose residual is `g`), one
-/// ring step per unknown; the ring is left at `q`'s step. Returns false
-/// if a step failed (the ring was recovered).
+/// `∂g/∂q` by forward differences about `q` (whose residual is `g`):
+/// the bodies' blocks on the diagonal, every body probed at once along
+/// the same axis (three ring steps in all, however many bodies; the
+/// blocks between bodies, a push passed on through the ring, start at
+/// zero and are left to Broyden's updates). The ring is left at `q`'s
+/// step. Returns false if a step failed (the ring was recovered).
 fn difference_jacobian<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats, f64)>(
     body: &mut RingBody,
     pass: &mut Pass<'_, F>,
@@ -355,14 +360,19 @@ fn difference_jacobian<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> 
     body.coupling.jacobian.resize(n * n, 0.0);
     let mut trial = std::mem::take(&mut body.coupling.trial);
     let mut ok = true;
-    for j in 0..n {
-        let h = PROBE / weight(&body.coupling, pass.bodies, j);
-        body.coupling.q[j] += h;
+    for axis in 0..3 {
+        for j in (axis..n).step_by(3) {
+            body.coupling.q[j] += PROBE / weight(&body.coupling, pass.bodies, j);
+        }
         ok = pass.at(body, &mut trial);
         let c = &mut body.coupling;
-        c.q[j] -= h;
-        for i in 0..n {
-            c.jacobian[i * n + j] = (trial[i] - g[i]) / h;
+        for j in (axis..n).step_by(3) {
+            let h = PROBE / weight(c, pass.bodies, j);
+            c.q[j] -= h;
+            let first = j - axis;
+            for i in first..first + 3 {
+                c.jacobian[i * n + j] = (trial[i] - g[i]) / h;
+            }
         }
         if !ok {
             break;

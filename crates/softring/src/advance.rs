@@ -224,7 +224,8 @@ pub(crate) trait Stepper {
     /// Sets the simulated time (the clipped last step lands on it).
     fn set_time(&mut self, time: f64);
     /// One step of `dt` with the impulse limit given; on success records
-    /// it in `stats` and returns its largest contact impulse, N·s.
+    /// it in `stats` and returns its largest contact impulse the limit
+    /// applies to ([`StepReport::max_limited_impulse`]), N·s.
     fn attempt(&mut self, dt: f64, limit: Option<f64>, stats: &mut AdvanceStats) -> Result<f64, StepError>;
 }
 
@@ -249,7 +250,7 @@ impl Stepper for LoneStepper<'_, '_> {
         let report = step_limited(self.rod, self.state, self.ws, self.env, self.settings, dt, limit)?;
         stats.record(&report);
         (self.observer)(self.state, &report);
-        Ok(report.max_contact_impulse)
+        Ok(report.max_limited_impulse)
     }
 }
 

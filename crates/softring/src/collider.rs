@@ -91,6 +91,13 @@ pub struct Surface {
     pub static_friction: f64,
     /// Dynamic (kinetic) friction coefficient μk ≥ 0.
     pub dynamic_friction: f64,
+    /// Whether the step controller's contact impulse limit (DESIGN §5)
+    /// applies to nodes touching this surface (true unless cleared). Clear
+    /// it for the surface of a body whose motion over a longer interval
+    /// (a game tick) is solved together with the ring's (a dynamic rigid
+    /// body): shorter substeps make no contact with it more accurate, only
+    /// costlier.
+    pub impulse_limited: bool,
 }
 
 impl Surface {
@@ -114,6 +121,7 @@ impl Surface {
             epoch: 0.0,
             static_friction,
             dynamic_friction,
+            impulse_limited: true,
         })
     }
 

@@ -2,7 +2,7 @@
 //! the same start state until no node changes, around the Newton solve of
 //! [`crate::newton`]; then the impulse check and the commit.
 
-use crate::collider::Contact;
+use crate::collider::{Contact, Surface};
 use crate::contact;
 use crate::error::StepError;
 use crate::math::{Vec2, all_finite, all_finite_values};
@@ -33,6 +33,10 @@ pub struct StepReport {
     pub pressure: f64,
     /// Largest reaction impulse `|R_i| dt` at a node in contact, N·s.
     pub max_contact_impulse: f64,
+    /// The same over the nodes touching surfaces the impulse limit
+    /// applies to ([`Surface::impulse_limited`](crate::collider::Surface)),
+    /// N·s: the one the limit checks.
+    pub max_limited_impulse: f64,
     /// Largest reaction impulse at a clamped (fixed) node, N·s.
     pub max_constraint_impulse: f64,
     /// Nodes in contact at the end of the step.
@@ -222,8 +226,8 @@ pub(crate) fn step_rings(
         }
     };
     for j in 0..rings.len() {
-        let (rod, state, ws, _) = rings.get(j);
-        check_end(rod, state, ws, dt, limit)?;
+        let (rod, state, ws, env) = rings.get(j);
+        check_end(rod, state, ws, &env.surfaces, dt, limit)?;
     }
     if let Some(coupling) = coupling.as_deref_mut() {
         coupling.check_end(rings, dt)?;
@@ -290,7 +294,7 @@ fn prepare_round(
         (*s, *z) = contact::filter(constraint, trial, touch, v, dt);
     }
     if let Some(limit) = limit {
-        let impulse = predicted_impulse(rod, state, ws, dt, first_round);
+        let impulse = predicted_impulse(rod, state, ws, surfaces, dt, first_round);
         if impulse > limit {
             return Err(StepError::ImpulseTooLarge { impulse, limit });
         }
@@ -298,11 +302,20 @@ fn prepare_round(
     Ok(())
 }
 
+/// Whether a node in `contact` is one the impulse limit applies to (in
+/// contact, with a surface it applies to).
+fn limited(surfaces: &[Surface], contact: Contact) -> bool {
+    contact
+        .surface()
+        .is_some_and(|k| surfaces.get(k).is_none_or(|s| s.impulse_limited))
+}
+
 /// What a rod's solved step will report, found before anything is
 /// committed (kept in its workspace between [`check_end`] and [`commit`]).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Pending {
     contact_impulse: f64,
+    limited_impulse: f64,
     clamp_impulse: f64,
     contact_nodes: usize,
     center: Vec2,
@@ -318,11 +331,13 @@ fn check_end(
     rod: &Rod,
     state: &RodState,
     ws: &mut Workspace,
+    surfaces: &[Surface],
     dt: f64,
     limit: Option<f64>,
 ) -> Result<(), StepError> {
     let mass = rod.masses();
     let (mut contact_impulse, mut clamp_impulse, mut contact_nodes): (f64, f64, usize) = (0.0, 0.0, 0);
+    let mut limited_impulse: f64 = 0.0;
     let nodes = state
         .constraints
         .iter()
@@ -333,15 +348,19 @@ fn check_end(
         if *constraint != NodeConstraint::Free {
             clamp_impulse = clamp_impulse.max(impulse());
         } else if *trial != Contact::Free {
-            contact_impulse = contact_impulse.max(impulse());
+            let impulse = impulse();
+            contact_impulse = contact_impulse.max(impulse);
+            if limited(surfaces, *trial) {
+                limited_impulse = limited_impulse.max(impulse);
+            }
             contact_nodes += 1;
         }
     }
     if let Some(limit) = limit
-        && contact_impulse > limit
+        && limited_impulse > limit
     {
         return Err(StepError::ImpulseTooLarge {
-            impulse: contact_impulse,
+            impulse: limited_impulse,
             limit,
         });
     }
@@ -360,6 +379,7 @@ fn check_end(
     let (self_gap, self_contacts) = crate::rod_newton::self_contact_at_end(rod, state, ws, dt)?;
     ws.pending = Pending {
         contact_impulse,
+        limited_impulse,
         clamp_impulse,
         contact_nodes,
         center,
@@ -415,6 +435,7 @@ fn commit(rod: &Rod, state: &mut RodState, ws: &mut Workspace, dt: f64) -> StepR
             0.0
         },
         max_contact_impulse: p.contact_impulse,
+        max_limited_impulse: p.limited_impulse,
         max_constraint_impulse: p.clamp_impulse,
         contact_nodes: p.contact_nodes,
         center_of_mass: p.center,
@@ -456,14 +477,21 @@ fn carry_contacts(state: &RodState, ws: &mut Workspace, surfaces: usize, dt: f64
 /// rejections after a solve on the seed's bouncing ring, most missed the
 /// limit by a few per cent while the ring was still being compressed: the
 /// growth term catches them before the solve.)
-fn predicted_impulse(rod: &Rod, state: &RodState, ws: &Workspace, dt: f64, first_round: bool) -> f64 {
+fn predicted_impulse(
+    rod: &Rod,
+    state: &RodState,
+    ws: &Workspace,
+    surfaces: &[Surface],
+    dt: f64,
+    first_round: bool,
+) -> f64 {
     let mass = rod.masses();
     let mut largest: f64 = 0.0;
     for i in 0..rod.nodes() {
         if state.constraints[i] != NodeConstraint::Free {
             continue;
         }
-        if ws.trial[i] == Contact::Free {
+        if !limited(surfaces, ws.trial[i]) {
             continue;
         }
         let force = if first_round {

@@ -328,7 +328,7 @@ impl<O: FnMut(usize, &Rod, &RodState, &StepReport)> Stepper for IslandStepper<'_
         let mut impulse: f64 = 0.0;
         for (&i, report) in self.group.members.iter().zip(self.reports.iter()) {
             stats.record(report);
-            impulse = impulse.max(report.max_contact_impulse);
+            impulse = impulse.max(report.max_limited_impulse);
             let sim = &self.group.sims[i];
             self.boxes[i] = grow(self.boxes[i], &sim.state.positions);
             (self.observer)(i, &sim.rod, &sim.state, report);

@@ -418,6 +418,70 @@ fn impulse_limit_holds_and_dt_shrinks_at_impact_and_grows_in_flight() {
     );
 }
 
+/// A surface the impulse limit does not apply to (the surface of a body
+/// whose motion over a game tick is solved with the ring's): the same
+/// landing takes the impulses above the limit at full steps, and reports
+/// them, while the limit still holds where it applies.
+#[test]
+fn impulse_limit_leaves_out_the_surfaces_it_does_not_apply_to() {
+    let run = |limited: bool| {
+        let mut ground = Surface::ground(Vec2::zeros(), 0.0, 0.2, 0.2).unwrap();
+        ground.impulse_limited = limited;
+        let rod = Rod::circle(Vec2::new(0.0, 1.0), R, 32, Material::SEED)
+            .unwrap()
+            .with_pressure(Pressure::Constant(10.0))
+            .unwrap();
+        let state = RodState::at_rest(&rod)
+            .with_rigid_velocity(&rod, Vec2::new(-2.5, -7.5), 0.0)
+            .unwrap();
+        let settings = SolverSettings {
+            dt_max: 5e-3,
+            dt_min: 1e-5,
+            impulse_limit: Some(1e-3),
+            ..Default::default()
+        };
+        let mut sim =
+            Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+        let mut smallest: f64 = f64::INFINITY;
+        let (mut contact, mut limited_impulse): (f64, f64) = (0.0, 0.0);
+        let stats = sim
+            .advance_with(0.3, |state, report| {
+                // The last step of the advance is clipped to land on 0.3 s.
+                if state.time < 0.3 - 1e-9 {
+                    smallest = smallest.min(report.dt);
+                }
+                contact = contact.max(report.max_contact_impulse);
+                limited_impulse = limited_impulse.max(report.max_limited_impulse);
+            })
+            .unwrap();
+        (stats, smallest, contact, limited_impulse)
+    };
+    let (free, smallest, contact, limited) = run(false);
+    assert!(
+        contact > 1e-2,
+        "the landing's impulse {contact:e} N·s, expected far above the limit"
+    );
+    assert_eq!(limited, 0.0, "no node touched a limited surface");
+    // (A Newton solve the landing's first full step fails is retried at
+    // half the step, as any failed step is.)
+    assert!(
+        free.rejected <= 2 && smallest >= 2.5e-3 * (1.0 - 1e-9),
+        "{} steps retried, dt down to {smallest:e} s without a limit",
+        free.rejected
+    );
+    let (held, smallest_held, _, limited) = run(true);
+    assert!(
+        held.rejected >= 5 * free.rejected.max(1) && smallest_held < 5e-4,
+        "the limit did not act: {} retried, dt down to {smallest_held:e} s",
+        held.rejected
+    );
+    assert!(limited > 0.0, "the limited surface's impulses were not reported");
+    println!(
+        "without the limit: {} steps, {} retried, dt ≥ {smallest:.1e} s; with it: {} steps, {} retried, dt ≥ {smallest_held:.1e} s",
+        free.accepted, free.rejected, held.accepted, held.rejected
+    );
+}
+
 #[test]
 fn a_landing_the_warm_start_foresees_settles_in_one_round() {
     // The resting ring lifted 5 mm and sinking at 0.2 m/s, stepped at 1 ms:
