@@ -534,7 +534,10 @@ fn deepest_in_boxes(app: &mut App, rings: &[Entity]) -> f64 {
 /// without the coupled iteration (it steps a lone ring only), so a box
 /// pressing an island moves at its predicted motion, crushes a ring flat
 /// (self contact refuses the step) and the island is recovered with
-/// nodes 4 cm inside the boxes at tick 35 (run it with `--ignored`).
+/// nodes 2 mm inside the boxes at tick 37 (run it with `--ignored`).
+/// Iterating islands like lone rings does not converge in such piles
+/// (docs/PERFORMANCE.md); they need the bodies inside the island's Newton
+/// system (DESIGN §12).
 #[test]
 #[ignore = "islands push dynamic bodies without the coupled iteration (issue 16)"]
 fn thirty_two_rings_and_boxes_pile_up_without_a_node_inside_a_box() {
