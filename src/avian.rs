@@ -328,7 +328,7 @@ pub(crate) fn push_bodies(
     counts.clear();
     counts.resize(dynamic.bodies.len(), 0);
     for mut ring in &mut rings {
-        crate::coupling::applied(&ring, dynamic, &mut pushes);
+        crate::coupling::applied(&mut ring, dynamic, &mut pushes);
         for i in &mut ring.tick_impulse {
             i.linear = Vec2::zeros();
             i.moment = 0.0;

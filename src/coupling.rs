@@ -218,6 +218,9 @@ pub(crate) struct RingCoupling {
     trial: Vec<f64>,
     /// The step taken.
     delta: Vec<f64>,
+    /// The line search's base motion and residual, and the best motion
+    /// found.
+    search: [Vec<f64>; 3],
     /// `∂g/∂q`, row-major, and the body entities it belongs to.
     jacobian: Vec<f64>,
     jacobian_of: Vec<Entity>,
@@ -326,16 +329,15 @@ pub(crate) fn needs_correction(body: &RingBody, bodies: &DynamicBodies, dt: f64)
         let Some((v, w)) = bodies.bodies[b].actual_motion(pose, dt) else {
             return false;
         };
-        let mut end = sim.env.surfaces[k].clone();
-        end.pose = Pose {
+        let end = softring::collider::Placement::at(Pose {
             position: pose.position + dt * v,
             angle: pose.angle + dt * w,
-        };
-        (end.velocity, end.angular_velocity, end.epoch) = (Vec2::zeros(), 0.0, 0.0);
+        });
+        let surface = &sim.env.surfaces[k];
         sim.state
             .positions
             .iter()
-            .any(|&x| end.signed_distance(x) < -CORRECTION_DEPTH)
+            .any(|&x| surface.probe(&end, x, 0.0).distance < -CORRECTION_DEPTH)
     })
 }
 
@@ -411,21 +413,22 @@ fn impulses(body: &RingBody, bodies: &DynamicBodies, out: &mut Vec<(usize, Vec2,
 
 /// What `body` gives the dynamic bodies this tick, into `out` (cleared
 /// first): the coupled iteration's pushes, or the step's own impulses.
-pub(crate) fn applied(body: &RingBody, bodies: &DynamicBodies, out: &mut Vec<Push>) {
+pub(crate) fn applied(body: &mut RingBody, bodies: &DynamicBodies, out: &mut Vec<Push>) {
     if body.coupling.solved {
         out.clone_from(&body.coupling.applied);
         return;
     }
-    let mut pushed = Vec::new();
+    let mut pushed = std::mem::take(&mut body.coupling.pushed);
     impulses(body, bodies, &mut pushed);
     out.clear();
-    out.extend(pushed.into_iter().map(|(b, j, m)| Push {
+    out.extend(pushed.iter().map(|&(b, j, m)| Push {
         body: b,
         impulse: j,
         angular_impulse: m,
         force: Vec2::zeros(),
         torque: 0.0,
     }));
+    body.coupling.pushed = pushed;
 }
 
 /// The start of the iteration for body `d`: its motion continued if a

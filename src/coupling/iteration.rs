@@ -172,9 +172,8 @@ fn solve<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats,
 ) {
     let n = g.len();
     let bodies = pass.bodies;
-    let mut base_q = Vec::with_capacity(n);
-    let mut base_g = Vec::with_capacity(n);
-    let mut best_q = body.coupling.q.clone();
+    let [mut base_q, mut base_g, mut best_q] = std::mem::take(&mut body.coupling.search);
+    best_q.clone_from(&body.coupling.q);
     let mut best = norm(&body.coupling, bodies, g);
     let mut trial = std::mem::take(&mut body.coupling.trial);
     let mut failed = false;
@@ -277,6 +276,7 @@ fn solve<F: Fn(&mut RingBody, &mut RingStats, &RingNodes, f64) -> (AdvanceStats,
         pass.at(body, g);
     }
     body.coupling.trial = trial;
+    body.coupling.search = [base_q, base_g, best_q];
 }
 
 /// `aᵀ M b` over the unknowns, M the bodies' mass metric over their mass

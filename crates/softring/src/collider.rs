@@ -51,6 +51,19 @@ impl Default for Placement {
 }
 
 impl Placement {
+    /// A shape standing still at `pose`.
+    pub fn at(pose: Pose) -> Placement {
+        let angle = pose.angle;
+        let (sin, cos) = if angle == 0.0 { (0.0, 1.0) } else { angle.sin_cos() };
+        Placement {
+            position: pose.position,
+            sin,
+            cos,
+            velocity: Vec2::zeros(),
+            angular_velocity: 0.0,
+        }
+    }
+
     /// World `x` in the shape's frame.
     #[inline]
     pub fn to_local(&self, x: Vec2) -> Vec2 {
@@ -191,22 +204,19 @@ impl Surface {
 
     /// Where the surface is at simulation time `t`.
     pub fn placement(&self, t: f64) -> Placement {
-        let (position, angle) = if self.is_kinematic() {
+        let pose = if self.is_kinematic() {
             let dt = t - self.epoch;
-            (
-                self.pose.position + dt * self.velocity,
-                self.pose.angle + dt * self.angular_velocity,
-            )
+            Pose {
+                position: self.pose.position + dt * self.velocity,
+                angle: self.pose.angle + dt * self.angular_velocity,
+            }
         } else {
-            (self.pose.position, self.pose.angle)
+            self.pose
         };
-        let (sin, cos) = if angle == 0.0 { (0.0, 1.0) } else { angle.sin_cos() };
         Placement {
-            position,
-            sin,
-            cos,
             velocity: self.velocity,
             angular_velocity: self.angular_velocity,
+            ..Placement::at(pose)
         }
     }
 
