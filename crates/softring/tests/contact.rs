@@ -358,10 +358,12 @@ fn ring_thrown_along_the_ground_starts_rolling_at_half_speed() {
     );
 }
 
-#[test]
-fn impulse_limit_holds_and_dt_shrinks_at_impact_and_grows_in_flight() {
-    // The seed's bouncing scene with friction 0.2.
-    let ground = Surface::ground(Vec2::zeros(), 0.0, 0.2, 0.2).unwrap();
+/// The seed's bouncing scene with friction 0.2 (thrown down at 7.5 m/s
+/// from 1 m), the impulse limit at 1 mN·s, dt from 5 ms down to 10 µs;
+/// the limit applies to the ground if `limited`.
+fn seed_landing(limited: bool) -> Simulation {
+    let mut ground = Surface::ground(Vec2::zeros(), 0.0, 0.2, 0.2).unwrap();
+    ground.impulse_limited = limited;
     let rod = Rod::circle(Vec2::new(0.0, 1.0), R, 32, Material::SEED)
         .unwrap()
         .with_pressure(Pressure::Constant(10.0))
@@ -375,7 +377,12 @@ fn impulse_limit_holds_and_dt_shrinks_at_impact_and_grows_in_flight() {
         impulse_limit: Some(1e-3),
         ..Default::default()
     };
-    let mut sim = Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+    Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap()
+}
+
+#[test]
+fn impulse_limit_holds_and_dt_shrinks_at_impact_and_grows_in_flight() {
+    let mut sim = seed_landing(true);
     let mut log = Vec::new();
     let stats = sim
         .advance_with(1.5, |state, report| {
@@ -425,23 +432,7 @@ fn impulse_limit_holds_and_dt_shrinks_at_impact_and_grows_in_flight() {
 #[test]
 fn impulse_limit_leaves_out_the_surfaces_it_does_not_apply_to() {
     let run = |limited: bool| {
-        let mut ground = Surface::ground(Vec2::zeros(), 0.0, 0.2, 0.2).unwrap();
-        ground.impulse_limited = limited;
-        let rod = Rod::circle(Vec2::new(0.0, 1.0), R, 32, Material::SEED)
-            .unwrap()
-            .with_pressure(Pressure::Constant(10.0))
-            .unwrap();
-        let state = RodState::at_rest(&rod)
-            .with_rigid_velocity(&rod, Vec2::new(-2.5, -7.5), 0.0)
-            .unwrap();
-        let settings = SolverSettings {
-            dt_max: 5e-3,
-            dt_min: 1e-5,
-            impulse_limit: Some(1e-3),
-            ..Default::default()
-        };
-        let mut sim =
-            Simulation::new(rod, state, Environment::with_surfaces(vec![ground]), settings).unwrap();
+        let mut sim = seed_landing(limited);
         let mut smallest: f64 = f64::INFINITY;
         let (mut contact, mut limited_impulse): (f64, f64) = (0.0, 0.0);
         let stats = sim
