@@ -5,7 +5,7 @@
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 use softring::scene::{Scene, SceneError};
-use softring::{AdvanceError, AdvanceStats, Simulation, step_budget};
+use softring::{AdvanceError, AdvanceStats, Simulation, Vec2, step_budget};
 
 /// What one run of a scene did: its stats (also of a failed advance), the
 /// failure, and the invariants watched after every accepted step.
@@ -243,6 +243,60 @@ fn fixed_sixtieth_steps_rest_bounce_and_take_a_20_m_s_impact() {
             hit.min_area_ratio > 0.2,
             "limit {limit}: A/A0 {}",
             hit.min_area_ratio
+        );
+    }
+}
+
+/// The seed's ring rolling down 30° (μ = 0.6, tan 30° < 2μ: rolling) for
+/// 2 s at θ = ½ in fixed steps of 1/240 s, four to each 1/60 s tick, the
+/// impulse limit on and off: no failure, no node below the slope, and the
+/// centre accelerating at g sin β / 2 within 5 % (least squares over
+/// 0.25–2 s, past the landing). θ = ½ because every θ > ½ damps the
+/// ring's rotation as a mode of frequency ω: at 1/60 s, θ = 0.6 comes out
+/// 44 % slow and θ = 1 70 %. Not 1/60 s steps: a node then travels up to
+/// three node spacings per step (ω dt = 0.55 at 4.9 m/s), and each node
+/// that lands in a step is stopped at its end, so the rolling loses
+/// 13 % more than the ring's own −4 % (docs/ACCURACY.md has the table).
+#[test]
+fn fixed_steps_of_a_quarter_tick_roll_the_seed_ring_at_g_sin_beta_over_2() {
+    let (beta, dt) = (30f64.to_radians(), 1.0 / 240.0);
+    let (n, down) = ((-beta.sin(), beta.cos()), Vec2::new(-beta.cos(), -beta.sin()));
+    for limit in ["1e-3", "None"] {
+        let text = format!(
+            "Scene(duration: 2.0, solver: (theta: 0.5, dt_max: {dt}, dt_min: {dt}, impulse_limit: {limit}), surfaces: [HalfPlane(point: (0.0, 0.0), normal: ({}, {}), static_friction: 0.6, dynamic_friction: 0.6)], rings: [Ring(center: ({}, {}), radius: 0.15, nodes: 32, pressure: 10.0)])",
+            n.0,
+            n.1,
+            0.151 * n.0,
+            0.151 * n.1
+        );
+        let mut sims = scene(&text).build().unwrap();
+        let mut out = Outcome::new();
+        let mut samples = Vec::new();
+        for tick in 1..=120 {
+            let t = tick as f64 / 60.0;
+            out.advance_all(&mut sims, t);
+            assert!(out.failure.is_none(), "limit {limit}, t = {t}: {:?}", out.failure);
+            if t >= 0.25 {
+                samples.push((t, sims[0].state.center_of_mass_velocity(&sims[0].rod).dot(&down)));
+            }
+        }
+        assert_eq!(out.stats.accepted, 480, "limit {limit}: four fixed steps a tick");
+        assert!(out.deepest <= 1e-6, "limit {limit}: {:e} m deep", out.deepest);
+        let count = samples.len() as f64;
+        let (mean_t, mean_v) = samples
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (t, v)| (a + t / count, b + v / count));
+        let (mut covariance, mut variance) = (0.0, 0.0);
+        for (t, v) in &samples {
+            covariance += (t - mean_t) * (v - mean_v);
+            variance += (t - mean_t) * (t - mean_t);
+        }
+        let a = covariance / variance;
+        let expected = 9.81 * beta.sin() / 2.0;
+        println!("limit {limit}: a = {a:.4} m/s² (g sin β / 2 = {expected:.4})");
+        assert!(
+            ((a - expected) / expected).abs() < 0.05,
+            "limit {limit}: a = {a} m/s², g sin β / 2 = {expected}"
         );
     }
 }
