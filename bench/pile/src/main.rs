@@ -44,6 +44,30 @@ struct Args {
     /// Which engines to run.
     #[arg(long, value_enum, default_value_t = Engine::Both)]
     engine: Engine,
+    /// How softring solves an island's coupled linear system.
+    #[arg(long, value_enum, default_value_t = Island::Auto)]
+    island_solver: Island,
+}
+
+/// softring's `IslandSolver`s.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+enum Island {
+    /// Its default.
+    Auto,
+    /// Conjugate gradients at any size.
+    Cg,
+    /// The whole island's matrix in one sparse factorisation.
+    Direct,
+}
+
+impl Island {
+    fn solver(self) -> softring::IslandSolver {
+        match self {
+            Island::Auto => softring::IslandSolver::Auto,
+            Island::Cg => softring::IslandSolver::ConjugateGradients,
+            Island::Direct => softring::IslandSolver::Direct,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -96,7 +120,7 @@ trait Pile {
 struct Softring(softring::World);
 
 impl Softring {
-    fn new(n: usize, settings: Settings) -> Softring {
+    fn new(n: usize, settings: Settings, island: Island) -> Softring {
         let h = box_height(n);
         let solver = match settings {
             Settings::Seed => String::new(),
@@ -116,7 +140,9 @@ impl Softring {
              (1.0, 0.0), (1.0, {h})], static_friction: 0.6, dynamic_friction: 0.5)], rings: [{rings}])"
         );
         let scene = softring::scene::Scene::from_ron(&text, "pile").expect("a valid scene");
-        Softring(scene.build_world().expect("a valid world"))
+        let mut world = scene.build_world().expect("a valid world");
+        world.island_solver = island.solver();
+        Softring(world)
     }
 }
 
@@ -262,7 +288,12 @@ fn main() {
             measure("rapier2d", n, &mut Rapier::new(n), &args);
         }
         if args.engine != Engine::Rapier && n <= args.softring_max {
-            measure("softring", n, &mut Softring::new(n, args.settings), &args);
+            measure(
+                "softring",
+                n,
+                &mut Softring::new(n, args.settings, args.island_solver),
+                &args,
+            );
         }
     }
 }

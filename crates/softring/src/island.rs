@@ -18,8 +18,8 @@ use crate::math::{Mat2, Vec2};
 use crate::newton::{Residual, System, Update};
 use crate::ring_contact::RingContact;
 use crate::rod_newton::{
-    apply_update, chord_update, factor_and_solve, force_scale, iterate, line_point, residual_norms,
-    set_starts, still_start,
+    apply_update, chord_rhs, chord_update, factor_and_solve, force_scale, iterate, line_point,
+    residual_norms, set_starts, still_start,
 };
 use crate::step::Members;
 
@@ -55,6 +55,11 @@ pub enum IslandSolver {
     /// [`DIRECT_TERMS`] terms and sparse beyond: the fastest for large
     /// islands at a game's steps (docs/PERFORMANCE.md).
     ConjugateGradients,
+    /// The whole island's matrix (members' bands, their low-rank terms as
+    /// extra unknowns, the pair terms) in one sparse LU, see
+    /// [`crate::island_matrix`]; Woodbury (sparse capacitance) if it
+    /// cannot factor.
+    Direct,
 }
 
 /// Reusable buffers of ring–ring contact and the island's coupled solve.
@@ -78,6 +83,8 @@ pub struct Coupling {
     /// the capacitance.
     member_terms: Vec<Vec<usize>>,
     sparse: SparseCapacitance,
+    /// The whole island's matrix, for [`IslandSolver::Direct`].
+    matrix: crate::island_matrix::IslandMatrix,
     projected: Vec<f64>,
     scratch: Vec<f64>,
     /// Per member, the conjugate gradients' vectors: iterate, residual,
@@ -101,6 +108,7 @@ impl Coupling {
     pub(crate) fn begin(&mut self, rings: &mut impl Members) {
         self.contact.begin(rings);
         self.terms.clear();
+        self.matrix.release();
     }
 
     /// The converged iterate's ring–ring contact: its path checked once
@@ -116,17 +124,23 @@ impl Coupling {
     /// converges, else by Woodbury, its capacitance dense or sparse.
     fn solve(&mut self, rings: &mut impl Members, symmetric: bool) -> Result<(), StepError> {
         let many = self.terms.len() > DIRECT_TERMS;
+        if self.solver == IslandSolver::Direct
+            && !self.terms.is_empty()
+            && self.matrix.solve(rings, &self.terms, symmetric).is_ok()
+        {
+            return Ok(());
+        }
         let iterative = match self.solver {
             IslandSolver::Auto => many,
             IslandSolver::ConjugateGradients => true,
-            IslandSolver::Dense | IslandSolver::Sparse => false,
+            IslandSolver::Dense | IslandSolver::Sparse | IslandSolver::Direct => false,
         };
         if symmetric && iterative && !self.terms.is_empty() && self.conjugate_gradients(rings) {
             return Ok(());
         }
         let sparse = match self.solver {
             IslandSolver::Auto | IslandSolver::Dense => false,
-            IslandSolver::Sparse => true,
+            IslandSolver::Sparse | IslandSolver::Direct => true,
             IslandSolver::ConjugateGradients => many,
         };
         self.correct(rings, sparse)
@@ -401,7 +415,7 @@ fn residual_norm2(r: &[Vec<f64>]) -> f64 {
 
 /// `out = D v` for one member: its (projected) band and its own low-rank
 /// terms (`left_k u_kᵀ`).
-fn apply_own(ws: &crate::workspace::Workspace, v: &[f64], out: &mut [f64]) {
+pub(crate) fn apply_own(ws: &crate::workspace::Workspace, v: &[f64], out: &mut [f64]) {
     ws.band.mul_vec(v, out);
     for k in 0..ws.low_rank.len() {
         let (_, u) = ws.low_rank.term(k);
@@ -514,6 +528,9 @@ impl<R: Members> System for Island<'_, R> {
         for j in 0..self.rings.len() {
             self.rings.get(j).2.factored.valid = false;
         }
+        if let Some(coupling) = self.coupling.as_deref_mut() {
+            coupling.matrix.release();
+        }
     }
 
     fn swap_iterates(&mut self) {
@@ -582,6 +599,25 @@ impl<R: Members> System for Island<'_, R> {
     }
 
     fn chord_update(&mut self) -> Result<(), StepError> {
+        // With the island's own factors held (the direct solve), the chord
+        // iteration solves the coupled matrix; else each member's alone.
+        if let Some(coupling) = self.coupling.as_deref_mut()
+            && coupling.matrix.holds()
+        {
+            for j in 0..self.rings.len() {
+                let (rod, _, ws, _) = self.rings.get(j);
+                chord_rhs(rod, ws);
+            }
+            coupling
+                .matrix
+                .solve_again(self.rings)
+                .map_err(|()| StepError::Singular)?;
+            for j in 0..self.rings.len() {
+                let (rod, _, ws, _) = self.rings.get(j);
+                apply_update(rod, ws, self.dt)?;
+            }
+            return Ok(());
+        }
         for j in 0..self.rings.len() {
             let (rod, _, ws, _) = self.rings.get(j);
             chord_update(rod, ws, self.dt)?;

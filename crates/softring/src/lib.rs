@@ -37,6 +37,7 @@ pub mod collider;
 pub mod contact;
 pub mod error;
 pub mod island;
+mod island_matrix;
 pub mod islands;
 #[doc(hidden)]
 pub mod linalg;

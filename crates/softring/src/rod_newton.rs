@@ -496,6 +496,16 @@ pub(crate) fn factor_and_solve(
 /// (and Woodbury correction) the workspace already holds instead of a new
 /// matrix at this iterate.
 pub(crate) fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError> {
+    chord_rhs(rod, ws);
+    ws.woodbury
+        .solve_again(&mut ws.solver as &mut dyn SparseSolver, &ws.low_rank, &mut ws.rhs)
+        .map_err(|_| StepError::Singular)?;
+    apply_update(rod, ws, dt).map(|_| ())
+}
+
+/// A chord update's right-hand side `M S r` in `ws.rhs` (from the negated
+/// residual there), the iterate saved in `dv_base`.
+pub(crate) fn chord_rhs(rod: &Rod, ws: &mut Workspace) {
     ws.dv_base.copy_from_slice(&ws.dv);
     let nodes = ws
         .rhs
@@ -508,10 +518,6 @@ pub(crate) fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(),
         let r = s * Vec2::new(rhs[0], rhs[1]) * m;
         *rhs = [r.x, r.y];
     }
-    ws.woodbury
-        .solve_again(&mut ws.solver as &mut dyn SparseSolver, &ws.low_rank, &mut ws.rhs)
-        .map_err(|_| StepError::Singular)?;
-    apply_update(rod, ws, dt).map(|_| ())
 }
 
 /// Takes the full update `δ` from `ws.rhs`: the iterate is saved in

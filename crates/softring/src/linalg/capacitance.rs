@@ -1,7 +1,8 @@
 //! A sparse square matrix built column by column and solved by faer's
-//! sparse LU: the capacitance `I + Uᵀ D⁻¹ Ũ` of an island with many pair
-//! terms (DESIGN §11). Two terms couple only where they touch a common
-//! ring, so the capacitance is as sparse as the contact graph.
+//! sparse LU, or its LDLᵀ when symmetric: the capacitance `I + Uᵀ D⁻¹ Ũ`
+//! of an island with many pair terms (DESIGN §11; two terms couple only
+//! where they touch a common ring, so it is as sparse as the contact
+//! graph), and an island's whole matrix ([`crate::island_matrix`]).
 //!
 //! The symbolic analysis (column ordering, elimination structure) is kept
 //! while the pattern is unchanged, as it is from one Newton iteration to
@@ -9,6 +10,9 @@
 
 use super::FactorError;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::cholesky::{
+    LdltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
@@ -26,6 +30,18 @@ pub struct SparseCapacitance {
     /// The symbolic analysis of the last pattern, with its scratch.
     analysed: Option<Analysis>,
     numeric: NumericLu<usize, f64>,
+    /// The symbolic analysis of the last symmetric pattern, with its
+    /// scratch and factor.
+    analysed_symmetric: Option<SymmetricAnalysis>,
+}
+
+/// A symmetric pattern, its symbolic Cholesky (AMD ordering) and the
+/// numeric LDLᵀ factor's values.
+struct SymmetricAnalysis {
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicCholesky<usize>,
+    mem: MemBuffer,
+    factor: Vec<f64>,
 }
 
 /// A pattern and its symbolic LU.
@@ -88,18 +104,13 @@ impl SparseCapacitance {
     /// `b` with its solution.
     pub fn factor_and_solve(&mut self, b: &mut [f64]) -> Result<(), FactorError> {
         let n = self.n;
-        assert_eq!(self.col_ptr.len(), n + 1, "every column closed");
-        assert_eq!(b.len(), n, "right-hand side of the matrix's size");
-        if !self.values.iter().all(|v| v.is_finite()) {
-            return Err(FactorError::Singular);
-        }
-        let same = self
+        self.check(b)?;
+        if !self
             .analysed
             .as_ref()
-            .is_some_and(|a| a.pattern.col_ptr() == self.col_ptr && a.pattern.row_idx() == self.row_idx);
-        if !same {
-            let pattern =
-                SymbolicSparseColMat::new_checked(n, n, self.col_ptr.clone(), None, self.row_idx.clone());
+            .is_some_and(|a| self.has_pattern(&a.pattern))
+        {
+            let pattern = self.pattern();
             let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default())
                 .map_err(|_| FactorError::Singular)?;
             let req = StackReq::any_of(&[
@@ -133,6 +144,126 @@ impl SparseCapacitance {
         let lu = LuRef::new_unchecked(symbolic, &self.numeric);
         let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
         lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
+        if b.iter().all(|t| t.is_finite()) {
+            Ok(())
+        } else {
+            Err(FactorError::Singular)
+        }
+    }
+}
+
+impl SparseCapacitance {
+    /// Every column closed, `b` of the matrix's size, the entries finite.
+    fn check(&self, b: &[f64]) -> Result<(), FactorError> {
+        assert_eq!(self.col_ptr.len(), self.n + 1, "every column closed");
+        assert_eq!(b.len(), self.n, "right-hand side of the matrix's size");
+        if self.values.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(FactorError::Singular)
+        }
+    }
+
+    /// Whether the assembled matrix has `pattern`.
+    fn has_pattern(&self, pattern: &SymbolicSparseColMat<usize>) -> bool {
+        pattern.col_ptr() == self.col_ptr && pattern.row_idx() == self.row_idx
+    }
+
+    /// The assembled matrix's pattern.
+    fn pattern(&self) -> SymbolicSparseColMat<usize> {
+        SymbolicSparseColMat::new_checked(self.n, self.n, self.col_ptr.clone(), None, self.row_idx.clone())
+    }
+
+    /// Factors the assembled matrix, which must be symmetric (only its
+    /// lower triangle is read; the upper may be left out), by LDLᵀ without
+    /// pivoting in an AMD ordering, and overwrites `b` with its solution.
+    /// Suits quasi-definite matrices (a definite block bordered by
+    /// another); a zero pivot is an error. The analysis is kept while the
+    /// pattern is unchanged, as for the LU.
+    pub fn factor_and_solve_symmetric(&mut self, b: &mut [f64]) -> Result<(), FactorError> {
+        let n = self.n;
+        self.check(b)?;
+        if !self
+            .analysed_symmetric
+            .as_ref()
+            .is_some_and(|a| self.has_pattern(&a.pattern))
+        {
+            let pattern = self.pattern();
+            let symbolic = factorize_symbolic_cholesky(
+                pattern.as_ref(),
+                faer::Side::Lower,
+                SymmetricOrdering::Amd,
+                Default::default(),
+            )
+            .map_err(|_| FactorError::Singular)?;
+            let req = StackReq::any_of(&[
+                symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
+                symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+            ]);
+            let factor = vec![0.0; symbolic.len_val()];
+            self.analysed_symmetric = Some(SymmetricAnalysis {
+                pattern,
+                symbolic,
+                mem: MemBuffer::new(req),
+                factor,
+            });
+        }
+        let SymmetricAnalysis {
+            pattern,
+            symbolic,
+            mem,
+            factor,
+        } = self.analysed_symmetric.as_mut().expect("analysed above");
+        let mat = SparseColMatRef::new(pattern.as_ref(), &self.values);
+        symbolic
+            .factorize_numeric_ldlt(
+                factor,
+                mat,
+                faer::Side::Lower,
+                Default::default(),
+                Par::Seq,
+                MemStack::new(mem),
+                Default::default(),
+            )
+            .map_err(|_| FactorError::Singular)?;
+        let ldlt = LdltRef::new(symbolic, factor);
+        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
+        ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
+        if b.iter().all(|t| t.is_finite()) {
+            Ok(())
+        } else {
+            Err(FactorError::Singular)
+        }
+    }
+}
+
+impl SparseCapacitance {
+    /// Solves with the factors of the last successful
+    /// [`factor_and_solve`](SparseCapacitance::factor_and_solve)
+    /// (`symmetric` false) or
+    /// [`factor_and_solve_symmetric`](SparseCapacitance::factor_and_solve_symmetric)
+    /// (true), overwriting `b`; an error if there are none.
+    pub fn solve_held(&mut self, b: &mut [f64], symmetric: bool) -> Result<(), FactorError> {
+        let n = self.n;
+        assert_eq!(b.len(), n, "right-hand side of the matrix's size");
+        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
+        if symmetric {
+            let a = self.analysed_symmetric.as_mut().ok_or(FactorError::Singular)?;
+            LdltRef::new(&a.symbolic, &a.factor).solve_in_place_with_conj(
+                Conj::No,
+                rhs,
+                Par::Seq,
+                MemStack::new(&mut a.mem),
+            );
+        } else {
+            let a = self.analysed.as_mut().ok_or(FactorError::Singular)?;
+            LuRef::new_unchecked(&a.symbolic, &self.numeric).solve_in_place_with_conj(
+                Conj::No,
+                rhs,
+                Par::Seq,
+                MemStack::new(&mut a.mem),
+            );
+        }
         if b.iter().all(|t| t.is_finite()) {
             Ok(())
         } else {

@@ -231,6 +231,7 @@ fn every_island_solver_takes_the_same_steps_to_the_same_pile() {
     for solver in [
         IslandSolver::Sparse,
         IslandSolver::ConjugateGradients,
+        IslandSolver::Direct,
         IslandSolver::Auto,
     ] {
         let (s, _, x, r1) = run(solver);

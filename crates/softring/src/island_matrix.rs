@@ -1,0 +1,422 @@
+//! An island's whole Newton matrix in one sparse LU (DESIGN §11): every
+//! member's band, its low-rank terms as extra unknowns, and the pair terms
+//! between members, factored by faer's sparse LU
+//! ([`IslandSolver::Direct`](crate::island::IslandSolver)).
+//!
+//! The members' own matrices are `D_j = B_j + Σ_k l_k u_kᵀ` (band and
+//! low-rank terms), the island's `K = D + Σ_c ũ_c u_cᵀ`. With one unknown
+//! `y_k = u_kᵀ x` per low-rank term the system `K x = b` becomes
+//!
+//! ```text
+//! [ B + Σ_c ũ_c u_cᵀ   L ] [x]   [b]
+//! [ Uᵀ                −I ] [y] = [0]
+//! ```
+//!
+//! as sparse as the contact graph: a ring's dense gas term is one row and
+//! one column, not a dense block. The symbolic analysis is kept while the
+//! pattern is unchanged (a resting pile's contacts), so a Newton iteration
+//! then costs one numeric factorisation and one solve, where the
+//! conjugate gradients took about a hundred of the members' own solves in
+//! a 32-ring pile.
+
+use crate::island::CrossTerm;
+use crate::linalg::capacitance::SparseCapacitance;
+use crate::linalg::{HALF_BAND, SLOTS};
+use crate::step::Members;
+
+/// Buffers of the island's sparse matrix.
+#[derive(Debug, Default)]
+pub(crate) struct IslandMatrix {
+    matrix: SparseCapacitance,
+    /// Per member, the first row of its nodes' unknowns and of its
+    /// low-rank unknowns.
+    offsets: Vec<(usize, usize)>,
+    /// The pair terms' entries (row, value), column by column: column c's
+    /// are `pairs[pair_start[c]..pair_start[c + 1]]`.
+    pairs: Vec<(usize, f64)>,
+    pair_start: Vec<usize>,
+    /// The right-hand side and solution over every unknown.
+    rhs: Vec<f64>,
+    /// Whether the held factors are the members' current matrix (made by
+    /// the last [`solve`](IslandMatrix::solve) of this step, for these
+    /// members), and whether they were made symmetric.
+    held: Option<bool>,
+}
+
+impl IslandMatrix {
+    /// Forgets the held factors (a new step, a new matrix, or other
+    /// members).
+    pub(crate) fn release(&mut self) {
+        self.held = None;
+    }
+
+    /// Whether factors of the members' current matrix are held.
+    pub(crate) fn holds(&self) -> bool {
+        self.held.is_some()
+    }
+
+    /// `b ← K⁻¹ b` with the held factors, `b` in the members' `rhs` (a
+    /// chord iteration of the whole island).
+    pub(crate) fn solve_again(&mut self, rings: &mut impl Members) -> Result<(), ()> {
+        let symmetric = self.held.ok_or(())?;
+        self.rhs.fill(0.0);
+        for j in 0..rings.len() {
+            let ws = rings.get(j).2;
+            let start = self.offsets[j].0;
+            self.rhs[start..start + ws.rhs.len()].copy_from_slice(&ws.rhs);
+        }
+        self.matrix.solve_held(&mut self.rhs, symmetric).map_err(|_| ())?;
+        self.scatter(rings);
+        Ok(())
+    }
+
+    /// The solution's parts back to the members' `rhs`.
+    fn scatter(&self, rings: &mut impl Members) {
+        for j in 0..rings.len() {
+            let ws = rings.get(j).2;
+            let start = self.offsets[j].0;
+            let n = ws.rhs.len();
+            ws.rhs.copy_from_slice(&self.rhs[start..start + n]);
+        }
+    }
+
+    /// `b ← K⁻¹ b` over the members' `rhs`, which hold `D⁻¹ b` on entry
+    /// (the members' factors made; `b` is recovered as `D (D⁻¹ b)`); the
+    /// factors are held for [`solve_again`](IslandMatrix::solve_again).
+    pub(crate) fn solve(
+        &mut self,
+        rings: &mut impl Members,
+        terms: &[CrossTerm],
+        symmetric: bool,
+    ) -> Result<(), ()> {
+        self.held = None;
+        let count = rings.len();
+        self.offsets.clear();
+        let mut dofs = 0;
+        for j in 0..count {
+            let ws = rings.get(j).2;
+            self.offsets.push((dofs, 0));
+            dofs += ws.rhs.len();
+        }
+        let mut total = dofs;
+        for j in 0..count {
+            self.offsets[j].1 = total;
+            total += rings.get(j).2.low_rank.len();
+        }
+        self.rhs.clear();
+        self.rhs.resize(total, 0.0);
+        for j in 0..count {
+            let ws = rings.get(j).2;
+            let start = self.offsets[j].0;
+            crate::island::apply_own(ws, &ws.rhs, &mut self.rhs[start..start + ws.rhs.len()]);
+        }
+        // The pair terms' entries bucketed by column (a counting sort);
+        // symmetric, only the lower triangle is kept (faer reads no more).
+        let keep = |row: usize, col: usize| !symmetric || row >= col;
+        self.pair_start.clear();
+        self.pair_start.resize(dofs + 2, 0);
+        for term in terms {
+            for &(ma, na) in &term.nodes {
+                for &(mb, nb) in &term.nodes {
+                    for a in 0..2 {
+                        let col = self.offsets[ma].0 + 2 * na + a;
+                        for b in 0..2 {
+                            if keep(self.offsets[mb].0 + 2 * nb + b, col) {
+                                self.pair_start[col + 2] += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for c in 2..self.pair_start.len() {
+            self.pair_start[c] += self.pair_start[c - 1];
+        }
+        self.pairs.resize(self.pair_start[dofs + 1], (0, 0.0));
+        for term in terms {
+            for (&(ma, na), ea) in term.nodes.iter().zip(&term.entries) {
+                for (&(mb, nb), eb) in term.nodes.iter().zip(&term.entries) {
+                    for a in 0..2 {
+                        let col = self.offsets[ma].0 + 2 * na + a;
+                        for b in 0..2 {
+                            let row = self.offsets[mb].0 + 2 * nb + b;
+                            if keep(row, col) {
+                                // ũ = −c u (the entries are S u already).
+                                let slot = &mut self.pair_start[col + 1];
+                                self.pairs[*slot] = (row, -term.coeff * eb[b] * ea[a]);
+                                *slot += 1;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let m = &mut self.matrix;
+        m.begin(total);
+        for j in 0..count {
+            let ws = rings.get(j).2;
+            let (start, low) = self.offsets[j];
+            let band = &ws.band;
+            let nodes = band.nodes() as isize;
+            for i in 0..band.nodes() {
+                for a in 0..2 {
+                    let col = start + 2 * i + a;
+                    // Column node i sits in slot d of row node i − d.
+                    for slot in 0..SLOTS {
+                        let d = slot as isize - HALF_BAND as isize;
+                        let row = i as isize - d;
+                        let row = if band.is_closed() {
+                            row.rem_euclid(nodes)
+                        } else if (0..nodes).contains(&row) {
+                            row
+                        } else {
+                            continue;
+                        } as usize;
+                        let block = band.get(row, d);
+                        for b in 0..2 {
+                            if keep(start + 2 * row + b, col) {
+                                m.add(start + 2 * row + b, block[(b, a)]);
+                            }
+                        }
+                    }
+                    for k in 0..ws.low_rank.len() {
+                        // Symmetric: the row y_k scaled by −c_k, so that
+                        // its entries are the column's, l_k = −c_k S u_k.
+                        let entry = if symmetric {
+                            ws.left[k][2 * i + a]
+                        } else {
+                            ws.low_rank.term(k).1[2 * i + a]
+                        };
+                        m.add(low + k, entry);
+                    }
+                    for &(row, value) in &self.pairs[self.pair_start[col]..self.pair_start[col + 1]] {
+                        m.add(row, value);
+                    }
+                    m.end_column();
+                }
+            }
+        }
+        for j in 0..count {
+            let ws = rings.get(j).2;
+            let (start, low) = self.offsets[j];
+            for k in 0..ws.low_rank.len() {
+                if !symmetric {
+                    for (d, &l) in ws.left[k].iter().enumerate() {
+                        m.add(start + d, l);
+                    }
+                }
+                let c = ws.low_rank.term(k).0;
+                m.add(
+                    low + k,
+                    if !symmetric {
+                        -1.0
+                    } else if c != 0.0 {
+                        c
+                    } else {
+                        1.0
+                    },
+                );
+                m.end_column();
+            }
+        }
+        if symmetric {
+            m.factor_and_solve_symmetric(&mut self.rhs).map_err(|_| ())?;
+        } else {
+            m.factor_and_solve(&mut self.rhs).map_err(|_| ())?;
+        }
+        self.scatter(rings);
+        self.held = Some(symmetric);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::LinearSolverKind;
+    use crate::math::{Mat2, Vec2};
+    use crate::rod::{Material, Rod};
+    use crate::settings::Environment;
+    use crate::state::RodState;
+    use crate::workspace::Workspace;
+    use nalgebra::{DMatrix, DVector};
+
+    /// Two members: a closed ring of 6 nodes and an open rod of 5.
+    struct Two {
+        rods: Vec<Rod>,
+        states: Vec<RodState>,
+        ws: Vec<Workspace>,
+        env: Environment,
+    }
+
+    impl Members for Two {
+        fn len(&self) -> usize {
+            2
+        }
+        fn get(&mut self, j: usize) -> (&Rod, &RodState, &mut Workspace, &Environment) {
+            (&self.rods[j], &self.states[j], &mut self.ws[j], &self.env)
+        }
+    }
+
+    /// A deterministic pseudo-random number in [−1, 1).
+    fn noise(k: &mut u64) -> f64 {
+        *k = k
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*k >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+
+    /// Members with random bands (diagonally dominant; symmetric if
+    /// asked), low-rank terms `l_k u_kᵀ` (`l_k = −c_k u_k` if symmetric),
+    /// their `rhs` set to `y`, and three pair terms, one within a member;
+    /// with the island's dense matrix `K` and `b = D y`.
+    fn island(symmetric: bool) -> (Two, Vec<CrossTerm>, DMatrix<f64>, DVector<f64>) {
+        let rods = vec![
+            Rod::circle(Vec2::zeros(), 1.0, 6, Material::SEED).unwrap(),
+            Rod::open(
+                &(0..5).map(|i| Vec2::new(i as f64, 3.0)).collect::<Vec<_>>(),
+                Material::SEED,
+            )
+            .unwrap(),
+        ];
+        let states = rods.iter().map(RodState::at_rest).collect();
+        let mut ws: Vec<Workspace> = rods
+            .iter()
+            .map(|r| Workspace::new(r, LinearSolverKind::Banded))
+            .collect();
+        let mut seed = 7u64;
+        let offsets = [0, 12];
+        let mut k_dense = DMatrix::zeros(22, 22);
+        for (j, w) in ws.iter_mut().enumerate() {
+            let n = w.band.nodes();
+            for i in 0..n {
+                for d in -2isize..=2 {
+                    let Some(c) = w.band.column(i, d) else { continue };
+                    if symmetric && (c < i || (c == i && d != 0)) {
+                        continue;
+                    }
+                    let mut block = Mat2::new(
+                        noise(&mut seed),
+                        noise(&mut seed),
+                        noise(&mut seed),
+                        noise(&mut seed),
+                    );
+                    if d == 0 {
+                        block += Mat2::identity() * 10.0;
+                    }
+                    if symmetric && d == 0 {
+                        block = 0.5 * (block + block.transpose());
+                    }
+                    w.band.add(i, d, block);
+                    if symmetric && c != i {
+                        let back = (-2isize..=2)
+                            .find(|&e| w.band.column(c, e) == Some(i))
+                            .expect("a slot back");
+                        w.band.add(c, back, block.transpose());
+                    }
+                }
+            }
+            w.band.for_each(|r, c, b| {
+                let mut view = k_dense.fixed_view_mut::<2, 2>(offsets[j] + 2 * r, offsets[j] + 2 * c);
+                view += b;
+            });
+            w.low_rank.clear();
+            while w.left.len() < 2 {
+                w.left.push(vec![0.0; 2 * n]);
+            }
+            for k in 0..2 {
+                let c = 0.5 + noise(&mut seed);
+                let u: Vec<f64> = (0..2 * n).map(|_| noise(&mut seed)).collect();
+                w.low_rank.push(c).copy_from_slice(&u);
+                for (l, &ui) in w.left[k].iter_mut().zip(&u) {
+                    *l = if symmetric { -c * ui } else { noise(&mut seed) };
+                }
+                let (l, u) = (
+                    DVector::from_column_slice(&w.left[k]),
+                    DVector::from_column_slice(&u),
+                );
+                let mut view = k_dense.view_mut((offsets[j], offsets[j]), (2 * n, 2 * n));
+                view += &l * u.transpose();
+            }
+        }
+        let mut terms = Vec::new();
+        for nodes in [
+            [(0, 1), (1, 0), (1, 1)],
+            [(0, 4), (0, 5), (1, 3)],
+            [(1, 2), (1, 3), (1, 4)],
+        ] {
+            let coeff = noise(&mut seed);
+            let entries = [0; 3].map(|_| Vec2::new(noise(&mut seed), noise(&mut seed)));
+            let mut u = DVector::zeros(22);
+            for (&(m, node), e) in nodes.iter().zip(&entries) {
+                u[offsets[m] + 2 * node] += e.x;
+                u[offsets[m] + 2 * node + 1] += e.y;
+            }
+            k_dense -= coeff * &u * u.transpose();
+            terms.push(CrossTerm {
+                coeff,
+                nodes,
+                entries,
+            });
+        }
+        let y: Vec<f64> = (0..22).map(|_| noise(&mut seed)).collect();
+        let mut b = DVector::zeros(22);
+        for (j, w) in ws.iter_mut().enumerate() {
+            let len = w.rhs.len();
+            w.rhs.copy_from_slice(&y[offsets[j]..offsets[j] + len]);
+            crate::island::apply_own(
+                w,
+                &y[offsets[j]..offsets[j] + len],
+                &mut b.as_mut_slice()[offsets[j]..offsets[j] + len],
+            );
+        }
+        let two = Two {
+            rods,
+            states,
+            ws,
+            env: Environment::default(),
+        };
+        (two, terms, k_dense, b)
+    }
+
+    /// The sparse solve of the bordered system is `K⁻¹ b` of the island's
+    /// dense matrix, by LU (any matrix) and by LDLᵀ (a symmetric one).
+    #[test]
+    fn solves_the_islands_dense_system() {
+        for symmetric in [false, true] {
+            let (mut two, terms, k_dense, b) = island(symmetric);
+            if symmetric {
+                assert!(
+                    (&k_dense - k_dense.transpose()).amax() < 1e-12,
+                    "the test matrix is symmetric"
+                );
+            }
+            let expected = k_dense.clone().lu().solve(&b).expect("a regular matrix");
+            let mut matrix = IslandMatrix::default();
+            matrix.solve(&mut two, &terms, symmetric).unwrap();
+            let x: Vec<f64> = two.ws.iter().flat_map(|w| w.rhs.clone()).collect();
+            let x = DVector::from_vec(x);
+            let error = (&x - &expected).amax() / expected.amax();
+            assert!(error < 1e-10, "symmetric {symmetric}: relative error {error:e}");
+            // Again on the kept analysis, with the same pattern.
+            let (mut two, terms, _, b) = island(symmetric);
+            matrix.solve(&mut two, &terms, symmetric).unwrap();
+            let again: Vec<f64> = two.ws.iter().flat_map(|w| w.rhs.clone()).collect();
+            assert!((DVector::from_vec(again) - &expected).amax() < 1e-10 * expected.amax());
+            // And with the held factors, from b itself.
+            for (j, w) in two.ws.iter_mut().enumerate() {
+                let start = [0, 12][j];
+                let len = w.rhs.len();
+                w.rhs.copy_from_slice(&b.as_slice()[start..start + len]);
+            }
+            matrix.solve_again(&mut two).unwrap();
+            let held: Vec<f64> = two.ws.iter().flat_map(|w| w.rhs.clone()).collect();
+            assert!((DVector::from_vec(held) - &expected).amax() < 1e-10 * expected.amax());
+            matrix.release();
+            assert!(
+                matrix.solve_again(&mut two).is_err(),
+                "no factors held after release"
+            );
+        }
+    }
+}
