@@ -41,8 +41,8 @@ pub(crate) struct CrossTerm {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum IslandSolver {
     /// Woodbury with a dense capacitance up to [`DIRECT_TERMS`] pair
-    /// terms; beyond, conjugate gradients, and the dense Woodbury where
-    /// they do not converge (or the matrix is not symmetric).
+    /// terms; beyond, the island's direct solve ([`IslandSolver::Direct`]),
+    /// and Woodbury with a sparse capacitance if that cannot factor.
     #[default]
     Auto,
     /// Woodbury, its capacitance (one row per pair term) dense.
@@ -52,13 +52,13 @@ pub enum IslandSolver {
     Sparse,
     /// Conjugate gradients at any size; where they do not converge (or
     /// the matrix is not symmetric), Woodbury, its capacitance dense up to
-    /// [`DIRECT_TERMS`] terms and sparse beyond: the fastest for large
-    /// islands at a game's steps (docs/PERFORMANCE.md).
+    /// [`DIRECT_TERMS`] terms and sparse beyond.
     ConjugateGradients,
     /// The whole island's matrix (members' bands, their low-rank terms as
-    /// extra unknowns, the pair terms) in one sparse LU, see
-    /// [`crate::island_matrix`]; Woodbury (sparse capacitance) if it
-    /// cannot factor.
+    /// extra unknowns, the pair terms) in one sparse LDLᵀ or LU, see
+    /// `island_matrix`; its factors serve the island's chord iterations.
+    /// Woodbury (sparse capacitance) if it cannot factor. The fastest for
+    /// large islands at a game's steps (docs/PERFORMANCE.md).
     Direct,
 }
 
@@ -83,7 +83,8 @@ pub struct Coupling {
     /// the capacitance.
     member_terms: Vec<Vec<usize>>,
     sparse: SparseCapacitance,
-    /// The whole island's matrix, for [`IslandSolver::Direct`].
+    /// The whole island's matrix, for [`IslandSolver::Direct`] (and
+    /// `Auto` beyond [`DIRECT_TERMS`] terms).
     matrix: crate::island_matrix::IslandMatrix,
     projected: Vec<f64>,
     scratch: Vec<f64>,
@@ -121,27 +122,28 @@ impl Coupling {
     /// (the members' factors held), for the terms assembled, as
     /// [`IslandSolver`] says: by conjugate gradients preconditioned with
     /// the members' own factors where it applies (a symmetric matrix) and
-    /// converges, else by Woodbury, its capacitance dense or sparse.
+    /// converges, by the whole island's sparse factorisation, or by
+    /// Woodbury, its capacitance dense or sparse.
     fn solve(&mut self, rings: &mut impl Members, symmetric: bool) -> Result<(), StepError> {
-        let many = self.terms.len() > DIRECT_TERMS;
-        if self.solver == IslandSolver::Direct
-            && !self.terms.is_empty()
-            && self.matrix.solve(rings, &self.terms, symmetric).is_ok()
-        {
+        if self.terms.is_empty() {
             return Ok(());
         }
-        let iterative = match self.solver {
+        let many = self.terms.len() > DIRECT_TERMS;
+        let direct = match self.solver {
             IslandSolver::Auto => many,
-            IslandSolver::ConjugateGradients => true,
-            IslandSolver::Dense | IslandSolver::Sparse | IslandSolver::Direct => false,
+            IslandSolver::Direct => true,
+            _ => false,
         };
-        if symmetric && iterative && !self.terms.is_empty() && self.conjugate_gradients(rings) {
+        if direct && self.matrix.solve(rings, &self.terms, symmetric).is_ok() {
+            return Ok(());
+        }
+        if symmetric && self.solver == IslandSolver::ConjugateGradients && self.conjugate_gradients(rings) {
             return Ok(());
         }
         let sparse = match self.solver {
-            IslandSolver::Auto | IslandSolver::Dense => false,
+            IslandSolver::Dense => false,
             IslandSolver::Sparse | IslandSolver::Direct => true,
-            IslandSolver::ConjugateGradients => many,
+            IslandSolver::Auto | IslandSolver::ConjugateGradients => many,
         };
         self.correct(rings, sparse)
     }
@@ -374,9 +376,10 @@ impl Coupling {
     }
 }
 
-/// Up to this many pair terms the island's system is solved directly by
-/// Woodbury (a dense capacitance of this size); beyond, by conjugate
-/// gradients (see [`Coupling::solve`]).
+/// Up to this many pair terms [`IslandSolver::Auto`] solves the island's
+/// system by Woodbury (a dense capacitance of this size); beyond, by the
+/// island's whole matrix in one sparse factorisation (see
+/// [`Coupling::solve`]).
 pub const DIRECT_TERMS: usize = 160;
 
 /// The conjugate gradients stop when the residual is this small relative
