@@ -1,6 +1,7 @@
-//! An island's whole Newton matrix in one sparse LU (DESIGN §11): every
-//! member's band, its low-rank terms as extra unknowns, and the pair terms
-//! between members, factored by faer's sparse LU
+//! An island's whole Newton matrix in one sparse factorisation (DESIGN
+//! §11): every member's band, its low-rank terms as extra unknowns, and
+//! the pair terms between members, factored by faer's sparse LDLᵀ when
+//! symmetric and LU otherwise
 //! ([`IslandSolver::Direct`](crate::island::IslandSolver)).
 //!
 //! The members' own matrices are `D_j = B_j + Σ_k l_k u_kᵀ` (band and
@@ -12,7 +13,9 @@
 //! [ Uᵀ                −I ] [y] = [0]
 //! ```
 //!
-//! as sparse as the contact graph: a ring's dense gas term is one row and
+//! (symmetric, the row of `y_k` is scaled by `−c_k`, `l_k = −c_k u_k`, and
+//! its diagonal is `c_k`), as sparse as the contact graph: a ring's dense
+//! gas term is one row and
 //! one column, not a dense block. The symbolic analysis is kept while the
 //! pattern is unchanged (a resting pile's contacts), so a Newton iteration
 //! then costs one numeric factorisation and one solve, where the
@@ -39,33 +42,35 @@ pub(crate) struct IslandMatrix {
     rhs: Vec<f64>,
     /// Whether the held factors are the members' current matrix (made by
     /// the last [`solve`](IslandMatrix::solve) of this step, for these
-    /// members), and whether they were made symmetric.
-    held: Option<bool>,
+    /// members).
+    held: bool,
 }
 
 impl IslandMatrix {
     /// Forgets the held factors (a new step, a new matrix, or other
     /// members).
     pub(crate) fn release(&mut self) {
-        self.held = None;
+        self.held = false;
     }
 
     /// Whether factors of the members' current matrix are held.
     pub(crate) fn holds(&self) -> bool {
-        self.held.is_some()
+        self.held
     }
 
     /// `b ← K⁻¹ b` with the held factors, `b` in the members' `rhs` (a
     /// chord iteration of the whole island).
     pub(crate) fn solve_again(&mut self, rings: &mut impl Members) -> Result<(), ()> {
-        let symmetric = self.held.ok_or(())?;
+        if !self.held {
+            return Err(());
+        }
         self.rhs.fill(0.0);
         for j in 0..rings.len() {
             let ws = rings.get(j).2;
             let start = self.offsets[j].0;
             self.rhs[start..start + ws.rhs.len()].copy_from_slice(&ws.rhs);
         }
-        self.matrix.solve_held(&mut self.rhs, symmetric).map_err(|_| ())?;
+        self.matrix.solve_held(&mut self.rhs).map_err(|_| ())?;
         self.scatter(rings);
         Ok(())
     }
@@ -89,7 +94,7 @@ impl IslandMatrix {
         terms: &[CrossTerm],
         symmetric: bool,
     ) -> Result<(), ()> {
-        self.held = None;
+        self.held = false;
         let count = rings.len();
         self.offsets.clear();
         let mut dofs = 0;
@@ -225,7 +230,7 @@ impl IslandMatrix {
             m.factor_and_solve(&mut self.rhs).map_err(|_| ())?;
         }
         self.scatter(rings);
-        self.held = Some(symmetric);
+        self.held = true;
         Ok(())
     }
 }

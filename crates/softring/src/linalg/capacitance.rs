@@ -33,6 +33,16 @@ pub struct SparseCapacitance {
     /// The symbolic analysis of the last symmetric pattern, with its
     /// scratch and factor.
     analysed_symmetric: Option<SymmetricAnalysis>,
+    /// Which factorisation of the assembled matrix last succeeded (none
+    /// since `begin` or a failed one).
+    factored: Option<Factorisation>,
+}
+
+/// The two factorisations of [`SparseCapacitance`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Factorisation {
+    Lu,
+    Ldlt,
 }
 
 /// A symmetric pattern, its symbolic Cholesky (AMD ordering) and the
@@ -63,6 +73,7 @@ impl std::fmt::Debug for SparseCapacitance {
 impl SparseCapacitance {
     /// Starts an `n × n` matrix with no columns yet.
     pub fn begin(&mut self, n: usize) {
+        self.factored = None;
         self.n = n;
         self.col_ptr.clear();
         self.col_ptr.push(0);
@@ -100,10 +111,10 @@ impl SparseCapacitance {
         self.values.len()
     }
 
-    /// Factors the assembled matrix (all `n` columns closed) and overwrites
-    /// `b` with its solution.
+    /// Factors the assembled matrix (all `n` columns closed) by LU and
+    /// overwrites `b` with its solution.
     pub fn factor_and_solve(&mut self, b: &mut [f64]) -> Result<(), FactorError> {
-        let n = self.n;
+        self.factored = None;
         self.check(b)?;
         if !self
             .analysed
@@ -141,37 +152,8 @@ impl SparseCapacitance {
                 Default::default(),
             )
             .map_err(|_| FactorError::Singular)?;
-        let lu = LuRef::new_unchecked(symbolic, &self.numeric);
-        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
-        if b.iter().all(|t| t.is_finite()) {
-            Ok(())
-        } else {
-            Err(FactorError::Singular)
-        }
-    }
-}
-
-impl SparseCapacitance {
-    /// Every column closed, `b` of the matrix's size, the entries finite.
-    fn check(&self, b: &[f64]) -> Result<(), FactorError> {
-        assert_eq!(self.col_ptr.len(), self.n + 1, "every column closed");
-        assert_eq!(b.len(), self.n, "right-hand side of the matrix's size");
-        if self.values.iter().all(|v| v.is_finite()) {
-            Ok(())
-        } else {
-            Err(FactorError::Singular)
-        }
-    }
-
-    /// Whether the assembled matrix has `pattern`.
-    fn has_pattern(&self, pattern: &SymbolicSparseColMat<usize>) -> bool {
-        pattern.col_ptr() == self.col_ptr && pattern.row_idx() == self.row_idx
-    }
-
-    /// The assembled matrix's pattern.
-    fn pattern(&self) -> SymbolicSparseColMat<usize> {
-        SymbolicSparseColMat::new_checked(self.n, self.n, self.col_ptr.clone(), None, self.row_idx.clone())
+        self.factored = Some(Factorisation::Lu);
+        self.solve_held(b)
     }
 
     /// Factors the assembled matrix, which must be symmetric (only its
@@ -181,7 +163,7 @@ impl SparseCapacitance {
     /// another); a zero pivot is an error. The analysis is kept while the
     /// pattern is unchanged, as for the LU.
     pub fn factor_and_solve_symmetric(&mut self, b: &mut [f64]) -> Result<(), FactorError> {
-        let n = self.n;
+        self.factored = None;
         self.check(b)?;
         if !self
             .analysed_symmetric
@@ -226,49 +208,65 @@ impl SparseCapacitance {
                 Default::default(),
             )
             .map_err(|_| FactorError::Singular)?;
-        let ldlt = LdltRef::new(symbolic, factor);
+        self.factored = Some(Factorisation::Ldlt);
+        self.solve_held(b)
+    }
+
+    /// Solves with the factors of the last successful factorisation (LU or
+    /// LDLᵀ, since the last [`begin`](SparseCapacitance::begin)),
+    /// overwriting `b`; an error if there are none or the solution is not
+    /// finite.
+    pub fn solve_held(&mut self, b: &mut [f64]) -> Result<(), FactorError> {
+        let n = self.n;
+        assert_eq!(b.len(), n, "right-hand side of the matrix's size");
         let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        ldlt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(mem));
+        match self.factored {
+            None => return Err(FactorError::Singular),
+            Some(Factorisation::Lu) => {
+                let a = self.analysed.as_mut().expect("an LU made");
+                LuRef::new_unchecked(&a.symbolic, &self.numeric).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    MemStack::new(&mut a.mem),
+                );
+            }
+            Some(Factorisation::Ldlt) => {
+                let a = self.analysed_symmetric.as_mut().expect("an LDLᵀ made");
+                LdltRef::new(&a.symbolic, &a.factor).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    MemStack::new(&mut a.mem),
+                );
+            }
+        }
         if b.iter().all(|t| t.is_finite()) {
             Ok(())
         } else {
             Err(FactorError::Singular)
         }
     }
-}
 
-impl SparseCapacitance {
-    /// Solves with the factors of the last successful
-    /// [`factor_and_solve`](SparseCapacitance::factor_and_solve)
-    /// (`symmetric` false) or
-    /// [`factor_and_solve_symmetric`](SparseCapacitance::factor_and_solve_symmetric)
-    /// (true), overwriting `b`; an error if there are none.
-    pub fn solve_held(&mut self, b: &mut [f64], symmetric: bool) -> Result<(), FactorError> {
-        let n = self.n;
-        assert_eq!(b.len(), n, "right-hand side of the matrix's size");
-        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        if symmetric {
-            let a = self.analysed_symmetric.as_mut().ok_or(FactorError::Singular)?;
-            LdltRef::new(&a.symbolic, &a.factor).solve_in_place_with_conj(
-                Conj::No,
-                rhs,
-                Par::Seq,
-                MemStack::new(&mut a.mem),
-            );
-        } else {
-            let a = self.analysed.as_mut().ok_or(FactorError::Singular)?;
-            LuRef::new_unchecked(&a.symbolic, &self.numeric).solve_in_place_with_conj(
-                Conj::No,
-                rhs,
-                Par::Seq,
-                MemStack::new(&mut a.mem),
-            );
-        }
-        if b.iter().all(|t| t.is_finite()) {
+    /// Every column closed, `b` of the matrix's size, the entries finite.
+    fn check(&self, b: &[f64]) -> Result<(), FactorError> {
+        assert_eq!(self.col_ptr.len(), self.n + 1, "every column closed");
+        assert_eq!(b.len(), self.n, "right-hand side of the matrix's size");
+        if self.values.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
             Err(FactorError::Singular)
         }
+    }
+
+    /// Whether the assembled matrix has `pattern`.
+    fn has_pattern(&self, pattern: &SymbolicSparseColMat<usize>) -> bool {
+        pattern.col_ptr() == self.col_ptr && pattern.row_idx() == self.row_idx
+    }
+
+    /// The assembled matrix's pattern.
+    fn pattern(&self) -> SymbolicSparseColMat<usize> {
+        SymbolicSparseColMat::new_checked(self.n, self.n, self.col_ptr.clone(), None, self.row_idx.clone())
     }
 }
 
