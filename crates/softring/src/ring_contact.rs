@@ -309,8 +309,8 @@ impl RingContact {
     /// Checks the current iterate's paths (see the module docs) and, with
     /// `forces`, adds the barrier forces at x_θ to the members' forces;
     /// with `terms = Some((terms, sx, sv))`, pushes the pair terms of
-    /// `sx ∂F/∂x + sv ∂F/∂v`: the barrier's (the positive part of its
-    /// Hessian) and friction's.
+    /// `sx ∂F/∂x + sv ∂F/∂v`: the barrier's (its whole Hessian, the
+    /// Gauss–Newton and the curvature parts) and friction's.
     pub(crate) fn accumulate(
         &mut self,
         rings: &mut impl Members,
@@ -390,6 +390,17 @@ impl RingContact {
                     nodes,
                     entries: weights.map(|w| w * normal.normal),
                 });
+                // The curvature part too: without it Newton's tail in a
+                // pressed pile converges linearly (by ~0.4 an iteration).
+                for (lambda, entries) in normal.curvature_terms(points[2] - points[1]) {
+                    if lambda != 0.0 {
+                        terms.push(CrossTerm {
+                            coeff: -*sx * lambda,
+                            nodes,
+                            entries,
+                        });
+                    }
+                }
             }
         }
         // Friction: the lagged, smoothed Coulomb law of kinetic friction

@@ -544,6 +544,17 @@ fn barrier_gradient_and_hessian_match_finite_differences() {
             e < 1e-9,
             "case {case} ({feature:?}): the Gauss–Newton part misses by {e:e}"
         );
+        // Its curvature part, as the rank-one parts ring–ring contact adds.
+        let mut parts = DMatrix::zeros(6, 6);
+        for (lambda, v) in normal.curvature_terms(b - a) {
+            let v = DVector::from_iterator(6, v.iter().flat_map(|e| [e.x, e.y]));
+            parts += lambda * &v * v.transpose();
+        }
+        let e = rel_err_mat(&parts, &(normal.first * &hd));
+        assert!(
+            e < 1e-9,
+            "case {case} ({feature:?}): the curvature parts miss by {e:e}"
+        );
         // The repulsion: the energy falls as the node moves away.
         let away = (p - a - (p - a).dot(&along).clamp(0.0, length) * along).normalize();
         assert!(

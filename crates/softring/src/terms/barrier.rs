@@ -186,6 +186,51 @@ pub struct NormalDerivatives {
     pub normal: Vec2,
     /// The closest point's place on the edge (0 at a, 1 at b).
     pub along: f64,
+    /// The centre-line distance from the node to the edge, m.
+    pub distance: f64,
+}
+
+/// A rank-one part `λ v vᵀ` of a pair's Hessian: λ and `v` over the pair's
+/// points `(p, a, b)`.
+pub type RankOne = (f64, [Vec2; 3]);
+
+impl NormalDerivatives {
+    /// The curvature part `κ b'(d) ∇²d` of the pair's Hessian (the rest of
+    /// it is the Gauss–Newton part `κ b''(d) (w ⊗ n)(w ⊗ n)ᵀ`), as at most
+    /// two rank-one parts (the second's λ is 0 where there is one), exact;
+    /// `edge` is `b − a`. Indefinite: pressed together, the pair resists
+    /// the edge turning under the node but not the node rolling off an
+    /// end. With the tangent t (from a towards b) and the slip
+    /// `u = t·(δp − (1 − α)δa − αδb)` of the node past the closest point:
+    /// - at an end (α = 0 or 1), `d = |p − c|`: `∇²d = (I − nnᵀ)/h` on the
+    ///   slip, h the centre-line distance;
+    /// - over the interior, with the edge's turn `φ = n·(δb − δa)/ℓ`, the
+    ///   distance to the line is `d + n·δ(p − c) − φ u − (h/2) φ²` to
+    ///   second order: `∇²d = −(U Φᵀ + Φ Uᵀ) − h Φ Φᵀ` (U, Φ the gradients
+    ///   of u and φ), split by the eigenvectors of its 2×2 form in
+    ///   `(U, ℓΦ)`.
+    pub fn curvature_terms(&self, edge: Vec2) -> [RankOne; 2] {
+        let (n, f) = (self.normal, self.first);
+        let length = edge.norm();
+        // Perpendicular to n, the way from a to b (at an end either way).
+        let t = Vec2::new(-n.y, n.x);
+        let t = if t.dot(&edge) < 0.0 { -t } else { t };
+        let slip = [t, (self.along - 1.0) * t, -self.along * t];
+        let none = (0.0, [Vec2::zeros(); 3]);
+        if self.along <= 0.0 || self.along >= 1.0 {
+            return [(f / self.distance, slip), none];
+        }
+        // The form f/ℓ [[0, −1], [−1, −β]] in (U, ℓΦ), β = h/ℓ: eigenvalues
+        // μ = (−β ± √(β² + 4))/2, eigenvectors (1, −μ).
+        let beta = self.distance / length;
+        let root = (beta * beta + 4.0).sqrt();
+        let turn = [Vec2::zeros(), -n, n];
+        [0.5 * (root - beta), -0.5 * (root + beta)].map(|mu| {
+            let norm = 1.0 / (1.0 + mu * mu).sqrt();
+            let v = [0, 1, 2].map(|k| norm * (slip[k] - mu * turn[k]));
+            (f / length * mu, v)
+        })
+    }
 }
 
 impl Barrier {
@@ -210,6 +255,7 @@ impl Barrier {
             second: self.stiffness * second,
             normal: offset / distance,
             along,
+            distance,
         })
     }
 }
