@@ -27,11 +27,14 @@ fn rolling(self_contact: bool) -> Simulation {
     common::rolling_ring(vec![ground], settings(self_contact))
 }
 
-/// The deflated ring dropped and left to fold flat (3 s), then stepped.
-fn folded() -> Simulation {
+/// The deflated ring dropped and left to fold flat (3 s), then stepped:
+/// with its layers' friction (the rod's default μ) and without.
+fn folded() -> (Simulation, Simulation) {
     let mut sim = physics::deflated_ring(settings(true));
     sim.advance(3.0).unwrap();
-    sim
+    let rod = sim.rod.clone().with_friction(0.0).unwrap();
+    let frictionless = Simulation::new(rod, sim.state.clone(), sim.env.clone(), settings(true)).unwrap();
+    (sim, frictionless)
 }
 
 fn time_step(sim: &mut Simulation) -> (f64, usize, usize) {
@@ -63,13 +66,16 @@ fn main() {
         t_off.push(time_step(&mut off).0);
     }
     let (m_on, m_off) = (median(t_on), median(t_off));
-    let mut flat = folded();
-    let (mut t_flat, mut iterations, mut pairs) = (Vec::new(), 0, 0);
+    let (mut flat, mut slippery) = folded();
+    let (mut t_flat, mut t_slippery, mut iterations, mut pairs) = (Vec::new(), Vec::new(), [0, 0], 0);
     for _ in 0..samples {
         let (t, it, p) = time_step(&mut flat);
         t_flat.push(t);
-        iterations += it;
+        iterations[0] += it;
         pairs = pairs.max(p);
+        let (t, it, _) = time_step(&mut slippery);
+        t_slippery.push(t);
+        iterations[1] += it;
     }
     println!("| case | step (µs, median) | vs off | Newton iterations per step | pairs in reach |");
     println!("|---|---:|---:|---:|---:|");
@@ -78,9 +84,14 @@ fn main() {
         "| rolling seed ring, self contact on | {m_on:.2} | {:.3} | | 0 |",
         m_on / m_off
     );
-    println!(
-        "| deflated ring folded flat, 48 nodes | {:.2} | | {:.2} | {pairs} |",
-        median(t_flat),
-        iterations as f64 / samples as f64
-    );
+    for (name, times, its) in [
+        ("", t_flat, iterations[0]),
+        (", its layers frictionless", t_slippery, iterations[1]),
+    ] {
+        println!(
+            "| deflated ring folded flat, 48 nodes{name} | {:.2} | | {:.2} | {pairs} |",
+            median(times),
+            its as f64 / samples as f64
+        );
+    }
 }

@@ -13,6 +13,11 @@
 //!
 //! Pairs whose gap is already closed at the start of the step (a rod built
 //! folded, or teleported) are left out: the barrier cannot act on them.
+//!
+//! The layers of a folded rod rub with the rod's own friction coefficient
+//! ([`Rod::friction`]): kinetic Coulomb friction on each pair's slip, its
+//! normal force lagged from the step's start ([`LaggedContact`], shared
+//! with ring–ring contact).
 
 use crate::error::StepError;
 use crate::linalg::MatrixSink;
@@ -20,7 +25,8 @@ use crate::math::Vec2;
 use crate::rod::Rod;
 use crate::settings::STANDARD_GRAVITY;
 use crate::state::Gas;
-use crate::terms::barrier::{Barrier, PairVector, positive_part};
+use crate::terms::barrier::{Barrier, PairVector, positive_part, scalar};
+use crate::terms::friction::{node_force, smoothing_speed};
 
 /// The barrier acts within this fraction of the rod radius of contact.
 pub const REACH_PER_RADIUS: f64 = 0.5;
@@ -237,6 +243,16 @@ impl SelfContact {
             pair.stiffness = barrier
                 .stiffness
                 .max(impact_stiffness(barrier, points, approach, masses[i]));
+            let mass = reduced_mass(masses[i], 0.5 * (masses[a] + masses[b]));
+            let stiffness = pair.stiffness;
+            pair.lagged = LaggedContact::at(
+                &Barrier {
+                    stiffness,
+                    ..*barrier
+                },
+                points,
+                mass,
+            );
         }
         Ok(())
     }
@@ -409,6 +425,7 @@ impl SelfContact {
                                 edge: other,
                                 stiffness: 0.0,
                                 closed: false,
+                                lagged: LaggedContact::default(),
                             });
                         }
                     }
@@ -459,6 +476,44 @@ impl SelfContact {
     }
 }
 
+impl SelfContact {
+    /// Adds the friction of every candidate pair in contact at the step's
+    /// start ([`LaggedContact::friction`], coefficient `mu`) at velocities
+    /// `v` to `forces` and, if given, `scale ×` its velocity Jacobian to
+    /// the sink's low-rank part.
+    pub fn add_friction(
+        &self,
+        mu: f64,
+        v: &[Vec2],
+        dt: f64,
+        forces: &mut [Vec2],
+        mut jac: Option<&mut MatrixSink>,
+    ) {
+        if mu == 0.0 {
+            return;
+        }
+        for pair in self
+            .candidates
+            .iter()
+            .filter(|p| !p.closed && p.lagged.normal_force > 0.0)
+        {
+            let (a, b) = self.edge(pair.edge);
+            let nodes = [pair.node, a, b];
+            let (f, c, entries) = pair.lagged.friction(mu, nodes.map(|k| v[k]), dt);
+            for (&node, w) in nodes.iter().zip(pair.lagged.weights()) {
+                forces[node] += w * f;
+            }
+            if let Some(sink) = jac.as_deref_mut() {
+                let u = sink.low_rank.push(sink.scale * c);
+                for (&node, e) in nodes.iter().zip(&entries) {
+                    u[2 * node] += e.x;
+                    u[2 * node + 1] += e.y;
+                }
+            }
+        }
+    }
+}
+
 /// The load on one node of `rod`: its weight plus the gas pressure on one
 /// edge, N.
 pub fn node_load(rod: &Rod, gas: &Gas) -> f64 {
@@ -502,6 +557,74 @@ pub struct Pair {
     /// Whether the gap was closed at the step's start (the barrier cannot
     /// act on the pair then).
     pub closed: bool,
+    /// The contact at the step's start, which its friction lags.
+    pub lagged: LaggedContact,
+}
+
+/// A node–edge pair's contact at the step's start, which its friction
+/// lags (self contact and ring–ring contact alike): the smoothed Coulomb
+/// law of kinetic friction ([`crate::terms::friction`]) on the slip of the
+/// node past the closest point of the edge, with the barrier's normal
+/// force, that point's place and the tangent at the step's start.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LaggedContact {
+    /// The barrier's normal force, N (0 beyond its reach).
+    pub normal_force: f64,
+    /// The contact's tangent.
+    pub tangent: Vec2,
+    /// The closest point's place on the edge (0 at its first node, 1 at
+    /// the next).
+    pub along: f64,
+    /// The reduced mass of the node and the edge, kg.
+    pub mass: f64,
+}
+
+impl LaggedContact {
+    /// The contact of the pair at `points` (node, edge ends) under
+    /// `barrier`; `mass` the pair's reduced mass.
+    pub fn at(barrier: &Barrier, points: [Vec2; 3], mass: f64) -> LaggedContact {
+        let [p, a, b] = points;
+        let e = b - a;
+        let along = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
+        let offset = p - (a + along * e);
+        let distance = offset.norm();
+        let gap = distance - barrier.thickness;
+        let (normal_force, normal) = if gap > 0.0 && gap < barrier.reach {
+            let (_, first, _) = scalar(gap, barrier.reach);
+            ((-barrier.stiffness * first).max(0.0), offset / distance)
+        } else {
+            (0.0, Vec2::zeros())
+        };
+        LaggedContact {
+            normal_force,
+            tangent: Vec2::new(-normal.y, normal.x),
+            along,
+            mass,
+        }
+    }
+
+    /// The weights `w = (1, α − 1, −α)` of the node and the edge's ends in
+    /// the slip (and in the friction on them: `w_k f`).
+    pub fn weights(&self) -> [f64; 3] {
+        [1.0, self.along - 1.0, -self.along]
+    }
+
+    /// The friction at the three points' `velocities` with coefficient
+    /// `mu`: the force `f` on the node (`w_k f` on each point), the
+    /// coefficient `c` of its velocity Jacobian `c (w ⊗ t)(w ⊗ t)ᵀ` and
+    /// that term's vector `w ⊗ t` over the points.
+    pub fn friction(&self, mu: f64, velocities: [Vec2; 3], dt: f64) -> (Vec2, f64, [Vec2; 3]) {
+        let weights = self.weights();
+        let slip: Vec2 = velocities.iter().zip(weights).map(|(v, w)| w * v).sum();
+        let eps = smoothing_speed(mu, self.normal_force, dt, self.mass);
+        let (f, c) = node_force(mu, self.normal_force, self.tangent, slip, eps);
+        (f, c, weights.map(|w| w * self.tangent))
+    }
+}
+
+/// The reduced mass `m₁m₂/(m₁ + m₂)` of two bodies, kg.
+pub fn reduced_mass(m1: f64, m2: f64) -> f64 {
+    m1 * m2 / (m1 + m2)
 }
 
 /// The stiffness at which the barrier absorbs the pair's approach: the

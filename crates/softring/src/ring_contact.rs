@@ -21,10 +21,11 @@
 use crate::error::StepError;
 use crate::island::CrossTerm;
 use crate::math::Vec2;
-use crate::pairs::{Path, REACH_PER_RADIUS, advance, impact_stiffness, node_load, stiffness_for};
+use crate::pairs::{
+    LaggedContact, Path, REACH_PER_RADIUS, advance, impact_stiffness, node_load, reduced_mass, stiffness_for,
+};
 use crate::step::Members;
-use crate::terms::barrier::{Barrier, scalar};
-use crate::terms::friction::{node_force, smoothing_speed};
+use crate::terms::barrier::Barrier;
 
 /// How the friction coefficients of two rods in contact combine (as
 /// avian's `CoefficientCombine`).
@@ -84,15 +85,8 @@ pub struct RingPair {
     /// Whether the gap was closed at the step's start (the barrier cannot
     /// act on the pair then).
     pub closed: bool,
-    /// Friction's lagged normal force (the barrier's at the step's start), N.
-    pub normal_force: f64,
-    /// The contact's tangent at the step's start.
-    pub tangent: Vec2,
-    /// The closest point's place on the edge at the step's start (0 at its
-    /// first node, 1 at the next).
-    pub along: f64,
-    /// The reduced mass of the node and the edge, kg.
-    pub mass: f64,
+    /// The contact at the step's start, which its friction lags.
+    pub lagged: LaggedContact,
 }
 
 /// An edge's path box: `[min x, max x, min y, max y]`, its member, edge.
@@ -121,39 +115,6 @@ pub struct RingContact {
     /// last step checked and how many members are within reach.
     results: Vec<(f64, usize)>,
     partners: Vec<usize>,
-}
-
-/// A pair's contact lagged from the step's start.
-struct Lagged {
-    /// The barrier's normal force, N (0 beyond its reach).
-    force: f64,
-    /// The normal, from the closest point on the edge to the node.
-    normal: Vec2,
-    /// The closest point's place on the edge.
-    along: f64,
-}
-
-/// A pair's contact at the step's start (`points`: node, edge ends).
-fn lagged_contact(barrier: &Barrier, points: [Vec2; 3]) -> Lagged {
-    let [p, a, b] = points;
-    let e = b - a;
-    let along = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
-    let offset = p - (a + along * e);
-    let distance = offset.norm();
-    let gap = distance - barrier.thickness;
-    if !(gap > 0.0 && gap < barrier.reach) {
-        return Lagged {
-            force: 0.0,
-            normal: Vec2::zeros(),
-            along,
-        };
-    }
-    let (_, first, _) = scalar(gap, barrier.reach);
-    Lagged {
-        force: (-barrier.stiffness * first).max(0.0),
-        normal: offset / distance,
-        along,
-    }
 }
 
 /// The nodes of edge `e` of a rod of `nodes` nodes.
@@ -287,10 +248,7 @@ impl RingContact {
                                 edge: other.edge,
                                 stiffness: 0.0,
                                 closed: false,
-                                normal_force: 0.0,
-                                tangent: Vec2::zeros(),
-                                along: 0.0,
-                                mass: 0.0,
+                                lagged: LaggedContact::default(),
                             });
                         }
                     }
@@ -346,19 +304,17 @@ impl RingContact {
                 let (rod_e, state_e, _, _) = rings.get(pair.edge_member);
                 let (va, vb) = (state_e.velocities[a], state_e.velocities[b]);
                 let me = 0.5 * (rod_e.masses()[a] + rod_e.masses()[b]);
-                // The reduced mass of node and edge, as twice the formula's m/2.
-                let mass = 2.0 * mp * me / (mp + me);
-                let stiffness = barrier
-                    .stiffness
-                    .max(impact_stiffness(&barrier, points, [vp, va, vb], mass));
-                (stiffness, 0.5 * mass)
+                let mass = reduced_mass(mp, me);
+                // The impact stiffness takes twice the reduced mass (its m/2).
+                let stiffness =
+                    barrier
+                        .stiffness
+                        .max(impact_stiffness(&barrier, points, [vp, va, vb], 2.0 * mass));
+                (stiffness, mass)
             };
             let pair = &mut self.candidates[k];
             (pair.closed, pair.stiffness) = (closed, stiffness);
-            pair.mass = mass;
-            let lagged = lagged_contact(&Barrier { stiffness, ..barrier }, points);
-            (pair.normal_force, pair.along) = (lagged.force, lagged.along);
-            pair.tangent = Vec2::new(-lagged.normal.y, lagged.normal.x);
+            pair.lagged = LaggedContact::at(&Barrier { stiffness, ..barrier }, points, mass);
         }
         if !forces && terms.is_none() {
             return Ok(());
@@ -403,15 +359,12 @@ impl RingContact {
                 }
             }
         }
-        // Friction: the lagged, smoothed Coulomb law of kinetic friction
-        // (`terms::friction`) on the slip of the node past the closest point
-        // of the edge, with the barrier's normal force at the step's start
-        // and that point's place and tangent there: equal and opposite on
-        // the node and the edge's ends.
+        // Friction (`LaggedContact::friction`): equal and opposite on the
+        // node and the edge's ends.
         for pair in self
             .candidates
             .iter()
-            .filter(|p| !p.closed && p.normal_force > 0.0)
+            .filter(|p| !p.closed && p.lagged.normal_force > 0.0)
         {
             let mu = self.combine.combine(
                 self.members[pair.node_member].friction,
@@ -423,15 +376,10 @@ impl RingContact {
                 (pair.edge_member, ea),
                 (pair.edge_member, eb),
             ];
-            let weights = [1.0, pair.along - 1.0, -pair.along];
-            let mut slip = Vec2::zeros();
-            for (&(member, node), w) in nodes.iter().zip(weights) {
-                slip += w * rings.get(member).2.v_theta[node];
-            }
-            let eps = smoothing_speed(mu, pair.normal_force, dt, pair.mass);
-            let (f, c) = node_force(mu, pair.normal_force, pair.tangent, slip, eps);
+            let velocities = nodes.map(|(member, node)| rings.get(member).2.v_theta[node]);
+            let (f, c, entries) = pair.lagged.friction(mu, velocities, dt);
             if forces {
-                for (&(member, node), w) in nodes.iter().zip(weights) {
+                for (&(member, node), w) in nodes.iter().zip(pair.lagged.weights()) {
                     rings.get(member).2.forces[node] += w * f;
                 }
             }
@@ -439,7 +387,7 @@ impl RingContact {
                 terms.push(CrossTerm {
                     coeff: *sv * c,
                     nodes,
-                    entries: weights.map(|w| w * pair.tangent),
+                    entries,
                 });
             }
         }

@@ -263,6 +263,13 @@ fn forces_at_iterate(
         });
         ws.self_contact
             .accumulate(&ws.barrier, &ws.x_theta, &mut ws.forces, sink.as_mut());
+        let mut sink = matrix.map(|(_, sv)| MatrixSink {
+            band: &mut ws.band,
+            low_rank: &mut ws.low_rank,
+            scale: sv,
+        });
+        ws.self_contact
+            .add_friction(rod.friction(), &ws.v_theta, dt, &mut ws.forces, sink.as_mut());
     }
     Ok(pressure)
 }
