@@ -3,7 +3,7 @@
 //! [`crate::terms::barrier`], as self contact is
 //! ([`crate::pairs`]). The rods' surfaces touch at a centre-line distance
 //! of the sum of their radii; the barrier reaches
-//! [`REACH_PER_RADIUS`](crate::pairs::REACH_PER_RADIUS) × the smaller
+//! [`REACH_PER_RADIUS`] × the smaller
 //! radius beyond, with the stiffer of the two rods' self-contact
 //! stiffness (or more, to absorb a pair's approach).
 //!
