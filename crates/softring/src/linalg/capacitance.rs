@@ -10,12 +10,20 @@
 
 use super::FactorError;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
-    LdltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+    CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
 };
 use faer::sparse::linalg::lu::{LuRef, NumericLu, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
+
+/// From this many unknowns on, the symmetric factorisation is faer's
+/// supernodal LDLᵀ instead of its own choice (the simplicial one, for the
+/// little fill of rings coupled by contact): in the 64-ring pile its
+/// numeric factorisation took 9 % of the run against the simplicial's
+/// 25 % (docs/PERFORMANCE.md).
+const SUPERNODAL_FROM: usize = 512;
 
 /// A sparse matrix assembled column by column, then factored and solved.
 #[derive(Default)]
@@ -175,7 +183,14 @@ impl SparseCapacitance {
                 pattern.as_ref(),
                 faer::Side::Lower,
                 SymmetricOrdering::Amd,
-                Default::default(),
+                CholeskySymbolicParams {
+                    supernodal_flop_ratio_threshold: if self.n >= SUPERNODAL_FROM {
+                        SupernodalThreshold::FORCE_SUPERNODAL
+                    } else {
+                        SupernodalThreshold::AUTO
+                    },
+                    ..Default::default()
+                },
             )
             .map_err(|_| FactorError::Singular)?;
             let req = StackReq::any_of(&[
