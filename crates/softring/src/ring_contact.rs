@@ -111,6 +111,11 @@ pub struct RingContact {
     x_theta: Vec<Vec<Vec2>>,
     boxes: Vec<EdgeBox>,
     candidates: Vec<RingPair>,
+    /// Whether the candidates were found in this step, for path ends
+    /// within `margin` of `swept_end` (per member, in the island's frame).
+    swept: bool,
+    swept_end: Vec<Vec<Vec2>>,
+    margin: f64,
     /// Per member, the smallest gap to another member at the end of the
     /// last step checked and how many members are within reach.
     results: Vec<(f64, usize)>,
@@ -150,7 +155,12 @@ impl RingContact {
     pub(crate) fn begin(&mut self, rings: &mut impl Members) {
         let count = rings.len();
         self.members.resize(count, Member::default());
-        for list in [&mut self.start, &mut self.end, &mut self.x_theta] {
+        for list in [
+            &mut self.start,
+            &mut self.end,
+            &mut self.x_theta,
+            &mut self.swept_end,
+        ] {
             while list.len() < count {
                 list.push(Vec::new());
             }
@@ -172,6 +182,7 @@ impl RingContact {
             start.extend(state.positions.iter().map(|x| x - origin));
         }
         self.candidates.clear();
+        self.swept = false;
         self.results.clear();
         self.results.resize(count, (f64::INFINITY, 0));
     }
@@ -191,13 +202,23 @@ impl RingContact {
 
     /// Finds the node–edge pairs of different members whose paths can come
     /// within reach: a sort-and-sweep over the edges' path boxes, each
-    /// inflated by half the largest contact range.
+    /// inflated by half the largest contact range and by a margin of the
+    /// range besides, so that the pairs found serve every later iterate of
+    /// the step whose path ends stay within the margin of this one's (a
+    /// path box then stays inside the inflated one): Newton's updates after
+    /// the first are far smaller.
     fn sweep(&mut self) {
         let mut range: f64 = 0.0;
         for m in &self.members {
             range = range.max(2.0 * m.radius + REACH_PER_RADIUS * m.radius);
         }
-        let pad = 0.5 * range;
+        self.margin = range;
+        let pad = 0.5 * range + self.margin;
+        for (swept, end) in self.swept_end.iter_mut().zip(&self.end[..self.members.len()]) {
+            swept.clear();
+            swept.extend_from_slice(end);
+        }
+        self.swept = true;
         self.boxes.clear();
         for (j, m) in self.members.iter().enumerate() {
             let edges = if m.closed { m.nodes } else { m.nodes - 1 };
@@ -257,44 +278,29 @@ impl RingContact {
         }
     }
 
-    /// The three points of a pair (node, edge ends) in `positions`.
-    fn points(&self, pair: &RingPair, positions: &[Vec<Vec2>]) -> [Vec2; 3] {
-        let (a, b) = edge_nodes(&self.members[pair.edge_member], pair.edge);
-        let (p, e) = (&positions[pair.node_member], &positions[pair.edge_member]);
-        [p[pair.node], e[a], e[b]]
+    /// Whether the candidates found for an earlier iterate of this step
+    /// hold every pair this iterate's paths can bring within reach: every
+    /// path end within the sweep's margin of that iterate's (see
+    /// [`RingContact::sweep`]).
+    fn covered(&self) -> bool {
+        let count = self.members.len();
+        self.swept
+            && self.end[..count].iter().zip(&self.swept_end).all(|(end, swept)| {
+                end.iter()
+                    .zip(swept)
+                    .all(|(e, s)| (e.x - s.x).abs() <= self.margin && (e.y - s.y).abs() <= self.margin)
+            })
     }
 
-    /// Checks the current iterate's paths (see the module docs) and, with
-    /// `forces`, adds the barrier forces at x_θ to the members' forces;
-    /// with `terms = Some((terms, sx, sv))`, pushes the pair terms of
-    /// `sx ∂F/∂x + sv ∂F/∂v`: the barrier's (its whole Hessian, the
-    /// Gauss–Newton and the curvature parts) and friction's.
-    pub(crate) fn accumulate(
-        &mut self,
-        rings: &mut impl Members,
-        dt: f64,
-        forces: bool,
-        mut terms: Option<(&mut Vec<CrossTerm>, f64, f64)>,
-    ) -> Result<(), StepError> {
-        self.paths(rings, dt);
-        self.sweep();
+    /// The step's start values of each candidate pair: whether its gap is
+    /// closed, its stiffness (raised to absorb its approach) and its lagged
+    /// contact.
+    fn prepare_candidates(&mut self, rings: &mut impl Members) {
         for k in 0..self.candidates.len() {
             let pair = self.candidates[k];
             let barrier = self.barrier(pair.node_member, pair.edge_member);
             let points = self.points(&pair, &self.start);
-            let ends = self.points(&pair, &self.end);
-            let moves = [ends[0] - points[0], ends[1] - points[1], ends[2] - points[2]];
-            let closed = match advance(&barrier, points, moves) {
-                Path::Closed => true,
-                Path::Clear(_) => false,
-                Path::Reached(gap) => {
-                    return Err(StepError::RingContactReached {
-                        node: pair.node,
-                        edge: pair.edge,
-                        gap,
-                    });
-                }
-            };
+            let closed = !(barrier.gap(points[0], points[1], points[2]) > 0.0);
             let (stiffness, mass) = if closed {
                 (0.0, 0.0)
             } else {
@@ -315,6 +321,48 @@ impl RingContact {
             let pair = &mut self.candidates[k];
             (pair.closed, pair.stiffness) = (closed, stiffness);
             pair.lagged = LaggedContact::at(&Barrier { stiffness, ..barrier }, points, mass);
+        }
+    }
+
+    /// The three points of a pair (node, edge ends) in `positions`.
+    fn points(&self, pair: &RingPair, positions: &[Vec<Vec2>]) -> [Vec2; 3] {
+        let (a, b) = edge_nodes(&self.members[pair.edge_member], pair.edge);
+        let (p, e) = (&positions[pair.node_member], &positions[pair.edge_member]);
+        [p[pair.node], e[a], e[b]]
+    }
+
+    /// Checks the current iterate's paths (see the module docs) and, with
+    /// `forces`, adds the barrier forces at x_θ to the members' forces;
+    /// with `terms = Some((terms, sx, sv))`, pushes the pair terms of
+    /// `sx ∂F/∂x + sv ∂F/∂v`: the barrier's (its whole Hessian, the
+    /// Gauss–Newton and the curvature parts) and friction's.
+    pub(crate) fn accumulate(
+        &mut self,
+        rings: &mut impl Members,
+        dt: f64,
+        forces: bool,
+        mut terms: Option<(&mut Vec<CrossTerm>, f64, f64)>,
+    ) -> Result<(), StepError> {
+        self.paths(rings, dt);
+        if !self.covered() {
+            self.sweep();
+            self.prepare_candidates(rings);
+        }
+        for pair in &self.candidates {
+            if pair.closed {
+                continue;
+            }
+            let barrier = self.barrier(pair.node_member, pair.edge_member);
+            let points = self.points(pair, &self.start);
+            let ends = self.points(pair, &self.end);
+            let moves = [ends[0] - points[0], ends[1] - points[1], ends[2] - points[2]];
+            if let Path::Reached(gap) = advance(&barrier, points, moves) {
+                return Err(StepError::RingContactReached {
+                    node: pair.node,
+                    edge: pair.edge,
+                    gap,
+                });
+            }
         }
         if !forces && terms.is_none() {
             return Ok(());
