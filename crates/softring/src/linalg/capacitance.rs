@@ -10,6 +10,7 @@
 
 use super::FactorError;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::perm::PermRef;
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, LdltRef, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
@@ -41,6 +42,9 @@ pub struct SparseCapacitance {
     /// The symbolic analysis of the last symmetric pattern, with its
     /// scratch and factor.
     analysed_symmetric: Option<SymmetricAnalysis>,
+    /// The last AMD ordering of a symmetric pattern, kept for the next
+    /// patterns of its size (see [`OrderingReuse`]).
+    ordering: OrderingReuse,
     /// Which factorisation of the assembled matrix last succeeded (none
     /// since `begin` or a failed one).
     factored: Option<Factorisation>,
@@ -61,6 +65,28 @@ struct SymmetricAnalysis {
     mem: MemBuffer,
     factor: Vec<f64>,
 }
+
+/// An AMD ordering kept for later symmetric patterns of the same size:
+/// an island's pattern changes with its pairs in reach, mostly a few
+/// entries at a time, and AMD was 8 % of the 64-ring pile's run. A kept
+/// ordering serves `MAX_ORDERING_USES` patterns at most, and only while
+/// its factor holds at most `MAX_ORDERING_FILL` × the entries of the one
+/// AMD gave.
+#[derive(Debug, Default)]
+struct OrderingReuse {
+    forward: Vec<usize>,
+    inverse: Vec<usize>,
+    /// Entries of the factor with the fresh ordering.
+    fill: usize,
+    uses: usize,
+}
+
+/// Patterns one AMD ordering serves at most.
+const MAX_ORDERING_USES: usize = 32;
+
+/// Growth of the factor's entries over the fresh ordering's that has a
+/// kept ordering replaced.
+const MAX_ORDERING_FILL: f64 = 1.2;
 
 /// A pattern and its symbolic LU.
 struct Analysis {
@@ -179,20 +205,7 @@ impl SparseCapacitance {
             .is_some_and(|a| self.has_pattern(&a.pattern))
         {
             let pattern = self.pattern();
-            let symbolic = factorize_symbolic_cholesky(
-                pattern.as_ref(),
-                faer::Side::Lower,
-                SymmetricOrdering::Amd,
-                CholeskySymbolicParams {
-                    supernodal_flop_ratio_threshold: if self.n >= SUPERNODAL_FROM {
-                        SupernodalThreshold::FORCE_SUPERNODAL
-                    } else {
-                        SupernodalThreshold::AUTO
-                    },
-                    ..Default::default()
-                },
-            )
-            .map_err(|_| FactorError::Singular)?;
+            let symbolic = self.symbolic_cholesky(&pattern)?;
             let req = StackReq::any_of(&[
                 symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
                 symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
@@ -279,6 +292,54 @@ impl SparseCapacitance {
         pattern.col_ptr() == self.col_ptr && pattern.row_idx() == self.row_idx
     }
 
+    /// The symbolic Cholesky of a symmetric `pattern` (its lower triangle),
+    /// in the kept ordering while that serves (see [`OrderingReuse`]), else
+    /// in a new AMD ordering, which is then kept.
+    fn symbolic_cholesky(
+        &mut self,
+        pattern: &SymbolicSparseColMat<usize>,
+    ) -> Result<SymbolicCholesky<usize>, FactorError> {
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: if self.n >= SUPERNODAL_FROM {
+                SupernodalThreshold::FORCE_SUPERNODAL
+            } else {
+                SupernodalThreshold::AUTO
+            },
+            ..Default::default()
+        };
+        let kept = &mut self.ordering;
+        if kept.forward.len() == self.n && kept.uses < MAX_ORDERING_USES {
+            let perm = PermRef::new_checked(&kept.forward, &kept.inverse, self.n);
+            let symbolic = factorize_symbolic_cholesky(
+                pattern.as_ref(),
+                faer::Side::Lower,
+                SymmetricOrdering::Custom(perm),
+                params,
+            )
+            .map_err(|_| FactorError::Singular)?;
+            if (symbolic.len_val() as f64) <= MAX_ORDERING_FILL * kept.fill as f64 {
+                kept.uses += 1;
+                return Ok(symbolic);
+            }
+        }
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.as_ref(),
+            faer::Side::Lower,
+            SymmetricOrdering::Amd,
+            params,
+        )
+        .map_err(|_| FactorError::Singular)?;
+        if let Some(perm) = symbolic.perm() {
+            let (forward, inverse) = perm.arrays();
+            kept.forward.clear();
+            kept.forward.extend_from_slice(forward);
+            kept.inverse.clear();
+            kept.inverse.extend_from_slice(inverse);
+            (kept.fill, kept.uses) = (symbolic.len_val(), 0);
+        }
+        Ok(symbolic)
+    }
+
     /// The assembled matrix's pattern.
     fn pattern(&self) -> SymbolicSparseColMat<usize> {
         SymbolicSparseColMat::new_checked(self.n, self.n, self.col_ptr.clone(), None, self.row_idx.clone())
@@ -319,6 +380,64 @@ mod tests {
             for (bi, xi) in b.iter().zip(x) {
                 assert!((bi - xi).abs() < 1e-14, "{b:?} vs {x:?}");
             }
+        }
+    }
+
+    /// Symmetric systems of one size whose patterns change (a chain with
+    /// a few extra couplings that move, as an island's pairs do), large
+    /// enough for the supernodal LDLᵀ: each solved to rounding, the later
+    /// ones in the first one's kept AMD ordering.
+    #[test]
+    fn symmetric_systems_of_changing_pattern_reuse_the_ordering() {
+        let n = SUPERNODAL_FROM + 88;
+        let mut m = SparseCapacitance::default();
+        for round in 0..4 {
+            // Couplings (i, j), i > j, of −0.5 each, moving with the round.
+            let extra: Vec<(usize, usize)> = (0..6)
+                .map(|k| (n / 2 + 37 * k + round, 11 * k + 3 * round))
+                .collect();
+            let entry = |row: usize, col: usize| -> f64 {
+                let chain = match row.abs_diff(col) {
+                    0 => 4.0,
+                    1 => -1.0,
+                    _ => 0.0,
+                };
+                let coupled = extra.iter().any(|&(i, j)| (i, j) == (row.max(col), row.min(col)));
+                chain + if coupled { -0.5 } else { 0.0 }
+            };
+            m.begin(n);
+            for col in 0..n {
+                m.add(col, entry(col, col));
+                if col + 1 < n {
+                    m.add(col + 1, entry(col + 1, col));
+                }
+                for &(i, j) in &extra {
+                    if j == col {
+                        m.add(i, -0.5);
+                    }
+                }
+                m.end_column();
+            }
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let mut b: Vec<f64> = (0..n)
+                .map(|row| {
+                    let near = row.saturating_sub(1)..(row + 2).min(n);
+                    let chain: f64 = near.map(|col| entry(row, col) * x[col]).sum();
+                    let coupled: f64 = extra
+                        .iter()
+                        .filter_map(|&(i, j)| match row {
+                            r if r == i => Some(-0.5 * x[j]),
+                            r if r == j => Some(-0.5 * x[i]),
+                            _ => None,
+                        })
+                        .sum();
+                    chain + coupled
+                })
+                .collect();
+            m.factor_and_solve_symmetric(&mut b).unwrap();
+            let error = b.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(error < 1e-13, "round {round}: error {error:e}");
+            assert_eq!(m.ordering.uses, round, "round {round}: the ordering was not kept");
         }
     }
 
