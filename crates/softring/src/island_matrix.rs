@@ -117,16 +117,22 @@ impl IslandMatrix {
         }
         // The pair terms' entries bucketed by column (a counting sort);
         // symmetric, only the lower triangle is kept (faer reads no more).
+        // A pair's consecutive terms (the barrier's normal and curvature
+        // parts) share their nodes: summed into one 6×6 block first, so
+        // each pair scatters its 36 entries once.
         let keep = |row: usize, col: usize| !symmetric || row >= col;
+        let offsets = &self.offsets;
+        let dof = |(m, n): (usize, usize), a: usize| offsets[m].0 + 2 * n + a;
         self.pair_start.clear();
         self.pair_start.resize(dofs + 2, 0);
-        for term in terms {
-            for &(ma, na) in &term.nodes {
-                for &(mb, nb) in &term.nodes {
+        for group in terms.chunk_by(|x, y| x.nodes == y.nodes) {
+            let nodes = group[0].nodes;
+            for &a_node in &nodes {
+                for &b_node in &nodes {
                     for a in 0..2 {
-                        let col = self.offsets[ma].0 + 2 * na + a;
+                        let col = dof(a_node, a);
                         for b in 0..2 {
-                            if keep(self.offsets[mb].0 + 2 * nb + b, col) {
+                            if keep(dof(b_node, b), col) {
                                 self.pair_start[col + 2] += 1;
                             }
                         }
@@ -138,17 +144,28 @@ impl IslandMatrix {
             self.pair_start[c] += self.pair_start[c - 1];
         }
         self.pairs.resize(self.pair_start[dofs + 1], (0, 0.0));
-        for term in terms {
-            for (&(ma, na), ea) in term.nodes.iter().zip(&term.entries) {
-                for (&(mb, nb), eb) in term.nodes.iter().zip(&term.entries) {
+        for group in terms.chunk_by(|x, y| x.nodes == y.nodes) {
+            let nodes = group[0].nodes;
+            // ũ = −c u (the entries are S u already), summed over the group.
+            let mut block = [[0.0; 6]; 6];
+            for term in group {
+                let [e0, e1, e2] = term.entries;
+                let u = [e0.x, e0.y, e1.x, e1.y, e2.x, e2.y];
+                for (row, &ur) in block.iter_mut().zip(&u) {
+                    for (entry, &uc) in row.iter_mut().zip(&u) {
+                        *entry -= term.coeff * ur * uc;
+                    }
+                }
+            }
+            for (ia, &a_node) in nodes.iter().enumerate() {
+                for (ib, &b_node) in nodes.iter().enumerate() {
                     for a in 0..2 {
-                        let col = self.offsets[ma].0 + 2 * na + a;
+                        let col = dof(a_node, a);
                         for b in 0..2 {
-                            let row = self.offsets[mb].0 + 2 * nb + b;
+                            let row = dof(b_node, b);
                             if keep(row, col) {
-                                // ũ = −c u (the entries are S u already).
                                 let slot = &mut self.pair_start[col + 1];
-                                self.pairs[*slot] = (row, -term.coeff * eb[b] * ea[a]);
+                                self.pairs[*slot] = (row, block[2 * ib + b][2 * ia + a]);
                                 *slot += 1;
                             }
                         }
@@ -345,10 +362,14 @@ mod tests {
             }
         }
         let mut terms = Vec::new();
+        // The first pair's three terms as a pair's barrier parts (two in
+        // a row, summed into one block) and its friction (later).
         for nodes in [
+            [(0, 1), (1, 0), (1, 1)],
             [(0, 1), (1, 0), (1, 1)],
             [(0, 4), (0, 5), (1, 3)],
             [(1, 2), (1, 3), (1, 4)],
+            [(0, 1), (1, 0), (1, 1)],
         ] {
             let coeff = noise(&mut seed);
             let entries = [0; 3].map(|_| Vec2::new(noise(&mut seed), noise(&mut seed)));

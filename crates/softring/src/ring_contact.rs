@@ -367,76 +367,67 @@ impl RingContact {
         if !forces && terms.is_none() {
             return Ok(());
         }
+        // Per pair its barrier at x_θ and its friction
+        // (`LaggedContact::friction`), equal and opposite on the node and
+        // the edge's ends; a pair's terms are pushed one after the other
+        // (the island's matrix sums them into one block).
         for pair in self.candidates.iter().filter(|p| !p.closed) {
+            let (ea, eb) = edge_nodes(&self.members[pair.edge_member], pair.edge);
+            let nodes = [
+                (pair.node_member, pair.node),
+                (pair.edge_member, ea),
+                (pair.edge_member, eb),
+            ];
             let barrier = Barrier {
                 stiffness: pair.stiffness,
                 ..self.barrier(pair.node_member, pair.edge_member)
             };
             let points = self.points(pair, &self.x_theta);
-            let Some(normal) = barrier.normal_derivatives(points) else {
-                continue;
-            };
-            let (ea, eb) = edge_nodes(&self.members[pair.edge_member], pair.edge);
-            let nodes = [
-                (pair.node_member, pair.node),
-                (pair.edge_member, ea),
-                (pair.edge_member, eb),
-            ];
-            let weights = [1.0, normal.along - 1.0, -normal.along];
-            if forces {
-                for (&(member, node), w) in nodes.iter().zip(weights) {
-                    rings.get(member).2.forces[node] -= (w * normal.first) * normal.normal;
+            if let Some(normal) = barrier.normal_derivatives(points) {
+                let weights = [1.0, normal.along - 1.0, -normal.along];
+                if forces {
+                    for (&(member, node), w) in nodes.iter().zip(weights) {
+                        rings.get(member).2.forces[node] -= (w * normal.first) * normal.normal;
+                    }
                 }
-            }
-            if let Some((terms, sx, _)) = terms.as_mut() {
-                terms.push(CrossTerm {
-                    coeff: -*sx * normal.second,
-                    nodes,
-                    entries: weights.map(|w| w * normal.normal),
-                });
-                // The curvature part too: without it Newton's tail in a
-                // pressed pile converges linearly (by ~0.4 an iteration).
-                for (lambda, entries) in normal.curvature_terms(points[2] - points[1]) {
-                    if lambda != 0.0 {
-                        terms.push(CrossTerm {
-                            coeff: -*sx * lambda,
-                            nodes,
-                            entries,
-                        });
+                if let Some((terms, sx, _)) = terms.as_mut() {
+                    terms.push(CrossTerm {
+                        coeff: -*sx * normal.second,
+                        nodes,
+                        entries: weights.map(|w| w * normal.normal),
+                    });
+                    // The curvature part too: without it Newton's tail in a
+                    // pressed pile converges linearly (by ~0.4 an iteration).
+                    for (lambda, entries) in normal.curvature_terms(points[2] - points[1]) {
+                        if lambda != 0.0 {
+                            terms.push(CrossTerm {
+                                coeff: -*sx * lambda,
+                                nodes,
+                                entries,
+                            });
+                        }
                     }
                 }
             }
-        }
-        // Friction (`LaggedContact::friction`): equal and opposite on the
-        // node and the edge's ends.
-        for pair in self
-            .candidates
-            .iter()
-            .filter(|p| !p.closed && p.lagged.normal_force > 0.0)
-        {
-            let mu = self.combine.combine(
-                self.members[pair.node_member].friction,
-                self.members[pair.edge_member].friction,
-            );
-            let (ea, eb) = edge_nodes(&self.members[pair.edge_member], pair.edge);
-            let nodes = [
-                (pair.node_member, pair.node),
-                (pair.edge_member, ea),
-                (pair.edge_member, eb),
-            ];
-            let velocities = nodes.map(|(member, node)| rings.get(member).2.v_theta[node]);
-            let (f, c, entries) = pair.lagged.friction(mu, velocities, dt);
-            if forces {
-                for (&(member, node), w) in nodes.iter().zip(pair.lagged.weights()) {
-                    rings.get(member).2.forces[node] += w * f;
+            if pair.lagged.normal_force > 0.0 {
+                let mu = self.combine.combine(
+                    self.members[pair.node_member].friction,
+                    self.members[pair.edge_member].friction,
+                );
+                let velocities = nodes.map(|(member, node)| rings.get(member).2.v_theta[node]);
+                let (f, c, entries) = pair.lagged.friction(mu, velocities, dt);
+                if forces {
+                    for (&(member, node), w) in nodes.iter().zip(pair.lagged.weights()) {
+                        rings.get(member).2.forces[node] += w * f;
+                    }
                 }
-            }
-            if let Some((terms, _, sv)) = terms.as_mut() {
-                terms.push(CrossTerm {
-                    coeff: *sv * c,
-                    nodes,
-                    entries,
-                });
+                if let Some((terms, _, sv)) = terms.as_mut() {
+                    terms.push(CrossTerm {
+                        coeff: *sv * c,
+                        nodes,
+                        entries,
+                    });
+                }
             }
         }
         Ok(())
