@@ -43,6 +43,12 @@ pub fn rotate(a: Vec2, sin: f64, cos: f64) -> Vec2 {
     Vec2::new(cos * a.x - sin * a.y, sin * a.x + cos * a.y)
 }
 
+/// Whether `a` is within `limit` of `b` in each coordinate.
+#[inline]
+pub fn near(a: Vec2, b: Vec2, limit: f64) -> bool {
+    (a.x - b.x).abs() <= limit && (a.y - b.y).abs() <= limit
+}
+
 /// Signed polygon area by the shoelace formula, `A = ½ Σ x_i × x_{i+1}`
 /// (DESIGN §2): positive for counter-clockwise nodes.
 pub fn polygon_area(x: &[Vec2]) -> f64 {

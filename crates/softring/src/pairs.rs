@@ -25,7 +25,7 @@ use crate::math::Vec2;
 use crate::rod::Rod;
 use crate::settings::STANDARD_GRAVITY;
 use crate::state::Gas;
-use crate::terms::barrier::{Barrier, PairVector, positive_part, scalar};
+use crate::terms::barrier::{Barrier, PairVector, positive_part};
 use crate::terms::friction::{node_force, smoothing_speed};
 
 /// The barrier acts within this fraction of the rod radius of contact.
@@ -270,7 +270,7 @@ impl SelfContact {
         let limit = 0.25 * slack * std::f64::consts::FRAC_1_SQRT_2;
         x.iter().zip(v).zip(&self.covered_end).all(|((x, v), c)| {
             let e = (x - origin) + dt * v;
-            (e.x - c.x).abs() <= limit && (e.y - c.y).abs() <= limit
+            crate::math::near(e, *c, limit)
         })
     }
 
@@ -317,7 +317,7 @@ impl SelfContact {
             let near = end
                 .iter()
                 .zip(&self.covered_end)
-                .all(|(e, c)| (e.x - c.x).abs() <= limit && (e.y - c.y).abs() <= limit);
+                .all(|(e, c)| crate::math::near(*e, *c, limit));
             if near {
                 return true;
             }
@@ -474,9 +474,7 @@ impl SelfContact {
         }
         active
     }
-}
 
-impl SelfContact {
     /// Adds the friction of every candidate pair in contact at the step's
     /// start ([`LaggedContact::friction`], coefficient `mu`) at velocities
     /// `v` to `forces` and, if given, `scale ×` its velocity Jacobian to
@@ -568,7 +566,8 @@ pub struct Pair {
 /// force, that point's place and the tangent at the step's start.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LaggedContact {
-    /// The barrier's normal force, N (0 beyond its reach).
+    /// The barrier's normal force, N (0 beyond its reach, and then the
+    /// tangent and place are 0 too).
     pub normal_force: f64,
     /// The contact's tangent.
     pub tangent: Vec2,
@@ -583,23 +582,17 @@ impl LaggedContact {
     /// The contact of the pair at `points` (node, edge ends) under
     /// `barrier`; `mass` the pair's reduced mass.
     pub fn at(barrier: &Barrier, points: [Vec2; 3], mass: f64) -> LaggedContact {
-        let [p, a, b] = points;
-        let e = b - a;
-        let along = ((p - a).dot(&e) / e.norm_squared()).clamp(0.0, 1.0);
-        let offset = p - (a + along * e);
-        let distance = offset.norm();
-        let gap = distance - barrier.thickness;
-        let (normal_force, normal) = if gap > 0.0 && gap < barrier.reach {
-            let (_, first, _) = scalar(gap, barrier.reach);
-            ((-barrier.stiffness * first).max(0.0), offset / distance)
-        } else {
-            (0.0, Vec2::zeros())
-        };
-        LaggedContact {
-            normal_force,
-            tangent: Vec2::new(-normal.y, normal.x),
-            along,
-            mass,
+        match barrier.normal_derivatives(points) {
+            Some(n) => LaggedContact {
+                normal_force: (-n.first).max(0.0),
+                tangent: Vec2::new(-n.normal.y, n.normal.x),
+                along: n.along,
+                mass,
+            },
+            None => LaggedContact {
+                mass,
+                ..LaggedContact::default()
+            },
         }
     }
 

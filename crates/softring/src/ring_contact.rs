@@ -288,7 +288,7 @@ impl RingContact {
             && self.end[..count].iter().zip(&self.swept_end).all(|(end, swept)| {
                 end.iter()
                     .zip(swept)
-                    .all(|(e, s)| (e.x - s.x).abs() <= self.margin && (e.y - s.y).abs() <= self.margin)
+                    .all(|(e, s)| crate::math::near(*e, *s, self.margin))
             })
     }
 
