@@ -18,9 +18,9 @@ use crate::coupling::DynamicBodies;
 use crate::messages::{RingsSeparated, RingsTouched};
 use bevy::ecs::entity::Entity;
 use bevy::prelude::{MessageWriter, Res, Resource};
-use softring::islands::{Islands, bounds, grow, pad_for_radius};
+use softring::islands::{Islands, Touching, bounds, grow, pad_for_radius};
 use softring::summary::RingSummary;
-use softring::{AdvanceStats, Checkpoint, CollisionLayers, Simulation, World};
+use softring::{AdvanceStats, Checkpoint, CollisionLayers, World};
 
 /// The rings' islands of this tick and the ring pairs touching, kept from
 /// tick to tick (all buffers reused).
@@ -46,6 +46,9 @@ pub struct RingContacts {
     /// `(a, b)` with `a < b`, sorted.
     touching: Vec<(Entity, Entity)>,
     touched_before: Vec<(Entity, Entity)>,
+    /// The search for them, and the pairs it found (indices of `order`).
+    finder: Touching,
+    pairs: Vec<(usize, usize)>,
     /// Per island member, its clock at the start of the tick.
     starts: Vec<f64>,
 }
@@ -194,28 +197,28 @@ pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
             }
         }
     }
-    // The members touching each other now.
+    // The rings touching each other now.
     let RingContacts {
         order,
-        islands,
         touching,
+        finder,
+        pairs,
         ..
     } = contacts;
-    for k in 0..islands.count() {
-        let island = islands.island(k);
-        for (a, &i) in island.iter().enumerate() {
-            for &j in &island[a + 1..] {
-                let (ea, eb) = (order[i], order[j]);
-                let [(_, ba, _, _), (_, bb, _, _)] = rings.get_many([ea, eb]).expect("listed rings");
-                let (Some(sa), Some(sb)) = (ba.sim.as_deref(), bb.sim.as_deref()) else {
-                    continue;
-                };
-                if touch(sa, sb) {
-                    touching.push((ea.min(eb), ea.max(eb)));
-                }
-            }
-        }
-    }
+    finder.pairs(
+        order.len(),
+        |i| {
+            let (_, body, _, _) = rings.get(order[i]).expect("a listed ring");
+            body.sim.as_deref().expect("a built ring")
+        },
+        pairs,
+    );
+    touching.clear();
+    touching.extend(
+        pairs
+            .iter()
+            .map(|&(i, j)| (order[i].min(order[j]), order[i].max(order[j]))),
+    );
     touching.sort_unstable();
 }
 
@@ -364,25 +367,6 @@ fn step_island(contacts: &mut RingContacts, k: usize, rings: &mut Rings, dt: f64
         }
         body.tick_result = Some(totals[j]);
     }
-}
-
-/// Whether two rods are within the contact barrier's reach of each other
-/// (a node of one within the sum of the rod radii plus the reach of an
-/// edge of the other).
-fn touch(a: &Simulation, b: &Simulation) -> bool {
-    let (ra, rb) = (a.rod.material().rod_radius, b.rod.material().rod_radius);
-    let range = ra + rb + softring::pairs::REACH_PER_RADIUS * ra.min(rb);
-    let near = |x: &[softring::Vec2], y: &[softring::Vec2], closed: bool| {
-        let edges = if closed { y.len() } else { y.len() - 1 };
-        x.iter().any(|&p| {
-            (0..edges).any(|e| {
-                let (u, v) = (y[e], y[(e + 1) % y.len()]);
-                softring::terms::barrier::distance(p, u, v) < range
-            })
-        })
-    };
-    let (xa, xb) = (&a.state.positions, &b.state.positions);
-    near(xa, xb, b.rod.is_closed()) || near(xb, xa, a.rod.is_closed())
 }
 
 /// `Writeback`: [`RingsTouched`] for each ring pair touching now and not at

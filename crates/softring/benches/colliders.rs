@@ -7,6 +7,10 @@
 //!
 //! Scene: the seed's ring (32 nodes, ideal gas 10 N/m) resting on the
 //! ground and rolling at 1 m/s, θ = 1, fixed dt = 2 ms, μ = 0.5.
+//!
+//! Second table: listing the ring pairs within contact reach of a packed
+//! pile (`islands::Touching`, what the plugin does after each tick)
+//! beside testing every node of every pair against every edge.
 
 mod common;
 
@@ -114,5 +118,74 @@ fn main() {
         let us = median_step_us(ring_on(surfaces), samples);
         let base = *base.get_or_insert(us);
         println!("| {name} | {us:.1} | {:.2} |", us / base);
+    }
+    touching_table(if quick { 3 } else { 51 });
+}
+
+/// `count` seed rings packed in rows 16 wide, neighbours 4 mm apart.
+fn pile(count: usize) -> Vec<Simulation> {
+    (0..count)
+        .map(|k| {
+            let (row, col) = ((k / 16) as f64, (k % 16) as f64);
+            let x = col * 0.304 + 0.152 * (row as usize % 2) as f64;
+            let state_at = Vec2::new(x, row * 0.264);
+            let mut sim = common::rolling_ring(Vec::new(), SolverSettings::default());
+            let shift =
+                state_at - sim.state.positions.iter().sum::<Vec2>() / sim.state.positions.len() as f64;
+            sim.state.positions.iter_mut().for_each(|p| *p += shift);
+            sim
+        })
+        .collect()
+}
+
+/// Every node of each pair against every edge of the other: the plugin's
+/// list before the sweep.
+fn touching_by_every_pair(sims: &[Simulation], out: &mut Vec<(usize, usize)>) {
+    out.clear();
+    let range = 2.5 * Material::SEED.rod_radius;
+    let near = |x: &[Vec2], y: &[Vec2]| {
+        x.iter().any(|&p| {
+            (0..y.len()).any(|e| softring::terms::barrier::distance(p, y[e], y[(e + 1) % y.len()]) < range)
+        })
+    };
+    for a in 0..sims.len() {
+        for b in a + 1..sims.len() {
+            let (x, y) = (&sims[a].state.positions, &sims[b].state.positions);
+            if near(x, y) || near(y, x) {
+                out.push((a, b));
+            }
+        }
+    }
+}
+
+fn touching_table(samples: usize) {
+    println!();
+    println!(
+        "| rings in a packed pile | pairs touching | sweep (ms, median) | every pair (ms, median) | ratio |"
+    );
+    println!("|---:|---:|---:|---:|---:|");
+    let median = |f: &mut dyn FnMut()| {
+        let mut t: Vec<f64> = (0..samples)
+            .map(|_| {
+                let s = Instant::now();
+                f();
+                s.elapsed().as_secs_f64() * 1e3
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    for count in [64usize, 256] {
+        let sims = pile(count);
+        let mut touching = softring::islands::Touching::new();
+        let (mut fast, mut slow) = (Vec::new(), Vec::new());
+        let swept = median(&mut || touching.pairs(sims.len(), |i| &sims[i], &mut fast));
+        let every = median(&mut || touching_by_every_pair(&sims, &mut slow));
+        assert_eq!(fast, slow, "both list the same pairs");
+        println!(
+            "| {count} | {} | {swept:.3} | {every:.1} | {:.0}× |",
+            fast.len(),
+            every / swept
+        );
     }
 }

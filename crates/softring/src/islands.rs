@@ -109,43 +109,21 @@ impl Islands {
     /// and whose `layers` interact. Returns whether two islands were
     /// joined.
     pub fn join(&mut self, layers: &[CollisionLayers], pad: f64) -> bool {
-        self.order.clear();
-        self.order.extend(0..self.boxes.len());
-        let boxes = &self.boxes;
-        self.order
-            .sort_unstable_by(|&a, &b| boxes[a][0].total_cmp(&boxes[b][0]));
+        let parent = &mut self.parent;
         let mut joined = false;
-        for k in 0..self.order.len() {
-            let a = self.order[k];
-            for l in k + 1..self.order.len() {
-                let b = self.order[l];
-                let (ba, bb) = (self.boxes[a], self.boxes[b]);
-                if bb[0] - pad > ba[1] + pad {
-                    break;
-                }
-                if bb[2] - pad > ba[3] + pad || ba[2] - pad > bb[3] + pad {
-                    continue;
-                }
-                if !layers[a].interacts_with(&layers[b]) {
-                    continue;
-                }
-                let (ra, rb) = (self.find(a), self.find(b));
-                if ra != rb {
-                    self.parent[ra.max(rb)] = ra.min(rb);
-                    joined = true;
-                }
+        overlapping(&self.boxes, &mut self.order, layers, pad, |a, b| {
+            let (ra, rb) = (root(parent, a), root(parent, b));
+            if ra != rb {
+                parent[ra.max(rb)] = ra.min(rb);
+                joined = true;
             }
-        }
+        });
         joined
     }
 
     /// The island root of rod `i` (the lowest index in it).
-    pub fn find(&mut self, mut i: usize) -> usize {
-        while self.parent[i] != i {
-            self.parent[i] = self.parent[self.parent[i]];
-            i = self.parent[i];
-        }
-        i
+    pub fn find(&mut self, i: usize) -> usize {
+        root(&mut self.parent, i)
     }
 
     /// Groups the rods by island (members in index order; islands in the
@@ -189,4 +167,127 @@ impl Islands {
     pub(crate) fn split(&mut self, k: usize) -> (&[usize], &mut [[f64; 4]]) {
         (&self.members[self.starts[k]..self.starts[k + 1]], &mut self.boxes)
     }
+}
+
+/// The union–find root of `i` in `parent` (halving the path).
+fn root(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// Calls `f(a, b)` for every pair of `boxes` that overlap when inflated
+/// by `pad` and whose `layers` interact, by sort and sweep on the
+/// smallest x (`order` a buffer): O(n log n) plus the overlaps.
+fn overlapping(
+    boxes: &[[f64; 4]],
+    order: &mut Vec<usize>,
+    layers: &[CollisionLayers],
+    pad: f64,
+    mut f: impl FnMut(usize, usize),
+) {
+    order.clear();
+    order.extend(0..boxes.len());
+    order.sort_unstable_by(|&a, &b| boxes[a][0].total_cmp(&boxes[b][0]));
+    for k in 0..order.len() {
+        let a = order[k];
+        for &b in &order[k + 1..] {
+            let (ba, bb) = (boxes[a], boxes[b]);
+            if bb[0] - pad > ba[1] + pad {
+                break;
+            }
+            if bb[2] - pad > ba[3] + pad || ba[2] - pad > bb[3] + pad {
+                continue;
+            }
+            if layers[a].interacts_with(&layers[b]) {
+                f(a, b);
+            }
+        }
+    }
+}
+
+/// Which pairs of rods are within the contact barrier's reach of each
+/// other now (a node of one within the two rod radii plus the barrier's
+/// reach of an edge of the other), found by a sweep over the rods' boxes
+/// and, for the pairs whose boxes meet, over the nodes near the other
+/// rod only. Buffers reused from call to call.
+#[derive(Debug, Clone, Default)]
+pub struct Touching {
+    boxes: Vec<[f64; 4]>,
+    layers: Vec<CollisionLayers>,
+    order: Vec<usize>,
+}
+
+impl Touching {
+    /// No rods yet.
+    pub fn new() -> Touching {
+        Touching::default()
+    }
+
+    /// The pairs `(a, b)`, `a < b`, sorted, of the `count` rods
+    /// `sim(0..count)` that are within reach of each other and whose
+    /// layers interact, into `out` (cleared first).
+    pub fn pairs<'a>(
+        &mut self,
+        count: usize,
+        sim: impl Fn(usize) -> &'a Simulation,
+        out: &mut Vec<(usize, usize)>,
+    ) {
+        out.clear();
+        self.boxes.clear();
+        self.layers.clear();
+        let mut radius: f64 = 0.0;
+        for i in 0..count {
+            let s = sim(i);
+            self.boxes.push(bounds(&s.state.positions));
+            self.layers.push(s.rod.layers());
+            radius = radius.max(s.rod.material().rod_radius);
+        }
+        overlapping(
+            &self.boxes,
+            &mut self.order,
+            &self.layers,
+            pad_for_radius(radius),
+            |a, b| {
+                if within_reach(sim(a), sim(b)) {
+                    out.push((a.min(b), a.max(b)));
+                }
+            },
+        );
+        out.sort_unstable();
+    }
+}
+
+/// Whether rods `a` and `b` are within the contact barrier's reach of
+/// each other: a node of one closer than the two rod radii plus the
+/// barrier's reach to an edge of the other. Only the nodes within that
+/// range of the other rod's box are tested, each against the edges whose
+/// boxes come within range.
+pub fn within_reach(a: &Simulation, b: &Simulation) -> bool {
+    let (ra, rb) = (a.rod.material().rod_radius, b.rod.material().rod_radius);
+    let range = ra + rb + REACH_PER_RADIUS * ra.min(rb);
+    let near = |x: &[Vec2], y: &[Vec2], closed: bool| {
+        let [x0, x1, y0, y1] = bounds(y);
+        let edges = if closed {
+            y.len()
+        } else {
+            y.len().saturating_sub(1)
+        };
+        x.iter()
+            .filter(|p| p.x > x0 - range && p.x < x1 + range && p.y > y0 - range && p.y < y1 + range)
+            .any(|&p| {
+                (0..edges).any(|e| {
+                    let (u, v) = (y[e], y[(e + 1) % y.len()]);
+                    p.x > u.x.min(v.x) - range
+                        && p.x < u.x.max(v.x) + range
+                        && p.y > u.y.min(v.y) - range
+                        && p.y < u.y.max(v.y) + range
+                        && crate::terms::barrier::distance(p, u, v) < range
+                })
+            })
+    };
+    let (xa, xb) = (&a.state.positions, &b.state.positions);
+    near(xa, xb, b.rod.is_closed()) || near(xb, xa, a.rod.is_closed())
 }

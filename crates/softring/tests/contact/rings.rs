@@ -255,3 +255,59 @@ fn every_island_solver_takes_the_same_steps_to_the_same_pile() {
         assert!(compared > 24, "only {compared} first updates compared");
     }
 }
+
+/// The plugin's (and any host's) list of touching rods: `Touching::pairs`
+/// finds exactly the pairs within the barrier's reach (two rod radii plus
+/// half a radius between a node and an edge), which a brute-force test of
+/// every node against every edge decides, for rings in two rows at gaps
+/// on both sides of the reach, some turned, one pair crossed; and it
+/// leaves out a pair within reach whose layers do not interact.
+#[test]
+fn touching_pairs_are_the_rods_within_reach() {
+    let env = Environment::default();
+    let settings = SolverSettings::default();
+    let range = 2.5 * Material::SEED.rod_radius;
+    // Gaps between neighbours' circles, m: crossed, well within, just
+    // inside and just outside the reach, well beyond.
+    let gaps = [-0.05, 0.002, 0.006, 0.99 * range, 1.01 * range, 0.012, 0.05];
+    let mut sims = Vec::new();
+    for (row, y) in [0.0, 0.3 + 0.004].into_iter().enumerate() {
+        let mut x = 0.0;
+        for (k, gap) in gaps.iter().enumerate() {
+            let angle = 0.05 * (k + row) as f64;
+            sims.push(turned_seed_ring(
+                Vec2::new(x, y),
+                angle,
+                Vec2::zeros(),
+                &env,
+                settings,
+            ));
+            x += 0.3 + gap + 0.01 * row as f64;
+        }
+    }
+    // A ring within reach of the first but touching no other rod.
+    let mut apart = seed_ring(Vec2::new(-0.302, 0.0), Vec2::zeros(), &env, settings);
+    apart.rod = apart.rod.clone().with_layers(softring::CollisionLayers::NONE);
+    sims.push(apart);
+    let last = sims.len() - 1;
+    let mut expected = Vec::new();
+    for a in 0..sims.len() {
+        for b in a + 1..sims.len() {
+            let (closest, _) = clearance(&sims[a].state.positions, &sims[b].state.positions);
+            if closest < range && a != last && b != last {
+                expected.push((a, b));
+            }
+        }
+    }
+    assert!(
+        clearance(&sims[0].state.positions, &sims[last].state.positions).0 < range,
+        "the grouped-out ring is within reach"
+    );
+    let mut touching = softring::islands::Touching::new();
+    let mut found = Vec::new();
+    touching.pairs(sims.len(), |i| &sims[i], &mut found);
+    assert_eq!(found, expected);
+    // Both sides of the reach are present: pairs found and pairs not.
+    assert!(found.len() >= 8 && found.len() <= sims.len() * 2, "{found:?}");
+    assert!(!found.contains(&(3, 4)) && found.contains(&(2, 3)), "{found:?}");
+}
