@@ -5,6 +5,9 @@
 //! with a sideways throw onto ground with friction 0.3; ticks 33–96 of the
 //! run are timed (impacts included), median and mean reported; with the
 //! default impulse limit (1 mN·s) and with the limit off.
+//!
+//! Second table: one such ring dropped onto a box among 1 to 10 000 other
+//! boxes scattered over a field 2 km wide (the plugin's broad phase).
 
 use bevy::app::{TaskPoolOptions, TaskPoolPlugin};
 use bevy::prelude::*;
@@ -105,6 +108,51 @@ fn main() {
             (after[3] - before[3]) as f64 / accepted.max(1.0),
         );
     }
+    println!();
+    println!("| boxes | ms per tick (median) | vs one box |");
+    println!("|---:|---:|---:|");
+    let mut base = None;
+    let sizes: &[usize] = &[1, 100, 10_000];
+    for &boxes in sizes {
+        let ms = among_boxes(boxes);
+        let base = *base.get_or_insert(ms);
+        println!("| {boxes} | {ms:.3} | {:.2} |", ms / base);
+    }
+}
+
+/// One ring dropped onto a box among `boxes` − 1 others scattered over a
+/// field 2 km wide: ms per tick (median of ticks 33–96, landing included).
+fn among_boxes(boxes: usize) -> f64 {
+    let mut app = app(0, 1e-3);
+    app.world_mut().spawn((
+        SoftCollider::rectangle(0.6, 0.1),
+        Transform::from_xyz(0.0, 0.05, 0.0),
+    ));
+    for k in 1..boxes {
+        let x = 5.0 + 2000.0 * ((k as f32 * 0.618_034) % 1.0);
+        let y = 20.0 * ((k as f32 * 0.414_214) % 1.0);
+        app.world_mut()
+            .spawn((SoftCollider::rectangle(0.4, 0.2), Transform::from_xyz(x, y, 0.0)));
+    }
+    app.world_mut().spawn((
+        SoftRing::circle(0.15, 32),
+        RingGas::ideal(10.0),
+        RingVelocity::linear(DVec2::new(0.5, -1.0)),
+        Transform::from_xyz(0.0, 0.9, 0.0),
+    ));
+    let mut times = Vec::new();
+    for tick in 0..96 {
+        let t = Instant::now();
+        let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
+        while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
+            app.update();
+        }
+        if tick >= 32 {
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    times[times.len() / 2]
 }
 
 /// Accepted substeps, rejected substeps, Newton iterations and

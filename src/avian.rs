@@ -26,7 +26,7 @@
 
 use crate::body::RingBody;
 use crate::coupling::{BodyContact, DynamicBodies, DynamicBody, damping_per_tick};
-use crate::systems::ExternalSurfaces;
+use crate::nearby::ExternalSurfaces;
 use avian2d::parry::shape::{SharedShape, TypedShape};
 use avian2d::prelude::{
     AngularDamping, AngularVelocity, Collider, ColliderOf, CollisionLayers, ComputedAngularInertia,
@@ -53,7 +53,7 @@ pub(crate) fn build(
             schedule,
             gather
                 .in_set(crate::SoftRingSystems::Contacts)
-                .before(crate::systems::contacts),
+                .before(crate::nearby::contacts),
         )
         .add_systems(schedule, push_bodies.in_set(crate::SoftRingSystems::Writeback))
         .add_systems(

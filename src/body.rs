@@ -60,12 +60,14 @@ pub struct RingBody {
     pub(crate) fallback: Vec<softring::Vec2>,
     #[reflect(ignore)]
     pub(crate) reset_requested: bool,
-    /// The surface list generation the simulation's surfaces were taken
-    /// from, whether through a filter (a [`RingSurfaces`](crate::RingSurfaces)
-    /// or layers that leave surfaces out), and the ring's layers then
-    /// (`None`: not yet).
+    /// The generation of the plugin's surface list the simulation's
+    /// surfaces were taken from (`None`: not yet).
     #[reflect(ignore)]
-    pub(crate) synced: Option<(u64, bool, softring::CollisionLayers)>,
+    pub(crate) synced: Option<u64>,
+    /// The region whose surfaces the ring was given this tick (`None`:
+    /// every surface), see `crate::nearby`.
+    #[reflect(ignore)]
+    pub(crate) region: Option<softring::collider::Aabb>,
     /// Contact messages of this tick, found by the step (rings in
     /// parallel) and written in order by Writeback.
     #[reflect(ignore)]

@@ -14,10 +14,12 @@
 //! [`RingsSeparated`] messages.
 
 use crate::body::{RingBody, RingNodes, RingStats};
+use crate::components::RingSurfaces;
 use crate::coupling::DynamicBodies;
 use crate::messages::{RingsSeparated, RingsTouched};
+use crate::nearby::Colliders;
 use bevy::ecs::entity::Entity;
-use bevy::prelude::{MessageWriter, Res, Resource};
+use bevy::prelude::{MessageWriter, Query, Res, Resource};
 use softring::islands::{Islands, Touching, bounds, grow, pad_for_radius};
 use softring::summary::RingSummary;
 use softring::{AdvanceStats, Checkpoint, CollisionLayers, World};
@@ -38,6 +40,9 @@ pub struct RingContacts {
     saved: Vec<(Checkpoint, RingSummary)>,
     /// Per ring of `order`, whether its island is stepped in this pass.
     pending: Vec<bool>,
+    /// The rings (indices of `order`) that reached past their colliders'
+    /// region in this pass.
+    escaped: Vec<usize>,
     /// Island roots before a join.
     before: Vec<usize>,
     /// Per island member: its tick statistics and largest contact force.
@@ -61,6 +66,14 @@ impl RingContacts {
     }
 }
 
+/// What islands' steps need of the colliders: the index, the rings'
+/// [`RingSurfaces`] and the dynamic bodies.
+pub(crate) struct Reach<'a, 'w, 's> {
+    pub(crate) colliders: &'a mut Colliders,
+    pub(crate) only: &'a Query<'w, 's, &'static RingSurfaces>,
+    pub(crate) bodies: &'a DynamicBodies,
+}
+
 /// What the `Step` system reads of a ring.
 pub(crate) type RingParts = (
     Entity,
@@ -77,7 +90,13 @@ pub(crate) type Rings<'w, 's> = bevy::prelude::Query<'w, 's, RingParts>;
 /// colliders of dynamic bodies at their poses of the tick's start (see
 /// [`crate::coupling::prepare`]), and saves each ring's start of the tick
 /// (when there are two or more).
-pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, bodies: &DynamicBodies, dt: f64) {
+pub(crate) fn plan(
+    contacts: &mut RingContacts,
+    rings: &mut Rings,
+    bodies: &DynamicBodies,
+    colliders: &Colliders,
+    dt: f64,
+) {
     std::mem::swap(&mut contacts.touching, &mut contacts.touched_before);
     contacts.touching.clear();
     contacts.order.clear();
@@ -100,8 +119,17 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, bodies: &Dyna
     contacts.order.sort_unstable();
     contacts.islands.clear();
     contacts.layers.clear();
-    let several = contacts.order.len() > 1;
-    contacts.saved.truncate(contacts.order.len());
+    // Every ring's start is saved, to step it again from: after a merge,
+    // or after it reached past the colliders it was given.
+    let total = colliders.count();
+    let save = contacts.order.len() > 1
+        || contacts.order.iter().any(|&e| {
+            let (_, body, _, _) = rings.get(e).expect("a listed ring");
+            body.surfaces.len() < total
+        });
+    contacts
+        .saved
+        .truncate(if save { contacts.order.len() } else { 0 });
     let mut radius: f64 = 0.0;
     for (i, &entity) in contacts.order.iter().enumerate() {
         let (_, mut body, stats, _) = rings.get_mut(entity).expect("a listed ring");
@@ -112,7 +140,7 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, bodies: &Dyna
         radius = radius.max(sim.rod.material().rod_radius);
         body.sweep = bounds(&sim.state.positions);
         body.tick_result = None;
-        if several {
+        if save {
             match contacts.saved.get_mut(i) {
                 Some((checkpoint, summary)) => {
                     sim.save(checkpoint);
@@ -140,37 +168,39 @@ pub(crate) fn plan(contacts: &mut RingContacts, rings: &mut Rings, bodies: &Dyna
 }
 
 /// Steps every island of more than one ring by `dt`, then steps again the
-/// islands that met (see the module docs). Each stepped ring's body keeps
-/// its tick statistics and largest contact force for `finish`, as
-/// `systems::step` does for a ring alone. A failed island's members that
-/// did not reach the end of the tick are recovered (see
-/// [`Simulation::recover`]) and reported.
-pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
+/// islands that met (see the module docs) and the rings whose sweep
+/// reached a collider they were not given (see [`crate::nearby`]), those
+/// with every collider. Each stepped ring's body keeps its tick
+/// statistics and largest contact force for `finish`, as `systems::step`
+/// does for a ring alone. A failed island's members that did not reach
+/// the end of the tick are recovered (see [`Simulation::recover`]) and
+/// reported.
+pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64, reach: &mut Reach) {
     let count = contacts.order.len();
     for k in 0..contacts.islands.count() {
         if contacts.islands.island(k).len() > 1 {
             step_island(contacts, k, rings, dt);
         }
     }
-    if count > 1 {
-        contacts.pending.clear();
-        contacts.pending.resize(count, false);
-    }
-    // Each pass either finds no new overlap or merges two islands.
-    for _ in 1..count {
+    contacts.pending.clear();
+    contacts.pending.resize(count, false);
+    let can_restart = contacts.saved.len() == count;
+    // Each pass merges two islands or gives the rings that escaped their
+    // region every collider (once each): at most 2 × count passes.
+    for _ in 0..2 * count {
         for (i, &entity) in contacts.order.iter().enumerate() {
             let (_, body, _, _) = rings.get(entity).expect("a listed ring");
             contacts.islands.set_box(i, body.sweep);
         }
         contacts.before.clear();
         contacts.before.extend_from_slice(contacts.islands.roots());
-        if !contacts.islands.join(&contacts.layers, contacts.pad) {
-            break;
-        }
+        let joined = count > 1 && contacts.islands.join(&contacts.layers, contacts.pad);
         let RingContacts {
+            order,
             islands,
             pending,
             before,
+            escaped,
             ..
         } = contacts;
         pending.fill(false);
@@ -180,6 +210,19 @@ pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
                 pending[root] = true;
             }
         }
+        escaped.clear();
+        if can_restart {
+            for (i, &entity) in order.iter().enumerate() {
+                let (_, body, _, _) = rings.get(entity).expect("a listed ring");
+                if reach.colliders.escapes(body, reach.only.get(entity).ok()) {
+                    escaped.push(i);
+                    pending[islands.find(i)] = true;
+                }
+            }
+        }
+        if !joined && escaped.is_empty() {
+            break;
+        }
         for i in 0..count {
             let root = islands.find(i);
             pending[i] = pending[root];
@@ -188,6 +231,14 @@ pub(crate) fn step(contacts: &mut RingContacts, rings: &mut Rings, dt: f64) {
             if contacts.pending[i] {
                 let (_, mut body, mut stats, _) = rings.get_mut(entity).expect("a listed ring");
                 restart(&mut body, &mut stats, &contacts.saved[i]);
+                if contacts.escaped.contains(&i) {
+                    let body = &mut *body;
+                    bevy::log::debug!(
+                        "ring {entity} reached past its colliders' region: stepped again with every collider"
+                    );
+                    reach.colliders.give(body, None, reach.only.get(entity).ok());
+                    crate::coupling::prepare(body, stats.summary, reach.bodies, dt);
+                }
             }
         }
         contacts.islands.group();

@@ -60,6 +60,7 @@ pub mod debug;
 mod diagnostics;
 mod islands;
 mod messages;
+mod nearby;
 mod prepare;
 #[cfg(feature = "render")]
 pub mod render;
@@ -285,6 +286,7 @@ impl Plugin for SoftRingPlugin {
             .add_message::<RingsTouched>()
             .add_message::<RingsSeparated>()
             .init_resource::<RingContacts>()
+            .init_resource::<nearby::Colliders>()
             .init_resource::<coupling::DynamicBodies>()
             .configure_sets(
                 self.schedule,
@@ -312,7 +314,7 @@ impl Plugin for SoftRingPlugin {
                     .in_set(SoftRingSystems::Prepare),
             )
             .add_systems(self.schedule, prepare::pressure.in_set(SoftRingSystems::Pressure))
-            .add_systems(self.schedule, systems::contacts.in_set(SoftRingSystems::Contacts))
+            .add_systems(self.schedule, nearby::contacts.in_set(SoftRingSystems::Contacts))
             .add_systems(self.schedule, systems::step.in_set(SoftRingSystems::Step))
             .add_systems(
                 self.schedule,

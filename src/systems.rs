@@ -3,18 +3,7 @@
 //! are in `prepare.rs`).
 
 use crate::body::{ContactEvent, RingBody, RingNodes, RingStats, Staged, Written};
-use crate::colliders::{BuiltCollider, ColliderFriction, ColliderVelocity, SoftCollider};
-use crate::components::{RingSurfaces, RingVelocity, SoftSurface};
-
-/// What the `Contacts` system reads of a collider entity.
-type ColliderParts = (
-    Entity,
-    Ref<'static, SoftCollider>,
-    &'static mut BuiltCollider,
-    &'static Transform,
-    &'static ColliderFriction,
-    Option<&'static ColliderVelocity>,
-);
+use crate::components::RingVelocity;
 use crate::diagnostics::StepTime;
 use crate::islands::{RingContacts, RingParts};
 use crate::messages::{ContactEnded, ContactStarted, RingRecovered, StepFailed};
@@ -22,148 +11,8 @@ use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::entity::Entity;
 use bevy::log::{error, warn};
 use bevy::math::{DVec2, Quat, Vec3};
-use bevy::prelude::{DetectChanges, Local, MessageWriter, Query, Ref, Res, ResMut, Time, Transform};
-use softring::{Contact, Simulation};
-
-/// Surfaces from outside the plugin's components (avian's colliders, with
-/// the `avian` feature), each with the layers a ring's must interact with
-/// to touch it; filled before `Contacts` every tick.
-#[derive(bevy::prelude::Resource, Default)]
-pub(crate) struct ExternalSurfaces(pub(crate) Vec<(Entity, softring::Surface, softring::CollisionLayers)>);
-
-/// The `Contacts` system's lists, kept from tick to tick.
-#[derive(Default)]
-pub(crate) struct SurfaceLists {
-    /// Every surface this tick, by entity.
-    all: Vec<(Entity, softring::Surface)>,
-    /// The list the rings were last given, and its generation.
-    current: (u64, Vec<(Entity, softring::Surface)>),
-    /// The surfaces that not every ring touches, with their layers.
-    layered: Vec<(Entity, softring::CollisionLayers)>,
-    /// One ring's list when it leaves surfaces out.
-    filtered: Vec<(Entity, softring::Surface)>,
-}
-
-/// `Contacts`: every ring may touch every surface and collider (each
-/// ring's step gathers the ones it can reach) or those its
-/// [`RingSurfaces`] names; the list is ordered by entity, and each node's
-/// contact state is carried over to the new list (contacts with a removed
-/// surface end). The list is rebuilt every tick but handed to the rings
-/// only when it changed (a surface spawned, despawned, edited or moved) or
-/// a ring's own filter or simulation did; a kinematic collider's copy
-/// starts at the ring's clock.
-pub(crate) fn contacts(
-    surfaces: Query<(Entity, &SoftSurface)>,
-    mut colliders: Query<ColliderParts>,
-    external: Option<Res<ExternalSurfaces>>,
-    mut rings: Query<(&mut RingBody, Option<Ref<RingSurfaces>>)>,
-    mut lists: Local<SurfaceLists>,
-) {
-    let SurfaceLists {
-        all,
-        current,
-        layered,
-        filtered,
-    } = &mut *lists;
-    let list = &mut *all;
-    list.clear();
-    layered.clear();
-    if let Some(external) = &external {
-        for (entity, surface, layers) in &external.0 {
-            list.push((*entity, surface.clone()));
-            if *layers != softring::CollisionLayers::ALL {
-                layered.push((*entity, *layers));
-            }
-        }
-    }
-    layered.sort_by_key(|(e, _)| *e);
-    layered.dedup_by_key(|(e, _)| *e);
-    for (entity, surface) in &surfaces {
-        match surface.to_solver() {
-            Ok(s) => list.push((entity, s)),
-            Err(e) => error!("surface {entity}: SoftSurface.{e}"),
-        }
-    }
-    for (entity, collider, mut built, transform, friction, velocity) in &mut colliders {
-        if built.0.is_none() || collider.is_changed() {
-            let shape = collider.shape();
-            if let Err(e) = &shape {
-                error!("collider {entity}: SoftCollider.{e}");
-            }
-            built.0 = Some(shape);
-        }
-        let Some(Ok(shape)) = &built.0 else { continue };
-        match crate::colliders::surface(shape.clone(), transform, friction, velocity) {
-            Ok(s) => list.push((entity, s)),
-            Err(e) => error!("collider {entity}: {e}"),
-        }
-    }
-    list.sort_by_key(|(e, _)| *e);
-    let (generation, list) = &mut *current;
-    if *list != *all {
-        list.clone_from(all);
-        *generation += 1;
-    }
-    for (mut body, only) in &mut rings {
-        let Some(layers) = body.sim.as_deref().map(|s| s.rod.layers()) else {
-            continue;
-        };
-        // Surfaces whose layers this ring's do not meet.
-        let excluded = |e: &Entity| {
-            layered
-                .binary_search_by_key(e, |(e, _)| *e)
-                .is_ok_and(|k| !layered[k].1.interacts_with(&layers))
-        };
-        let excludes = layered.iter().any(|(e, _)| excluded(e));
-        let wanted = (*generation, only.is_some() || excludes, layers);
-        if body.synced == Some(wanted) && !only.as_ref().is_some_and(|r| r.is_changed()) {
-            continue;
-        }
-        let body = &mut *body;
-        let Some(sim) = body.sim.as_deref_mut() else {
-            continue;
-        };
-        let list: &[(Entity, softring::Surface)] = if only.is_some() || excludes {
-            filtered.clear();
-            filtered.extend(
-                list.iter()
-                    .filter(|(e, _)| only.as_ref().is_none_or(|keep| keep.0.contains(e)) && !excluded(e))
-                    .cloned(),
-            );
-            filtered
-        } else {
-            list
-        };
-        for contact in &mut sim.state.contacts {
-            let Some(k) = contact.surface() else { continue };
-            // A collider of several parts (an avian compound) has as many
-            // surfaces, in order: the contact stays with the same part.
-            let moved = body.surfaces.get(k).and_then(|e| {
-                let part = body.surfaces[..k].iter().rev().take_while(|f| *f == e).count();
-                let j = list.partition_point(|(f, _)| f < e) + part;
-                (list.get(j).is_some_and(|(f, _)| f == e)).then_some(j)
-            });
-            *contact = match (moved, *contact) {
-                (Some(j), Contact::Sliding(_)) => Contact::Sliding(j),
-                (Some(j), Contact::Sticking(_)) => Contact::Sticking(j),
-                _ => Contact::Free,
-            };
-        }
-        body.surfaces.clear();
-        body.surfaces.extend(list.iter().map(|(e, _)| *e));
-        sim.env.surfaces.clear();
-        let time = sim.state.time;
-        sim.env
-            .surfaces
-            .extend(list.iter().map(|(_, s)| softring::Surface {
-                epoch: time,
-                ..s.clone()
-            }));
-        body.tick_impulse.clear();
-        body.tick_impulse.resize(list.len(), Default::default());
-        body.synced = Some(wanted);
-    }
-}
+use bevy::prelude::{MessageWriter, Query, Res, ResMut, Time, Transform};
+use softring::Simulation;
 
 /// `Step`: advances every ring by the schedule's delta (the fixed timestep
 /// in `FixedUpdate`) with adaptive substeps. Rings alone over the tick
@@ -177,13 +26,17 @@ pub(crate) fn step(
     mut contacts: ResMut<RingContacts>,
     mut wall: ResMut<StepTime>,
     bodies: Res<crate::coupling::DynamicBodies>,
+    (mut colliders, only): (
+        ResMut<crate::nearby::Colliders>,
+        Query<&'static crate::components::RingSurfaces>,
+    ),
 ) {
     let dt = time.delta_secs_f64();
     if dt.is_nan() || dt <= 0.0 {
         return;
     }
     let started = std::time::Instant::now();
-    crate::islands::plan(&mut contacts, &mut rings, &bodies, dt);
+    crate::islands::plan(&mut contacts, &mut rings, &bodies, &colliders, dt);
     // Many small batches: rings cost from one to several Newton solves a
     // substep (flight, landing, rolling), and with one batch per thread the
     // thread with the harder half keeps the others waiting (512 rings on 2
@@ -204,7 +57,12 @@ pub(crate) fn step(
                 advance_ring(body, &mut stats, nodes, dt)
             });
         });
-    crate::islands::step(&mut contacts, &mut rings, dt);
+    let mut reach = crate::islands::Reach {
+        colliders: &mut colliders,
+        only: &only,
+        bodies: &bodies,
+    };
+    crate::islands::step(&mut contacts, &mut rings, dt, &mut reach);
     rings
         .par_iter_mut()
         .batching_strategy(batches)
@@ -268,7 +126,7 @@ pub(crate) fn correct(
     mut rings: bevy::prelude::ParamSet<(Query<RingParts>, Query<RingPose>)>,
     mut contacts: ResMut<RingContacts>,
     bodies: Res<crate::coupling::DynamicBodies>,
-    mut marked: Local<Vec<Entity>>,
+    mut marked: bevy::prelude::Local<Vec<Entity>>,
 ) {
     let dt = time.delta_secs_f64();
     if bodies.bodies.is_empty() || dt.is_nan() || dt <= 0.0 {

@@ -414,3 +414,102 @@ fn a_ring_struck_into_another_within_a_tick_never_overlaps_it() {
     assert!(v.x > 0.5, "the neighbour was not set moving: {v:?}");
     assert!(closest < 2.0 * r + 1e-3, "the rings never met: {closest:e} m");
 }
+
+/// The plugin's broad phase: a ring among 2000 boxes scattered over a
+/// field 2 km wide is given only the colliders near its path (the
+/// ground and the one box it falls onto), lands on that box and rests
+/// there, never inside it.
+#[test]
+fn a_ring_among_thousands_of_colliders_is_given_only_those_near_it() {
+    let mut app = app();
+    app.world_mut().spawn(SoftSurface {
+        point: DVec2::new(0.0, -1.0),
+        ..SoftSurface::ground(0.0, 0.5)
+    });
+    app.world_mut().spawn((
+        SoftCollider::rectangle(0.6, 0.1),
+        ColliderFriction::new(0.5),
+        Transform::from_xyz(0.0, 0.05, 0.0),
+    ));
+    for k in 1..2000 {
+        let x = 5.0 + 2000.0 * ((k as f32 * 0.618_034) % 1.0);
+        let y = 20.0 * ((k as f32 * 0.414_214) % 1.0);
+        app.world_mut()
+            .spawn((SoftCollider::rectangle(0.4, 0.2), Transform::from_xyz(x, y, 0.0)));
+    }
+    let ring = app.world_mut().spawn(seed_ring_at(0.0, 0.5)).id();
+    let mut most = 0;
+    for _ in 0..2 * HZ as usize {
+        run_ticks(&mut app, 1);
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        most = most.max(sim.env.surfaces.len());
+        assert!(depth(&app, ring) <= 1e-6, "a node inside a collider");
+    }
+    assert_eq!(most, 2, "the ring was given more than the ground and its box");
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    let lowest = sim
+        .state
+        .positions
+        .iter()
+        .map(|x| x.y)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        (lowest - 0.1).abs() < 1e-5,
+        "rests on the box's top at 0.1 m: {lowest}"
+    );
+}
+
+/// A ring at rest is struck at 30 m/s by another within a long game tick
+/// (20 Hz): it is knocked further than the region its prediction was
+/// given colliders for, towards a wall just beyond that region. After the
+/// tick its sweep is found to reach the wall, and it is stepped again over
+/// the tick with every collider: it bounces off the wall and is never
+/// found beyond it (no node past the box's face by more than 1e-6 m; a
+/// solid's face is where a node's centre line stops).
+#[test]
+fn a_ring_knocked_past_its_predicted_region_still_meets_the_wall() {
+    let hz = 20.0;
+    let mut app = app();
+    app.insert_resource(Time::<Fixed>::from_hz(hz))
+        .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+            1.0 / hz,
+        )))
+        .insert_resource(SoftRingGravity(DVec2::ZERO));
+    // The struck ring's region reaches 0.36 m beyond its right side, to
+    // 0.51 m; without the second step it would end the first tick 0.88 m
+    // out, through the wall.
+    let face = 0.6;
+    app.world_mut().spawn((
+        SoftCollider::rectangle(0.02, 1.0),
+        Transform::from_xyz(face as f32 + 0.01, 0.0, 0.0),
+    ));
+    let struck = app.world_mut().spawn(seed_ring_at(0.0, 0.0)).id();
+    app.world_mut().spawn((
+        seed_ring_at(-0.31, 0.0),
+        RingVelocity::linear(DVec2::new(30.0, 0.0)),
+    ));
+    let mut furthest = f64::NEG_INFINITY;
+    for _ in 0..10 {
+        app.update();
+        let Some(sim) = app.world().get::<RingBody>(struck).unwrap().simulation() else {
+            continue;
+        };
+        let right = sim
+            .state
+            .positions
+            .iter()
+            .map(|x| x.x)
+            .fold(f64::NEG_INFINITY, f64::max);
+        furthest = furthest.max(right);
+    }
+    assert!(
+        furthest <= face + 1e-6,
+        "a node reached {furthest} m, past the wall's face at {face} m"
+    );
+    assert!(
+        furthest > face - 0.01,
+        "the ring never reached the wall: {furthest} m"
+    );
+    let v = app.world().get::<RingVelocity>(struck).unwrap().linear.x;
+    assert!(v < 0.0, "the ring did not bounce off the wall: {v} m/s");
+}

@@ -13,6 +13,7 @@ mod tree;
 
 pub use broad::{Nearby, Touch};
 pub use shape::{Aabb, Chain, Probe, Shape};
+pub use tree::BoxTree;
 
 /// Where a collider is: its origin and its rotation (radians,
 /// counter-clockwise) from its own frame to the world's.

@@ -5,7 +5,7 @@
 //! polygons). A chain's edges sit in a bounding-box tree, so a query
 //! visits O(log n) of them.
 
-use super::tree::EdgeTree;
+use super::tree::BoxTree;
 use crate::error::{BuildError, finite, positive};
 use crate::math::{Vec2, cross, perp, polygon_area};
 use std::sync::Arc;
@@ -91,7 +91,7 @@ impl Aabb {
 pub struct Chain {
     points: Arc<[Vec2]>,
     closed: bool,
-    tree: Arc<EdgeTree>,
+    tree: Arc<BoxTree>,
     /// The length below which a distance counts as zero.
     tiny: f64,
 }
@@ -134,7 +134,7 @@ impl Chain {
         let boxes: Vec<Aabb> = (0..edges)
             .map(|e| Aabb::point(owned[e]).with(owned[(e + 1) % owned.len()]))
             .collect();
-        let tree = EdgeTree::build(&boxes);
+        let tree = BoxTree::build(&boxes);
         let b = tree.bounds();
         let tiny = ON_SURFACE * (b.max - b.min).norm().max(1e-3);
         Ok(Chain {

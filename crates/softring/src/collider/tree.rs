@@ -1,11 +1,13 @@
-//! A bounding-box tree over a chain's edges: a query visits the edges whose
-//! boxes can still hold a closer point than the best found, O(log n) for
-//! terrain of n segments instead of O(n).
+//! A bounding-box tree over items with boxes (a chain's edges, a level's
+//! colliders): a nearest-point query visits the items whose boxes can
+//! still hold a closer point than the best found, an overlap query the
+//! items whose boxes meet a region; O(log n) for n items of a spread-out
+//! level or terrain instead of O(n).
 
 use super::shape::Aabb;
 use crate::math::Vec2;
 
-/// Edges per leaf.
+/// Items per leaf.
 const LEAF: usize = 4;
 
 /// Deepest stack a query needs: a median split halves the edges at every
@@ -22,22 +24,30 @@ struct Node {
     right: u32,
 }
 
-/// The tree, nodes in depth-first order.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct EdgeTree {
+/// A bounding-box tree (median splits along the longer side), nodes in
+/// depth-first order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BoxTree {
     nodes: Vec<Node>,
     order: Vec<u32>,
 }
 
-impl EdgeTree {
-    /// A tree over edges with these boxes.
-    pub(crate) fn build(boxes: &[Aabb]) -> EdgeTree {
-        let mut tree = EdgeTree {
-            nodes: Vec::with_capacity(2 * boxes.len() / LEAF + 1),
-            order: (0..boxes.len() as u32).collect(),
-        };
-        tree.split(boxes, 0, boxes.len());
+impl BoxTree {
+    /// A tree over items with these boxes (item `i` has `boxes[i]`).
+    pub fn build(boxes: &[Aabb]) -> BoxTree {
+        let mut tree = BoxTree::default();
+        tree.rebuild(boxes);
         tree
+    }
+
+    /// The tree rebuilt over `boxes`, its buffers reused.
+    pub fn rebuild(&mut self, boxes: &[Aabb]) {
+        self.nodes.clear();
+        self.order.clear();
+        self.order.extend(0..boxes.len() as u32);
+        if !boxes.is_empty() {
+            self.split(boxes, 0, boxes.len());
+        }
     }
 
     fn split(&mut self, boxes: &[Aabb], lo: usize, hi: usize) {
@@ -71,17 +81,45 @@ impl EdgeTree {
         self.split(boxes, mid, hi);
     }
 
-    /// The box of every edge.
-    pub(crate) fn bounds(&self) -> Aabb {
-        self.nodes[0].bounds
+    /// The box of every item (a point at the origin for no items).
+    pub fn bounds(&self) -> Aabb {
+        self.nodes
+            .first()
+            .map_or(Aabb::point(Vec2::zeros()), |n| n.bounds)
     }
 
-    /// Calls `visit(e, best)` for the edges that may lie closer to `p` than
-    /// `best`, the distance `visit` returns (it keeps the best edge itself);
-    /// nearer boxes first.
-    pub(crate) fn nearest(&self, p: Vec2, mut best: f64, mut visit: impl FnMut(usize) -> f64) {
+    /// Calls `visit(i)` for every item whose box overlaps `region`
+    /// (`boxes` those the tree was built over).
+    pub fn overlapping(&self, boxes: &[Aabb], region: &Aabb, mut visit: impl FnMut(usize)) {
         let mut stack = [0u32; DEPTH];
-        let mut top = 1;
+        let mut top = usize::from(!self.nodes.is_empty());
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top] as usize];
+            if !node.bounds.overlaps(region) {
+                continue;
+            }
+            if node.count > 0 {
+                let (first, count) = (node.first as usize, node.count as usize);
+                for &i in &self.order[first..first + count] {
+                    if boxes[i as usize].overlaps(region) {
+                        visit(i as usize);
+                    }
+                }
+            } else if top + 2 <= DEPTH {
+                stack[top] += 1;
+                stack[top + 1] = node.right;
+                top += 2;
+            }
+        }
+    }
+
+    /// Calls `visit(i, best)` for the items that may lie closer to `p` than
+    /// `best`, the distance `visit` returns (it keeps the best item itself);
+    /// nearer boxes first.
+    pub fn nearest(&self, p: Vec2, mut best: f64, mut visit: impl FnMut(usize) -> f64) {
+        let mut stack = [0u32; DEPTH];
+        let mut top = usize::from(!self.nodes.is_empty());
         while top > 0 {
             top -= 1;
             let node = &self.nodes[stack[top] as usize];
@@ -108,5 +146,51 @@ impl EdgeTree {
                 top += 2;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 500 boxes of many sizes spread over a field: every region's query
+    /// lists exactly the boxes a test of each one finds, once each.
+    #[test]
+    fn an_overlap_query_finds_exactly_the_overlapping_boxes() {
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let boxes: Vec<Aabb> = (0..500)
+            .map(|_| {
+                let c = Vec2::new(100.0 * next(), 20.0 * next());
+                let h = Vec2::new(3.0 * next() * next(), 0.5 * next());
+                Aabb {
+                    min: c - h,
+                    max: c + h,
+                }
+            })
+            .collect();
+        let tree = BoxTree::build(&boxes);
+        let mut found = Vec::new();
+        for _ in 0..200 {
+            let c = Vec2::new(110.0 * next() - 5.0, 24.0 * next() - 2.0);
+            let h = Vec2::new(5.0 * next(), 2.0 * next());
+            let region = Aabb {
+                min: c - h,
+                max: c + h,
+            };
+            found.clear();
+            tree.overlapping(&boxes, &region, |i| found.push(i));
+            found.sort_unstable();
+            let expected: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].overlaps(&region)).collect();
+            assert_eq!(found, expected);
+        }
+        let mut none = 0;
+        BoxTree::build(&[]).overlapping(&[], &Aabb::everything(), |_| none += 1);
+        assert_eq!(none, 0);
     }
 }
