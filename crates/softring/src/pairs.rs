@@ -26,7 +26,7 @@ use crate::rod::Rod;
 use crate::settings::STANDARD_GRAVITY;
 use crate::state::Gas;
 use crate::terms::barrier::{Barrier, PairVector, positive_part};
-use crate::terms::friction::{node_force, smoothing_speed};
+pub use crate::terms::friction::{LaggedContact, reduced_mass};
 
 /// The barrier acts within this fraction of the rod radius of contact.
 pub const REACH_PER_RADIUS: f64 = 0.5;
@@ -240,10 +240,10 @@ impl SelfContact {
                 }
             }
             let approach = [velocities[i], velocities[a], velocities[b]];
+            let mass = reduced_mass(masses[i], 0.5 * (masses[a] + masses[b]));
             pair.stiffness = barrier
                 .stiffness
-                .max(impact_stiffness(barrier, points, approach, masses[i]));
-            let mass = reduced_mass(masses[i], 0.5 * (masses[a] + masses[b]));
+                .max(impact_stiffness(barrier, points, approach, mass));
             let stiffness = pair.stiffness;
             pair.lagged = LaggedContact::at(
                 &Barrier {
@@ -559,73 +559,12 @@ pub struct Pair {
     pub lagged: LaggedContact,
 }
 
-/// A node–edge pair's contact at the step's start, which its friction
-/// lags (self contact and ring–ring contact alike): the smoothed Coulomb
-/// law of kinetic friction ([`crate::terms::friction`]) on the slip of the
-/// node past the closest point of the edge, with the barrier's normal
-/// force, that point's place and the tangent at the step's start.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LaggedContact {
-    /// The barrier's normal force, N (0 beyond its reach, and then the
-    /// tangent and place are 0 too).
-    pub normal_force: f64,
-    /// The contact's tangent.
-    pub tangent: Vec2,
-    /// The closest point's place on the edge (0 at its first node, 1 at
-    /// the next).
-    pub along: f64,
-    /// The reduced mass of the node and the edge, kg.
-    pub mass: f64,
-}
-
-impl LaggedContact {
-    /// The contact of the pair at `points` (node, edge ends) under
-    /// `barrier`; `mass` the pair's reduced mass.
-    pub fn at(barrier: &Barrier, points: [Vec2; 3], mass: f64) -> LaggedContact {
-        match barrier.normal_derivatives(points) {
-            Some(n) => LaggedContact {
-                normal_force: (-n.first).max(0.0),
-                tangent: Vec2::new(-n.normal.y, n.normal.x),
-                along: n.along,
-                mass,
-            },
-            None => LaggedContact {
-                mass,
-                ..LaggedContact::default()
-            },
-        }
-    }
-
-    /// The weights `w = (1, α − 1, −α)` of the node and the edge's ends in
-    /// the slip (and in the friction on them: `w_k f`).
-    pub fn weights(&self) -> [f64; 3] {
-        [1.0, self.along - 1.0, -self.along]
-    }
-
-    /// The friction at the three points' `velocities` with coefficient
-    /// `mu`: the force `f` on the node (`w_k f` on each point), the
-    /// coefficient `c` of its velocity Jacobian `c (w ⊗ t)(w ⊗ t)ᵀ` and
-    /// that term's vector `w ⊗ t` over the points.
-    pub fn friction(&self, mu: f64, velocities: [Vec2; 3], dt: f64) -> (Vec2, f64, [Vec2; 3]) {
-        let weights = self.weights();
-        let slip: Vec2 = velocities.iter().zip(weights).map(|(v, w)| w * v).sum();
-        let eps = smoothing_speed(mu, self.normal_force, dt, self.mass);
-        let (f, c) = node_force(mu, self.normal_force, self.tangent, slip, eps);
-        (f, c, weights.map(|w| w * self.tangent))
-    }
-}
-
-/// The reduced mass `m₁m₂/(m₁ + m₂)` of two bodies, kg.
-pub fn reduced_mass(m1: f64, m2: f64) -> f64 {
-    m1 * m2 / (m1 + m2)
-}
-
 /// The stiffness at which the barrier absorbs the pair's approach: the
 /// kinetic energy of the node's normal velocity relative to its closest
-/// point on the edge, `½ μ v_n²` with the reduced mass `μ = m/2`, equals
-/// the barrier's energy between `d̂` and `d̂/10` (`1.86 κ d̂²`), so a node
-/// that comes in fast is stopped within the barrier's reach rather than
-/// squeezed to a vanishing gap.
+/// point on the edge, `½ μ v_n²` with `mass` the reduced mass μ of the
+/// node and the edge, equals the barrier's energy between `d̂` and `d̂/10`
+/// (`1.86 κ d̂²`), so a node that comes in fast is stopped within the
+/// barrier's reach rather than squeezed to a vanishing gap.
 pub fn impact_stiffness(barrier: &Barrier, points: [Vec2; 3], velocities: [Vec2; 3], mass: f64) -> f64 {
     let [p, a, b] = points;
     let [vp, va, vb] = velocities;
@@ -641,7 +580,7 @@ pub fn impact_stiffness(barrier: &Barrier, points: [Vec2; 3], velocities: [Vec2;
         return 0.0;
     }
     let reach2 = barrier.reach * barrier.reach;
-    0.25 * mass * closing * closing / (1.86 * reach2)
+    0.5 * mass * closing * closing / (1.86 * reach2)
 }
 
 /// What conservative advancement found on a pair's path.

@@ -311,11 +311,9 @@ impl RingContact {
                 let (va, vb) = (state_e.velocities[a], state_e.velocities[b]);
                 let me = 0.5 * (rod_e.masses()[a] + rod_e.masses()[b]);
                 let mass = reduced_mass(mp, me);
-                // The impact stiffness takes twice the reduced mass (its m/2).
-                let stiffness =
-                    barrier
-                        .stiffness
-                        .max(impact_stiffness(&barrier, points, [vp, va, vb], 2.0 * mass));
+                let stiffness = barrier
+                    .stiffness
+                    .max(impact_stiffness(&barrier, points, [vp, va, vb], mass));
                 (stiffness, mass)
             };
             let pair = &mut self.candidates[k];

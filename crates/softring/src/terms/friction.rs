@@ -8,10 +8,15 @@
 //! force then adds at most 20 m/dt per unit slip speed to the Newton
 //! matrix, which keeps Newton converging through the kink of the Coulomb
 //! law.
+//!
+//! Between rods (self contact and ring–ring contact) the same law acts on
+//! the slip of a node past the closest point of an edge, with the
+//! barrier's normal force at the step's start ([`LaggedContact`]).
 
 use crate::collider::{Contact, Surface, Touch, tangent};
 use crate::linalg::MatrixSink;
 use crate::math::Vec2;
+use crate::terms::barrier::Barrier;
 
 /// Slip speed below which kinetic friction is smoothed, m/s.
 pub const SLIP_SMOOTHING: f64 = 1e-3;
@@ -73,4 +78,65 @@ pub fn accumulate(kf: &KineticFriction, v: &[Vec2], forces: &mut [Vec2], mut jac
             h.band.add(i, 0, h.scale * c * t * t.transpose());
         }
     }
+}
+
+/// A node–edge pair's contact at the step's start, which its friction
+/// lags (self contact and ring–ring contact alike): the smoothed Coulomb
+/// law of kinetic friction ([`crate::terms::friction`]) on the slip of the
+/// node past the closest point of the edge, with the barrier's normal
+/// force, that point's place and the tangent at the step's start.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LaggedContact {
+    /// The barrier's normal force, N (0 beyond its reach, and then the
+    /// tangent and place are 0 too).
+    pub normal_force: f64,
+    /// The contact's tangent.
+    pub tangent: Vec2,
+    /// The closest point's place on the edge (0 at its first node, 1 at
+    /// the next).
+    pub along: f64,
+    /// The reduced mass of the node and the edge, kg.
+    pub mass: f64,
+}
+
+impl LaggedContact {
+    /// The contact of the pair at `points` (node, edge ends) under
+    /// `barrier`; `mass` the pair's reduced mass.
+    pub fn at(barrier: &Barrier, points: [Vec2; 3], mass: f64) -> LaggedContact {
+        match barrier.normal_derivatives(points) {
+            Some(n) => LaggedContact {
+                normal_force: (-n.first).max(0.0),
+                tangent: Vec2::new(-n.normal.y, n.normal.x),
+                along: n.along,
+                mass,
+            },
+            None => LaggedContact {
+                mass,
+                ..LaggedContact::default()
+            },
+        }
+    }
+
+    /// The weights `w = (1, α − 1, −α)` of the node and the edge's ends in
+    /// the slip (and in the friction on them: `w_k f`).
+    pub fn weights(&self) -> [f64; 3] {
+        [1.0, self.along - 1.0, -self.along]
+    }
+
+    /// The friction at the three points' `velocities` with coefficient
+    /// `mu`: the force `f` on the node (`w_k f` on each point), the
+    /// coefficient `c` of its velocity Jacobian `c (w ⊗ t)(w ⊗ t)ᵀ` and
+    /// that term's vector `w ⊗ t` over the points.
+    pub fn friction(&self, mu: f64, velocities: [Vec2; 3], dt: f64) -> (Vec2, f64, [Vec2; 3]) {
+        let weights = self.weights();
+        let slip: Vec2 = velocities.iter().zip(weights).map(|(v, w)| w * v).sum();
+        let eps = smoothing_speed(mu, self.normal_force, dt, self.mass);
+        let (f, c) = node_force(mu, self.normal_force, self.tangent, slip, eps);
+        (f, c, weights.map(|w| w * self.tangent))
+    }
+}
+
+/// The reduced mass `m₁m₂/(m₁ + m₂)` of two bodies, kg.
+pub fn reduced_mass(m1: f64, m2: f64) -> f64 {
+    m1 * m2 / (m1 + m2)
 }
