@@ -297,6 +297,9 @@ impl Surface {
             return Some(if d0 <= 0.0 { 0.0 } else { d0 / (d0 - d1) });
         }
         let p0 = start.to_local(x0);
+        if !self.shape.may_reach(p0, p1, skin) {
+            return None;
+        }
         let d1 = self.shape.probe(p1, skin).distance;
         let d0 = self.shape.probe(p0, skin).distance;
         if d0 <= 0.0 {

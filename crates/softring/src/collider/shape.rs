@@ -377,6 +377,18 @@ impl Shape {
         matches!(self, Shape::Polyline(c) if !c.is_closed())
     }
 
+    /// Whether a path from `p0` to `p1` (local frame) may come within
+    /// `skin` of a thin shape (false: it cannot; always true for shapes
+    /// with an inside).
+    pub fn may_reach(&self, p0: Vec2, p1: Vec2, skin: f64) -> bool {
+        match self {
+            Shape::Polyline(c) if !c.is_closed() => {
+                c.tree.may_overlap(&Aabb::point(p0).with(p1).inflated(skin))
+            }
+            _ => true,
+        }
+    }
+
     /// The point query at `p` (local frame); `skin` thickens thin shapes.
     #[inline]
     pub fn probe(&self, p: Vec2, skin: f64) -> Probe {

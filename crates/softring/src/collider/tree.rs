@@ -114,6 +114,29 @@ impl BoxTree {
         }
     }
 
+    /// Whether a leaf's box (the union of a few items' boxes) overlaps
+    /// `region`: false means no item's box does.
+    pub fn may_overlap(&self, region: &Aabb) -> bool {
+        let mut stack = [0u32; DEPTH];
+        let mut top = usize::from(!self.nodes.is_empty());
+        while top > 0 {
+            top -= 1;
+            let node = &self.nodes[stack[top] as usize];
+            if !node.bounds.overlaps(region) {
+                continue;
+            }
+            if node.count > 0 {
+                return true;
+            }
+            if top + 2 <= DEPTH {
+                stack[top] += 1;
+                stack[top + 1] = node.right;
+                top += 2;
+            }
+        }
+        false
+    }
+
     /// Calls `visit(i, best)` for the items that may lie closer to `p` than
     /// `best`, the distance `visit` returns (it keeps the best item itself);
     /// nearer boxes first.
@@ -188,6 +211,16 @@ mod tests {
             found.sort_unstable();
             let expected: Vec<usize> = (0..boxes.len()).filter(|&i| boxes[i].overlaps(&region)).collect();
             assert_eq!(found, expected);
+        }
+        for _ in 0..200 {
+            let c = Vec2::new(110.0 * next() - 5.0, 24.0 * next() - 2.0);
+            let region = Aabb {
+                min: c,
+                max: c + Vec2::new(0.3, 0.1),
+            };
+            let any = boxes.iter().any(|b| b.overlaps(&region));
+            // Conservative: never false where a box overlaps.
+            assert!(!any || tree.may_overlap(&region));
         }
         let mut none = 0;
         BoxTree::build(&[]).overlapping(&[], &Aabb::everything(), |_| none += 1);
