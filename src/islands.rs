@@ -89,7 +89,8 @@ pub(crate) type Rings<'w, 's> = bevy::prelude::Query<'w, 's, RingParts>;
 /// each ring's body with whether it is in one with others, puts the
 /// colliders of dynamic bodies at their poses of the tick's start (see
 /// [`crate::coupling::prepare`]), and saves each ring's start of the tick
-/// (when there are two or more).
+/// (when there are two or more, or a ring was not given every collider:
+/// either may have to be stepped again).
 pub(crate) fn plan(
     contacts: &mut RingContacts,
     rings: &mut Rings,

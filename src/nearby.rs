@@ -130,19 +130,12 @@ impl Colliders {
         picked.extend_from_slice(&self.unbounded);
         self.tree
             .overlapping(&self.boxes, region, |i| picked.push(self.finite[i]));
-        picked.sort_unstable();
-        // Every part of a picked compound, once.
-        let mut k = 0;
-        let mut spans = 0;
-        while k < picked.len() {
-            let (first, end) = self.spans[picked[k]];
-            picked[spans] = first;
-            spans += 1;
-            while k < picked.len() && picked[k] < end {
-                k += 1;
-            }
+        // Every part of a picked compound, once: its first part first.
+        for k in &mut picked {
+            *k = self.spans[*k].0;
         }
-        picked.truncate(spans);
+        picked.sort_unstable();
+        picked.dedup();
         picked.retain(|&k| self.admits(self.current[k].0, layers, only));
         let count = picked.len();
         for j in 0..count {

@@ -88,6 +88,19 @@ fn ring_on_edge_at(x: f32) -> impl Bundle {
     )
 }
 
+/// The ring's lowest node's y and fastest node's speed.
+fn lowest_and_speed(app: &App, ring: Entity) -> (f64, f64) {
+    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+    let lowest = sim
+        .state
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::INFINITY, f64::min);
+    let speed = sim.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    (lowest, speed)
+}
+
 fn seed_ring() -> impl Bundle {
     seed_ring_at(0.0, 0.5)
 }

@@ -24,19 +24,6 @@ fn avian_app() -> App {
     app
 }
 
-/// The ring's lowest node's y and fastest node's speed.
-fn lowest_and_speed(app: &App, ring: Entity) -> (f64, f64) {
-    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
-    let lowest = sim
-        .state
-        .positions
-        .iter()
-        .map(|p| p.y)
-        .fold(f64::INFINITY, f64::min);
-    let speed = sim.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    (lowest, speed)
-}
-
 /// A ring dropped onto a static avian box lands on its top face and rests
 /// there (a solid shape: the centre line never below the face by more than
 /// 1e-6 m, resting on it within 1e-4 m), at rest within 1 mm/s, with a

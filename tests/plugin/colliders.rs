@@ -46,14 +46,7 @@ fn a_ring_lands_on_a_posed_box_collider_and_rests_on_it() {
         run_ticks(&mut app, 1);
         deepest = deepest.max(depth(&app, ring));
     }
-    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
-    let lowest = sim
-        .state
-        .positions
-        .iter()
-        .map(|x| x.y)
-        .fold(f64::INFINITY, f64::min);
-    let speed = sim.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let (lowest, speed) = lowest_and_speed(&app, ring);
     assert!(deepest <= 1e-6, "a node went {deepest:e} m into the box");
     assert!(
         (lowest - 0.25).abs() < 1e-6,
@@ -446,13 +439,7 @@ fn a_ring_among_thousands_of_colliders_is_given_only_those_near_it() {
         assert!(depth(&app, ring) <= 1e-6, "a node inside a collider");
     }
     assert_eq!(most, 2, "the ring was given more than the ground and its box");
-    let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
-    let lowest = sim
-        .state
-        .positions
-        .iter()
-        .map(|x| x.y)
-        .fold(f64::INFINITY, f64::min);
+    let (lowest, _) = lowest_and_speed(&app, ring);
     assert!(
         (lowest - 0.1).abs() < 1e-5,
         "rests on the box's top at 0.1 m: {lowest}"

@@ -91,6 +91,25 @@ impl BoxTree {
     /// Calls `visit(i)` for every item whose box overlaps `region`
     /// (`boxes` those the tree was built over).
     pub fn overlapping(&self, boxes: &[Aabb], region: &Aabb, mut visit: impl FnMut(usize)) {
+        self.leaves(region, |items| {
+            for &i in items {
+                if boxes[i as usize].overlaps(region) {
+                    visit(i as usize);
+                }
+            }
+            false
+        });
+    }
+
+    /// Whether a leaf's box (the union of a few items' boxes) overlaps
+    /// `region`: false means no item's box does.
+    pub fn may_overlap(&self, region: &Aabb) -> bool {
+        self.leaves(region, |_| true)
+    }
+
+    /// Calls `leaf(items)` for every leaf whose box overlaps `region`
+    /// until it returns true; whether one did.
+    fn leaves(&self, region: &Aabb, mut leaf: impl FnMut(&[u32]) -> bool) -> bool {
         let mut stack = [0u32; DEPTH];
         let mut top = usize::from(!self.nodes.is_empty());
         while top > 0 {
@@ -101,34 +120,10 @@ impl BoxTree {
             }
             if node.count > 0 {
                 let (first, count) = (node.first as usize, node.count as usize);
-                for &i in &self.order[first..first + count] {
-                    if boxes[i as usize].overlaps(region) {
-                        visit(i as usize);
-                    }
+                if leaf(&self.order[first..first + count]) {
+                    return true;
                 }
             } else if top + 2 <= DEPTH {
-                stack[top] += 1;
-                stack[top + 1] = node.right;
-                top += 2;
-            }
-        }
-    }
-
-    /// Whether a leaf's box (the union of a few items' boxes) overlaps
-    /// `region`: false means no item's box does.
-    pub fn may_overlap(&self, region: &Aabb) -> bool {
-        let mut stack = [0u32; DEPTH];
-        let mut top = usize::from(!self.nodes.is_empty());
-        while top > 0 {
-            top -= 1;
-            let node = &self.nodes[stack[top] as usize];
-            if !node.bounds.overlaps(region) {
-                continue;
-            }
-            if node.count > 0 {
-                return true;
-            }
-            if top + 2 <= DEPTH {
                 stack[top] += 1;
                 stack[top + 1] = node.right;
                 top += 2;
