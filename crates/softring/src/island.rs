@@ -18,7 +18,7 @@ use crate::math::{Mat2, Vec2};
 use crate::newton::{Residual, System, Update};
 use crate::ring_contact::RingContact;
 use crate::rod_newton::{
-    apply_update, chord_rhs, chord_update, factor_and_solve, force_scale, iterate, line_point,
+    apply_update, chord_rhs, chord_update, factor_own, force_scale, iterate, line_point, project_system,
     residual_norms, set_starts, still_start,
 };
 use crate::step::Members;
@@ -118,25 +118,32 @@ impl Coupling {
         self.contact.check_end(rings, dt)
     }
 
+    /// `b ← (D + Ũ Uᵀ)⁻¹ b`, `b` in every member's `rhs` (the members'
+    /// matrices projected, not factored), by the whole island's sparse
+    /// factorisation if [`IslandSolver`] asks for it for the terms
+    /// assembled. False (`rhs` untouched) if it does not, or the matrix
+    /// cannot factor: the members' own factors then serve
+    /// ([`Coupling::solve`]).
+    fn solve_direct(&mut self, rings: &mut impl Members, symmetric: bool) -> bool {
+        let direct = match self.solver {
+            IslandSolver::Auto => self.terms.len() > DIRECT_TERMS,
+            IslandSolver::Direct => true,
+            _ => false,
+        };
+        direct && !self.terms.is_empty() && self.matrix.solve(rings, &self.terms, symmetric).is_ok()
+    }
+
     /// `b ← (D + Ũ Uᵀ)⁻¹ b` given `b ← D⁻¹ b` in every member's `rhs`
     /// (the members' factors held), for the terms assembled, as
-    /// [`IslandSolver`] says: by conjugate gradients preconditioned with
-    /// the members' own factors where it applies (a symmetric matrix) and
-    /// converges, by the whole island's sparse factorisation, or by
+    /// [`IslandSolver`] says where the island's whole matrix did not
+    /// serve: by conjugate gradients preconditioned with the members' own
+    /// factors where it applies (a symmetric matrix) and converges, or by
     /// Woodbury, its capacitance dense or sparse.
     fn solve(&mut self, rings: &mut impl Members, symmetric: bool) -> Result<(), StepError> {
         if self.terms.is_empty() {
             return Ok(());
         }
         let many = self.terms.len() > DIRECT_TERMS;
-        let direct = match self.solver {
-            IslandSolver::Auto => many,
-            IslandSolver::Direct => true,
-            _ => false,
-        };
-        if direct && self.matrix.solve(rings, &self.terms, symmetric).is_ok() {
-            return Ok(());
-        }
         if symmetric && self.solver == IslandSolver::ConjugateGradients && self.conjugate_gradients(rings) {
             return Ok(());
         }
@@ -579,7 +586,7 @@ impl<R: Members> System for Island<'_, R> {
         let mut floor: f64 = 0.0;
         for j in 0..self.rings.len() {
             let (rod, state, ws, env) = self.rings.get(j);
-            floor = floor.max(factor_and_solve(
+            floor = floor.max(project_system(
                 rod,
                 state,
                 ws,
@@ -589,9 +596,22 @@ impl<R: Members> System for Island<'_, R> {
                 assembled,
             )?);
         }
-        if let Some(coupling) = self.coupling.as_deref_mut() {
+        // The island's whole matrix where it applies (the members' own
+        // factors are then not needed); else, or if it cannot factor, the
+        // members' own factors, coupled by the pair terms as
+        // `IslandSolver` says.
+        let symmetric = self.theta != 0.5;
+        let direct = self.coupling.as_deref_mut().is_some_and(|coupling| {
             coupling.filter_terms(self.rings);
-            coupling.solve(self.rings, self.theta != 0.5)?;
+            coupling.solve_direct(self.rings, symmetric)
+        });
+        if !direct {
+            for j in 0..self.rings.len() {
+                factor_own(self.rings.get(j).2, coefficients)?;
+            }
+            if let Some(coupling) = self.coupling.as_deref_mut() {
+                coupling.solve(self.rings, symmetric)?;
+            }
         }
         let mut size: f64 = 0.0;
         for j in 0..self.rings.len() {

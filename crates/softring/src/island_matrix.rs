@@ -85,9 +85,10 @@ impl IslandMatrix {
         }
     }
 
-    /// `b ← K⁻¹ b` over the members' `rhs`, which hold `D⁻¹ b` on entry
-    /// (the members' factors made; `b` is recovered as `D (D⁻¹ b)`); the
-    /// factors are held for [`solve_again`](IslandMatrix::solve_again).
+    /// `b ← K⁻¹ b` over the members' `rhs` (their matrices `D_j`
+    /// projected; their own factors are not needed); the factors are held
+    /// for [`solve_again`](IslandMatrix::solve_again). On failure `rhs` is
+    /// left as it was.
     pub(crate) fn solve(
         &mut self,
         rings: &mut impl Members,
@@ -113,7 +114,7 @@ impl IslandMatrix {
         for j in 0..count {
             let ws = rings.get(j).2;
             let start = self.offsets[j].0;
-            crate::island::apply_own(ws, &ws.rhs, &mut self.rhs[start..start + ws.rhs.len()]);
+            self.rhs[start..start + ws.rhs.len()].copy_from_slice(&ws.rhs);
         }
         // The pair terms' entries bucketed by column (a counting sort);
         // symmetric, only the lower triangle is kept (faer reads no more).
@@ -290,8 +291,8 @@ mod tests {
 
     /// Members with random bands (diagonally dominant; symmetric if
     /// asked), low-rank terms `l_k u_kᵀ` (`l_k = −c_k u_k` if symmetric),
-    /// their `rhs` set to `y`, and three pair terms, one within a member;
-    /// with the island's dense matrix `K` and `b = D y`.
+    /// three pair terms, one within a member, and their `rhs` set to
+    /// `b = D y`; with the island's dense matrix `K` and `b`.
     fn island(symmetric: bool) -> (Two, Vec<CrossTerm>, DMatrix<f64>, DVector<f64>) {
         let rods = vec![
             Rod::circle(Vec2::zeros(), 1.0, 6, Material::SEED).unwrap(),
@@ -389,12 +390,12 @@ mod tests {
         let mut b = DVector::zeros(22);
         for (j, w) in ws.iter_mut().enumerate() {
             let len = w.rhs.len();
-            w.rhs.copy_from_slice(&y[offsets[j]..offsets[j] + len]);
             crate::island::apply_own(
                 w,
                 &y[offsets[j]..offsets[j] + len],
                 &mut b.as_mut_slice()[offsets[j]..offsets[j] + len],
             );
+            w.rhs.copy_from_slice(&b.as_slice()[offsets[j]..offsets[j] + len]);
         }
         let two = Two {
             rods,

@@ -84,8 +84,9 @@ pub(crate) trait System {
     fn still_start(&mut self);
     /// The residual at the iterate, with the force Jacobian if asked.
     fn residual(&mut self, matrix: Option<(f64, f64)>) -> Result<Residual, StepError>;
-    /// A Newton update of the iterate (see [`factor_and_solve`], saving
-    /// the iterate in `dv_base` and the direction in `delta`).
+    /// A Newton update of the iterate (see
+    /// [`project_system`](crate::rod_newton::project_system), saving the
+    /// iterate in `dv_base` and the direction in `delta`).
     fn newton_update(&mut self, coefficients: (f64, f64, f64), assembled: bool) -> Result<Update, StepError>;
     /// A chord update with the held factors (see [`chord_update`]).
     fn chord_update(&mut self) -> Result<(), StepError>;

@@ -374,10 +374,11 @@ pub(crate) fn swap_iterates(ws: &mut Workspace) {
 
 /// The Newton system of one rod at the current iterate: assembles
 /// `M − S A S`, `A = sx ∂F/∂x + sv ∂F/∂v` (unless `assembled`: the
-/// residual evaluation there already left A in the workspace), factors its
-/// banded part and solves `J δ = rhs` in place in `ws.rhs`, with the
-/// low-rank part by Woodbury. Returns the residual's rounding floor.
-pub(crate) fn factor_and_solve(
+/// residual evaluation there already left A in the workspace), in the
+/// band and the low-rank terms' left vectors, and its right-hand side
+/// `−M S r` in `ws.rhs`; the rod's own factors are then stale (see
+/// [`factor_own`]). Returns the residual's rounding floor.
+pub(crate) fn project_system(
     rod: &Rod,
     state: &RodState,
     ws: &mut Workspace,
@@ -478,6 +479,15 @@ pub(crate) fn factor_and_solve(
         }
     }
     ws.factored.valid = false;
+    ws.factored.floor = floor;
+    Ok(floor)
+}
+
+/// Factors the rod's own system as [`project_system`] left it (banded
+/// part, low-rank part by Woodbury) and solves it in place in `ws.rhs`;
+/// the factors are then held for chord iterations with these
+/// coefficients and filter.
+pub(crate) fn factor_own(ws: &mut Workspace, (theta, sx, sv): (f64, f64, f64)) -> Result<(), StepError> {
     // The midpoint discrete gradient's Jacobian is not symmetric: LU.
     if discrete_gradient(theta) {
         ws.solver.factor(&ws.band)
@@ -494,9 +504,9 @@ pub(crate) fn factor_and_solve(
         )
         .map_err(|_| StepError::Singular)?;
     let factored = &mut ws.factored;
-    (factored.valid, factored.sx, factored.sv, factored.floor) = (true, sx, sv, floor);
+    (factored.valid, factored.sx, factored.sv) = (true, sx, sv);
     factored.filter.copy_from_slice(&ws.filter);
-    Ok(floor)
+    Ok(())
 }
 
 /// A chord update of `ws.dv`: like a Newton update, with the factors
