@@ -6,8 +6,9 @@
 //!
 //! Per engine and N: ms per tick, medians over the first ticks (the rows
 //! falling onto the floor and each other: "pouring") and over ticks after
-//! the pile has settled ("resting"), with the largest node speed at the
-//! end as the check that the pile is at rest.
+//! the pile has come to rest ("resting": no node faster than 5 cm/s,
+//! checked every quarter second, or the settling time's cap reached),
+//! with the largest node speed at the end as the check that it still is.
 
 use clap::{Parser, ValueEnum};
 use std::time::Instant;
@@ -19,6 +20,8 @@ const COLUMN: f64 = 0.32;
 const ROW: f64 = 0.30;
 /// A body whose fastest node is faster than this, m/s, is still moving.
 const MOVING: f64 = 0.05;
+/// Settling checks for rest every this many ticks (a quarter second).
+const CHECK_EVERY: usize = 16;
 
 #[derive(Parser, Debug)]
 #[command(about = "Rings poured into a 2 m box: softring against rapier2d's soft disks")]
@@ -32,8 +35,9 @@ struct Args {
     /// Ticks timed while the rows fall in.
     #[arg(long, default_value_t = 16)]
     pour_ticks: usize,
-    /// Simulated time before the resting ticks, s.
-    #[arg(long, default_value_t = 1.5)]
+    /// Simulated time before the resting ticks at most, s: settling ends
+    /// earlier once no node moves faster than 5 cm/s.
+    #[arg(long, default_value_t = 10.0)]
     settle: f64,
     /// Ticks timed at rest.
     #[arg(long, default_value_t = 16)]
@@ -255,8 +259,13 @@ fn measure(name: &str, n: usize, pile: &mut dyn Pile, args: &Args) {
     let wall = Instant::now();
     let (pour, pour_counts) = timed(pile, args.pour_ticks);
     let settle_ticks = ((args.settle / TICK).round() as usize).saturating_sub(args.pour_ticks);
-    for _ in 0..settle_ticks {
+    let mut at_rest = None;
+    for k in 1..=settle_ticks {
         pile.tick();
+        if k % CHECK_EVERY == 0 && pile.speeds().iter().all(|&s| s <= MOVING) {
+            at_rest = Some((args.pour_ticks + k) as f64 * TICK);
+            break;
+        }
     }
     let (rest, rest_counts) = timed(pile, args.rest_ticks);
     let tick_ms = TICK * 1e3;
@@ -264,8 +273,9 @@ fn measure(name: &str, n: usize, pile: &mut dyn Pile, args: &Args) {
     let fastest = speeds.iter().copied().fold(0.0, f64::max);
     let moving = speeds.iter().filter(|&&s| s > MOVING).count();
     println!(
-        "| {name} | {n} | {pour:.2} | {} | {rest:.2} | {} | {:.2} | {fastest:.3} | {moving} | {:.0} s |",
+        "| {name} | {n} | {pour:.2} | {} | {} | {rest:.2} | {} | {:.2} | {fastest:.3} | {moving} | {:.0} s |",
         counts(pour_counts),
+        at_rest.map_or("not by the cap".into(), |t| format!("{t:.2} s")),
         counts(rest_counts),
         tick_ms / rest,
         wall.elapsed().as_secs_f64()
@@ -275,14 +285,15 @@ fn measure(name: &str, n: usize, pile: &mut dyn Pile, args: &Args) {
 fn main() {
     let args = Args::parse();
     println!(
-        "pile: {} ticks pouring, settle to {} s, {} ticks resting; softring settings {:?}",
+        "pile: {} ticks pouring, settle until at rest (at most {} s), {} ticks resting; softring settings {:?}",
         args.pour_ticks, args.settle, args.rest_ticks, args.settings
     );
     println!(
-        "| engine | rings | ms/tick pouring | steps/ring, iterations/step | ms/tick resting | steps/ring, \
-         iterations/step | × real time resting | fastest node at the end, m/s | bodies moving > 5 cm/s | wall |"
+        "| engine | rings | ms/tick pouring | steps/ring, iterations/step | at rest from | ms/tick resting | \
+         steps/ring, iterations/step | × real time resting | fastest node at the end, m/s | \
+         bodies moving > 5 cm/s | wall |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for &n in &args.rings {
         if args.engine != Engine::Softring {
             measure("rapier2d", n, &mut Rapier::new(n), &args);
