@@ -386,7 +386,7 @@ impl Coupling {
 /// Up to this many pair terms [`IslandSolver::Auto`] solves the island's
 /// system by Woodbury (a dense capacitance of this size); beyond, by the
 /// island's whole matrix in one sparse factorisation (see
-/// [`Coupling::solve`]).
+/// [`Coupling::solve_direct`]).
 pub const DIRECT_TERMS: usize = 160;
 
 /// The conjugate gradients stop when the residual is this small relative
