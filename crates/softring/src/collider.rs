@@ -112,6 +112,10 @@ pub struct Surface {
     /// body): shorter substeps make no contact with it more accurate, only
     /// costlier.
     pub impulse_limited: bool,
+    /// The rigid body the surface is part of, if its motion is solved with
+    /// the rods' ([`crate::body`]): a [`World`](crate::World) then places
+    /// it where the body is before every step.
+    pub body: Option<crate::body::BodyLink>,
 }
 
 impl Surface {
@@ -136,6 +140,7 @@ impl Surface {
             static_friction,
             dynamic_friction,
             impulse_limited: true,
+            body: None,
         })
     }
 

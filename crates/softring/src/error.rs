@@ -226,6 +226,12 @@ pub enum StepError {
         /// The other.
         second: usize,
     },
+    /// A surface names a rigid body the step was not given.
+    #[error("a surface names rigid body {body}, which the world does not have")]
+    UnknownBody {
+        /// The body's index.
+        body: usize,
+    },
     /// The contact active set kept changing for the allowed rounds.
     #[error("the contact active set did not settle in {rounds} rounds")]
     ContactsUnsettled {

@@ -11,15 +11,17 @@
 //! x_θ for both members, so an island conserves linear momentum to the
 //! Newton tolerance.
 
+use crate::border::Border;
 use crate::error::StepError;
+use crate::linalg::SparseSolver;
 use crate::linalg::capacitance::SparseCapacitance;
 use crate::linalg::woodbury::{lu_in_place, lu_solve};
 use crate::math::{Mat2, Vec2};
 use crate::newton::{Residual, System, Update};
 use crate::ring_contact::RingContact;
 use crate::rod_newton::{
-    apply_update, chord_rhs, chord_update, factor_own, force_scale, iterate, line_point, project_system,
-    residual_norms, set_starts, still_start,
+    apply_update, chord_rhs, factor_own, force_scale, iterate, line_point, project_system, residual_norms,
+    set_starts, still_start,
 };
 use crate::step::Members;
 
@@ -464,6 +466,8 @@ fn add_coupling(terms: &[CrossTerm], v: &[Vec<f64>], out: &mut [Vec<f64>], sign:
 pub(crate) struct Island<'a, R: Members> {
     pub(crate) rings: &'a mut R,
     pub(crate) coupling: Option<&'a mut Coupling>,
+    /// The rigid bodies whose velocities are unknowns of the step, if any.
+    pub(crate) border: Option<&'a mut Border>,
     pub(crate) theta: f64,
     pub(crate) dt: f64,
 }
@@ -531,6 +535,9 @@ impl<R: Members> System for Island<'_, R> {
             }
             floor = floor.max(f.floor);
         }
+        if self.border.as_deref().is_some_and(|b| !b.factors_held()) {
+            return None;
+        }
         Some(floor)
     }
 
@@ -541,11 +548,17 @@ impl<R: Members> System for Island<'_, R> {
         if let Some(coupling) = self.coupling.as_deref_mut() {
             coupling.matrix.release();
         }
+        if let Some(border) = self.border.as_deref_mut() {
+            border.invalidate();
+        }
     }
 
     fn swap_iterates(&mut self) {
         for j in 0..self.rings.len() {
             crate::rod_newton::swap_iterates(self.rings.get(j).2);
+        }
+        if let Some(border) = self.border.as_deref_mut() {
+            border.swap();
         }
     }
 
@@ -576,12 +589,33 @@ impl<R: Members> System for Island<'_, R> {
                 total.pressure = r.pressure;
             }
         }
+        if let Some(border) = self.border.as_deref_mut() {
+            let (max, merit) = border.residual(self.rings);
+            total.max = total.max.max(max);
+            total.merit += merit;
+        }
         Ok(total)
     }
 
     fn newton_update(&mut self, coefficients: (f64, f64, f64), assembled: bool) -> Result<Update, StepError> {
         if !assembled {
             self.couple(false, Some((coefficients.1, coefficients.2)))?;
+        }
+        // With bodies, the force Jacobian around their contact nodes is
+        // taken before the filter applies to it.
+        let mut assembled = assembled;
+        if let Some(border) = self.border.as_deref_mut()
+            && !border.is_idle()
+        {
+            if !assembled {
+                let (_, sx, sv) = coefficients;
+                for j in 0..self.rings.len() {
+                    let (rod, state, ws, env) = self.rings.get(j);
+                    iterate(rod, state, ws, env, self.dt, self.theta, Some((sx, sv)))?;
+                }
+                assembled = true;
+            }
+            border.capture(self.rings);
         }
         let mut floor: f64 = 0.0;
         for j in 0..self.rings.len() {
@@ -613,10 +647,17 @@ impl<R: Members> System for Island<'_, R> {
                 coupling.solve(self.rings, symmetric)?;
             }
         }
+        if let Some(border) = self.border.as_deref_mut() {
+            let coupling = &mut self.coupling;
+            border.newton(self.rings, |rings| solve_held(rings, coupling.as_deref_mut()))?;
+        }
         let mut size: f64 = 0.0;
         for j in 0..self.rings.len() {
             let (rod, _, ws, _) = self.rings.get(j);
             size = size.max(apply_update(rod, ws, self.dt)?);
+        }
+        if let Some(border) = self.border.as_deref_mut() {
+            border.apply(self.rings);
         }
         Ok(Update { size, floor })
     }
@@ -624,26 +665,20 @@ impl<R: Members> System for Island<'_, R> {
     fn chord_update(&mut self) -> Result<(), StepError> {
         // With the island's own factors held (the direct solve), the chord
         // iteration solves the coupled matrix; else each member's alone.
-        if let Some(coupling) = self.coupling.as_deref_mut()
-            && coupling.matrix.holds()
-        {
-            for j in 0..self.rings.len() {
-                let (rod, _, ws, _) = self.rings.get(j);
-                chord_rhs(rod, ws);
-            }
-            coupling
-                .matrix
-                .solve_again(self.rings)
-                .map_err(|()| StepError::Singular)?;
-            for j in 0..self.rings.len() {
-                let (rod, _, ws, _) = self.rings.get(j);
-                apply_update(rod, ws, self.dt)?;
-            }
-            return Ok(());
+        for j in 0..self.rings.len() {
+            let (rod, _, ws, _) = self.rings.get(j);
+            chord_rhs(rod, ws);
+        }
+        solve_held(self.rings, self.coupling.as_deref_mut())?;
+        if let Some(border) = self.border.as_deref_mut() {
+            border.chord(self.rings);
         }
         for j in 0..self.rings.len() {
             let (rod, _, ws, _) = self.rings.get(j);
-            chord_update(rod, ws, self.dt)?;
+            apply_update(rod, ws, self.dt)?;
+        }
+        if let Some(border) = self.border.as_deref_mut() {
+            border.apply(self.rings);
         }
         Ok(())
     }
@@ -653,11 +688,38 @@ impl<R: Members> System for Island<'_, R> {
             let ws = self.rings.get(j).2;
             ws.dv.copy_from_slice(&ws.dv_base);
         }
+        if let Some(border) = self.border.as_deref_mut() {
+            border.restore(self.rings);
+        }
     }
 
     fn line_point(&mut self, alpha: f64) {
         for j in 0..self.rings.len() {
             line_point(self.rings.get(j).2, alpha);
         }
+        if let Some(border) = self.border.as_deref_mut() {
+            border.line_point(self.rings, alpha);
+        }
     }
+}
+
+/// `rhs ← K⁻¹ rhs` in every member with the factors held: the island's
+/// whole matrix where it holds them, else each member's own (the pair
+/// terms then left out, as in a chord iteration).
+fn solve_held(rings: &mut impl Members, coupling: Option<&mut Coupling>) -> Result<(), StepError> {
+    if let Some(coupling) = coupling
+        && coupling.matrix.holds()
+    {
+        return coupling
+            .matrix
+            .solve_again(rings)
+            .map_err(|()| StepError::Singular);
+    }
+    for j in 0..rings.len() {
+        let ws = rings.get(j).2;
+        ws.woodbury
+            .solve_again(&mut ws.solver as &mut dyn SparseSolver, &ws.low_rank, &mut ws.rhs)
+            .map_err(|_| StepError::Singular)?;
+    }
+    Ok(())
 }

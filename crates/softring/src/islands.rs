@@ -121,6 +121,15 @@ impl Islands {
         joined
     }
 
+    /// Joins the islands of rods `a` and `b`; whether they were apart.
+    pub fn unite(&mut self, a: usize, b: usize) -> bool {
+        let (ra, rb) = (root(&mut self.parent, a), root(&mut self.parent, b));
+        if ra != rb {
+            self.parent[ra.max(rb)] = ra.min(rb);
+        }
+        ra != rb
+    }
+
     /// The island root of rod `i` (the lowest index in it).
     pub fn find(&mut self, i: usize) -> usize {
         root(&mut self.parent, i)

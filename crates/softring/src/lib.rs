@@ -33,6 +33,8 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod advance;
+pub mod body;
+mod border;
 pub mod collider;
 pub mod contact;
 pub mod error;
@@ -65,6 +67,7 @@ pub use advance::{
     AdvanceError, AdvanceStats, Checkpoint, Simulation, TimeStepController, advance, advance_with,
     step_budget,
 };
+pub use body::{BodyLink, RigidBody};
 pub use collider::{Contact, Surface};
 pub use error::{BuildError, StepError};
 pub use island::IslandSolver;

@@ -127,6 +127,7 @@ pub fn newton_iteration(
     let mut system = crate::island::Island {
         rings: &mut one,
         coupling: None,
+        border: None,
         theta,
         dt,
     };
@@ -507,17 +508,6 @@ pub(crate) fn factor_own(ws: &mut Workspace, (theta, sx, sv): (f64, f64, f64)) -
     (factored.valid, factored.sx, factored.sv) = (true, sx, sv);
     factored.filter.copy_from_slice(&ws.filter);
     Ok(())
-}
-
-/// A chord update of `ws.dv`: like a Newton update, with the factors
-/// (and Woodbury correction) the workspace already holds instead of a new
-/// matrix at this iterate.
-pub(crate) fn chord_update(rod: &Rod, ws: &mut Workspace, dt: f64) -> Result<(), StepError> {
-    chord_rhs(rod, ws);
-    ws.woodbury
-        .solve_again(&mut ws.solver as &mut dyn SparseSolver, &ws.low_rank, &mut ws.rhs)
-        .map_err(|_| StepError::Singular)?;
-    apply_update(rod, ws, dt).map(|_| ())
 }
 
 /// A chord update's right-hand side `M S r` in `ws.rhs` (from the negated

@@ -97,7 +97,9 @@ pub fn step_limited(
 ) -> Result<StepReport, StepError> {
     let mut one = One { rod, state, ws, env };
     let mut report = None;
-    step_rings(&mut one, None, settings, dt, limit, &mut |_, r| report = Some(r))?;
+    step_rings(&mut one, None, None, settings, dt, limit, &mut |_, r| {
+        report = Some(r)
+    })?;
     Ok(report.expect("a report for the one rod"))
 }
 
@@ -161,10 +163,13 @@ impl Members for Lone<'_> {
 /// its own environment, solved as one Newton system (coupled by
 /// `coupling`'s ring–ring contact, if any): the contact rounds of every
 /// rod, then every rod's checks, and only if all pass the commit of all,
-/// each rod's report passed to `report`. On error no state is changed.
+/// each rod's report passed to `report`. With `border`, the rigid
+/// bodies it was begun with move with the rods ([`crate::border`]): their
+/// solved velocities are then in it. On error no state is changed.
 pub(crate) fn step_rings(
     rings: &mut impl Rings,
     mut coupling: Option<&mut crate::island::Coupling>,
+    mut border: Option<&mut crate::border::Border>,
     settings: &SolverSettings,
     dt: f64,
     limit: Option<f64>,
@@ -183,11 +188,24 @@ pub(crate) fn step_rings(
     let solved = loop {
         for j in 0..rings.len() {
             let (rod, state, ws, env) = rings.get(j);
-            prepare_round(rod, state, ws, &env.surfaces, dt, limit, rounds == 0)?;
+            prepare_round(
+                rod,
+                state,
+                ws,
+                &env.surfaces,
+                border.as_deref(),
+                dt,
+                limit,
+                rounds == 0,
+            )?;
+        }
+        if let Some(border) = border.as_deref_mut() {
+            border.gather(rings)?;
         }
         let mut system = crate::island::Island {
             rings: &mut *rings,
             coupling: coupling.as_deref_mut(),
+            border: border.as_deref_mut(),
             theta: settings.theta,
             dt,
         };
@@ -211,6 +229,9 @@ pub(crate) fn step_rings(
         iterations += solved.iterations;
         factorizations += solved.factorizations;
         rounds += 1;
+        if let Some(border) = border.as_deref() {
+            border.end_placements(rings);
+        }
         let mut change = contact::Change::None;
         for j in 0..rings.len() {
             let (rod, state, ws, env) = rings.get(j);
@@ -273,17 +294,23 @@ fn begin(
 
 /// A round's contact frames, filters and prescribed velocity changes;
 /// with a limit, the round is refused if its contacts are bound to take
-/// more impulse (see [`predicted_impulse`]).
+/// more impulse (see [`predicted_impulse`]). Surfaces of rigid bodies
+/// in `border` move at the bodies' present velocities.
+#[allow(clippy::too_many_arguments)]
 fn prepare_round(
     rod: &Rod,
     state: &RodState,
     ws: &mut Workspace,
     surfaces: &[crate::collider::Surface],
+    border: Option<&crate::border::Border>,
     dt: f64,
     limit: Option<f64>,
     first_round: bool,
 ) -> Result<(), StepError> {
     contact::touches(state, ws, surfaces);
+    if let Some(border) = border {
+        border.set_touches(state, ws, surfaces);
+    }
     let nodes = ws
         .filter
         .iter_mut()

@@ -11,8 +11,16 @@
 //! came within range of each other are merged and advanced again from the
 //! start, so that no contact between islands is missed. Each pass merges
 //! at least two islands: at most one pass per rod.
+//!
+//! The world's rigid bodies ([`World::bodies`]) move with the rods that
+//! touch them: a rod's surfaces that name a body ([`BodyLink`]) are placed
+//! where the body is before every step, the body's velocities are
+//! unknowns of the step ([`crate::border`]), and it moves by them. The
+//! rods linked to one body are stepped in one island.
 
 use crate::advance::{AdvanceError, AdvanceStats, Checkpoint, Simulation, Stepper, drive};
+use crate::body::{BodyLink, RigidBody};
+use crate::border::Border;
 use crate::error::StepError;
 use crate::island::{Coupling, IslandSolver};
 use crate::islands::{Islands, contact_pad, grow};
@@ -49,7 +57,18 @@ pub struct World {
     /// How islands' coupled linear systems are solved (default
     /// [`IslandSolver::Auto`]).
     pub island_solver: IslandSolver,
+    /// The rigid bodies the rods' surfaces may name ([`BodyLink`]): each
+    /// moves with the rods that touch it, advanced by every step of their
+    /// island (one a body's rods share). A body no rod names is left as
+    /// it is.
+    pub bodies: Vec<RigidBody>,
     coupling: Coupling,
+    border: Border,
+    saved_bodies: Vec<RigidBody>,
+    /// Per body, the first rod that names it (while uniting islands).
+    first_rod: Vec<usize>,
+    /// The bodies the island being advanced names.
+    linked: Vec<usize>,
     saved: Vec<Checkpoint>,
     islands: Islands,
     layers: Vec<CollisionLayers>,
@@ -101,7 +120,12 @@ impl World {
             friction_combine: FrictionCombine::Min,
             sync_interval: SYNC_INTERVAL,
             island_solver: IslandSolver::Auto,
+            bodies: Vec::new(),
             coupling: Coupling::new(),
+            border: Border::new(),
+            saved_bodies: Vec::new(),
+            first_rod: Vec::new(),
+            linked: Vec::new(),
             saved: Vec::new(),
             islands: Islands::new(),
             layers: Vec::new(),
@@ -122,7 +146,8 @@ impl World {
         duration: f64,
         mut observer: impl FnMut(usize, &Rod, &RodState, &StepReport),
     ) -> Result<AdvanceStats, WorldError> {
-        if !self.ring_contact || self.sims.len() < 2 || !(duration > self.sync_interval) {
+        let alone = !self.ring_contact || self.sims.len() < 2;
+        if (alone && !self.any_links()) || !(duration > self.sync_interval) {
             return self.advance_piece(duration, &mut observer);
         }
         // Islands are formed per piece of at most `sync_interval` (equal
@@ -154,7 +179,7 @@ impl World {
     ) -> Result<AdvanceStats, WorldError> {
         let count = self.sims.len();
         let mut stats = AdvanceStats::new();
-        if !self.ring_contact || count < 2 {
+        if (!self.ring_contact || count < 2) && !self.any_links() {
             for (i, sim) in self.sims.iter_mut().enumerate() {
                 match sim.advance_observing(duration, |rod, state, report| observer(i, rod, state, report)) {
                     Ok(s) => stats.merge(&s),
@@ -173,8 +198,12 @@ impl World {
         let pad = contact_pad(self.sims.iter().map(|s| &**s));
         self.layers.clear();
         self.layers.extend(self.sims.iter().map(|s| s.rod.layers()));
+        self.saved_bodies.clone_from(&self.bodies);
         self.islands.predict(self.sims.iter().map(|s| &**s), duration);
-        self.islands.join(&self.layers, pad);
+        if self.ring_contact {
+            self.islands.join(&self.layers, pad);
+        }
+        self.unite_by_bodies();
         self.pending.clear();
         self.pending.resize(count, true);
         // Each pass either finds no new overlap or merges two islands.
@@ -200,7 +229,7 @@ impl World {
             // or that took another in, is advanced again from the start.
             self.before.clear();
             self.before.extend_from_slice(self.islands.roots());
-            if !self.islands.join(&self.layers, pad) {
+            if !self.ring_contact || !self.islands.join(&self.layers, pad) {
                 return Ok(stats);
             }
             for i in 0..count {
@@ -214,6 +243,13 @@ impl World {
                 self.pending[i] = self.pending[root];
                 if self.pending[i] {
                     self.sims[i].restore(&self.saved[i]);
+                    for link in links(&self.sims[i]) {
+                        if let (Some(b), Some(saved)) =
+                            (self.bodies.get_mut(link.body), self.saved_bodies.get(link.body))
+                        {
+                            *b = *saved;
+                        }
+                    }
                 }
             }
         }
@@ -229,7 +265,15 @@ impl World {
         observer: &mut impl FnMut(usize, &Rod, &RodState, &StepReport),
     ) -> Result<AdvanceStats, AdvanceError> {
         let (members, boxes) = self.islands.split(k);
-        if let [i] = *members {
+        self.linked.clear();
+        for &i in members {
+            self.linked.extend(links(&self.sims[i]).map(|l| l.body));
+        }
+        self.linked.sort_unstable();
+        self.linked.dedup();
+        if let [i] = *members
+            && self.linked.is_empty()
+        {
             let (sim, b) = (&mut self.sims[i], &mut boxes[i]);
             return sim.advance_observing(duration, |rod, state, report| {
                 *b = grow(*b, &state.positions);
@@ -252,7 +296,10 @@ impl World {
                 sims: &mut self.sims,
                 members,
             },
-            coupling: &mut self.coupling,
+            coupling: (self.ring_contact && members.len() > 1).then_some(&mut self.coupling),
+            bodies: &mut self.bodies,
+            border: &mut self.border,
+            linked: &self.linked,
             settings: &settings,
             reports: &mut self.reports,
             offsets: &self.offsets,
@@ -264,6 +311,35 @@ impl World {
             self.sims[i].controller = controller;
         }
         result
+    }
+}
+
+/// The body links of a rod's surfaces.
+fn links(sim: &Simulation) -> impl Iterator<Item = BodyLink> + '_ {
+    sim.env.surfaces.iter().filter_map(|s| s.body)
+}
+
+impl World {
+    /// Whether any rod's surface names a body.
+    fn any_links(&self) -> bool {
+        self.sims.iter().any(|s| links(s).next().is_some())
+    }
+
+    /// Joins the islands of rods that name the same body.
+    fn unite_by_bodies(&mut self) {
+        self.first_rod.clear();
+        self.first_rod.resize(self.bodies.len(), usize::MAX);
+        for (i, sim) in self.sims.iter().enumerate() {
+            for link in links(sim) {
+                if let Some(first) = self.first_rod.get_mut(link.body) {
+                    if *first == usize::MAX {
+                        *first = i;
+                    } else {
+                        self.islands.unite(*first, i);
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -293,7 +369,11 @@ impl Rings for Group<'_> {
 /// An island as a [`Stepper`].
 struct IslandStepper<'a, O> {
     group: Group<'a>,
-    coupling: &'a mut Coupling,
+    coupling: Option<&'a mut Coupling>,
+    bodies: &'a mut [RigidBody],
+    border: &'a mut Border,
+    /// The bodies the members' surfaces name.
+    linked: &'a [usize],
     settings: &'a SolverSettings,
     reports: &'a mut Vec<StepReport>,
     offsets: &'a [f64],
@@ -317,14 +397,40 @@ impl<O: FnMut(usize, &Rod, &RodState, &StepReport)> Stepper for IslandStepper<'_
     fn attempt(&mut self, dt: f64, limit: Option<f64>, stats: &mut AdvanceStats) -> Result<f64, StepError> {
         let reports = &mut *self.reports;
         reports.clear();
+        for &i in self.group.members {
+            let sim = &mut self.group.sims[i];
+            let time = sim.state.time;
+            for s in &mut sim.env.surfaces {
+                if let Some(link) = s.body
+                    && let Some(body) = self.bodies.get(link.body)
+                {
+                    body.place(s, link.local, time);
+                    // The body's motion is solved with the step: a shorter
+                    // step makes its contacts no more accurate.
+                    s.impulse_limited = false;
+                }
+            }
+        }
+        let border = if self.linked.is_empty() {
+            None
+        } else {
+            self.border.begin(self.bodies, self.settings.theta, dt);
+            Some(&mut *self.border)
+        };
         step_rings(
             &mut self.group,
-            Some(&mut *self.coupling),
+            self.coupling.as_deref_mut(),
+            border,
             self.settings,
             dt,
             limit,
             &mut |_, report| reports.push(report),
         )?;
+        for &b in self.linked {
+            if let Some(body) = self.bodies.get_mut(b) {
+                body.advance(self.border.velocity(b), dt);
+            }
+        }
         let mut impulse: f64 = 0.0;
         for (&i, report) in self.group.members.iter().zip(self.reports.iter()) {
             stats.record(report);

@@ -8,6 +8,8 @@ use softring::{
 };
 use std::f64::consts::PI;
 
+#[path = "contact/bodies.rs"]
+mod bodies;
 mod common;
 #[path = "contact/rings.rs"]
 mod rings;

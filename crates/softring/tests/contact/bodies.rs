@@ -1,0 +1,234 @@
+//! Rigid bodies moved by the rings' own step (DESIGN §12, issue 16): a
+//! body's velocities are unknowns of the ring's Newton system, so the
+//! impulses are equal and opposite at the Newton tolerance and a body
+//! resting on a ring is a static equilibrium.
+
+use softring::collider::{Pose, Shape};
+use softring::{
+    BodyLink, Damping, Environment, Material, Pressure, RigidBody, Rod, RodState, Simulation, SolverSettings,
+    Surface, Vec2, World,
+};
+
+const G: f64 = 9.81;
+const R: f64 = 0.15;
+const TICK: f64 = 1.0 / 64.0;
+
+/// The seed's ring (32 nodes) inflated to `pressure` (ideal gas, N/m) at
+/// `center`, moving at `velocity`.
+fn ring(center: Vec2, velocity: Vec2, pressure: f64, env: Environment) -> Simulation {
+    let rod = Rod::circle(Vec2::zeros(), R, 32, Material::SEED)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(pressure))
+        .unwrap()
+        .with_damping(Damping::Deformation(5.0))
+        .unwrap();
+    let state = RodState::at_pose(&rod, center, 0.0)
+        .unwrap()
+        .with_rigid_velocity(&rod, velocity, 0.0)
+        .unwrap();
+    Simulation::new(rod, state, env, SolverSettings::default()).unwrap()
+}
+
+/// A box of half extents `half` and `mass` at `center` as body 0, and its
+/// surface.
+fn crate_body(center: Vec2, half: Vec2, mass: f64, mu: f64) -> (RigidBody, Surface) {
+    let inertia = mass * (half.x * half.x + half.y * half.y) / 3.0;
+    let body = RigidBody::new(center, mass, inertia).unwrap();
+    let mut surface = Surface::new(
+        Shape::cuboid(half).unwrap(),
+        Pose {
+            position: center,
+            angle: 0.0,
+        },
+        mu,
+        mu,
+    )
+    .unwrap();
+    surface.body = Some(BodyLink {
+        body: 0,
+        local: Pose::default(),
+    });
+    (body, surface)
+}
+
+/// How deep the deepest node of `sim` lies inside body 0's box, m.
+fn depth_in_box(sim: &Simulation, body: &RigidBody, half: Vec2) -> f64 {
+    let shape = Shape::cuboid(half).unwrap();
+    let surface = Surface::new(
+        shape,
+        Pose {
+            position: body.center,
+            angle: body.angle,
+        },
+        0.0,
+        0.0,
+    )
+    .unwrap();
+    let at = surface.placement(0.0);
+    let skin = sim.rod.material().rod_radius;
+    sim.state
+        .positions
+        .iter()
+        .map(|&x| -surface.probe(&at, x, skin).distance)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn ring_momentum(sim: &Simulation) -> (Vec2, f64) {
+    let mut p = Vec2::zeros();
+    let mut l = 0.0;
+    for ((m, v), x) in sim
+        .rod
+        .masses()
+        .iter()
+        .zip(&sim.state.velocities)
+        .zip(&sim.state.positions)
+    {
+        p += *m * v;
+        l += m * (x.x * v.y - x.y * v.x);
+    }
+    (p, l)
+}
+
+fn body_momentum(b: &RigidBody) -> (Vec2, f64) {
+    let m = Vec2::new(1.0 / b.inverse_mass.x, 1.0 / b.inverse_mass.y);
+    let p = m.component_mul(&b.velocity);
+    let l = b.center.x * p.y - b.center.y * p.x + b.angular_velocity / b.inverse_inertia;
+    (p, l)
+}
+
+/// In free space, the seed's ring thrown at 3 m/s at a free box of its
+/// own mass, off the box's centre line (so the box also turns): total
+/// linear momentum is conserved to 1e-7 of the ring's (issue 16 asks
+/// 0.1 %) and angular momentum about the box's start centre within 1 %
+/// of the most the hit can exchange (the momentum times the ring's
+/// radius and the box's half diagonal: the Baraff–Witkin contact moves
+/// a contact node by its end velocity, so the θ-scheme keeps angular
+/// momentum only to O(dt) while nodes touch); the box is set moving and
+/// turning, and no node enters it by more than 1e-6 m after any tick.
+#[test]
+fn a_ring_thrown_at_a_free_box_conserves_momentum() {
+    let half = Vec2::new(0.1, 0.1);
+    let env = Environment::zero_gravity();
+    let mut sim = ring(Vec2::new(-0.5, 0.06), Vec2::new(3.0, 0.0), 10.0, env);
+    let mass = sim.rod.total_mass();
+    let (body, surface) = crate_body(Vec2::zeros(), half, mass, 0.5);
+    sim.env.surfaces.push(surface);
+    let mut world = World::new(vec![sim]);
+    world.bodies = vec![body];
+    let total = |w: &World| {
+        let (p, l) = ring_momentum(&w.sims[0]);
+        let (pb, lb) = body_momentum(&w.bodies[0]);
+        (p + pb, l + lb)
+    };
+    let (p0, l0) = total(&world);
+    let mut deepest = f64::NEG_INFINITY;
+    for _ in 0..32 {
+        world.advance(TICK, |_, _, _, _| {}).unwrap();
+        deepest = deepest.max(depth_in_box(&world.sims[0], &world.bodies[0], half));
+    }
+    let (p1, l1) = total(&world);
+    let b = world.bodies[0];
+    println!(
+        "p {p0:?} → {p1:?}, L {l0:.6} → {l1:.6}, box v {:?} ω {:.4}, deepest {deepest:.2e}",
+        b.velocity, b.angular_velocity
+    );
+    assert!(b.velocity.x > 0.5, "the box was not pushed: {:?}", b.velocity);
+    assert!(
+        b.angular_velocity.abs() > 0.05,
+        "the box did not turn: {}",
+        b.angular_velocity
+    );
+    assert!((p1 - p0).norm() <= 1e-7 * p0.norm(), "momentum {p0:?} → {p1:?}");
+    let exchangeable = p0.norm() * (R + half.norm());
+    assert!(
+        (l1 - l0).abs() <= 1e-2 * exchangeable,
+        "angular momentum {l0} → {l1} (of {exchangeable} exchangeable)"
+    );
+    assert!(deepest <= 1e-6, "a node went {deepest:e} m into the box");
+}
+
+/// A light box (1 % of the ring's mass) and a heavy one (50×) set on a
+/// 128-node ring inflated to 150 N/m on the ground (issue 16, Must show
+/// 2, as the plugin's test of it), each dropped from 1 mm once the ring
+/// has settled: both come to rest (box and nodes below 1 mm/s after
+/// 4 s), the ground carries ring and box within 0.5 %, no node is inside
+/// the box by more than 1e-6 m, and the heavy box rests on a flat of the
+/// width the pressure balance asks for (p × width = weight within 5 %;
+/// the width is the outline length of the nodes touching the box, half
+/// an edge on either side of each).
+#[test]
+fn light_and_heavy_boxes_rest_on_a_ring() {
+    let half = Vec2::new(0.1, 0.025);
+    let nodes = 128;
+    for ratio in [0.01, 50.0] {
+        let ground = Surface::ground(Vec2::zeros(), 0.0, 0.6, 0.6).unwrap();
+        let env = Environment::with_surfaces(vec![ground]);
+        let rod = Rod::circle(Vec2::zeros(), R, nodes, Material::SEED)
+            .unwrap()
+            .with_pressure(Pressure::IdealGas(150.0))
+            .unwrap()
+            .with_damping(Damping::Deformation(20.0))
+            .unwrap();
+        // An edge at the top, not a node: a flat face rests on an edge.
+        let angle = std::f64::consts::PI / nodes as f64;
+        let state = RodState::at_pose(&rod, Vec2::new(0.0, R + 1e-3), angle).unwrap();
+        let sim = Simulation::new(rod, state, env, SolverSettings::default()).unwrap();
+        let mut world = World::new(vec![sim]);
+        for _ in 0..64 {
+            world.advance(TICK, |_, _, _, _| {}).unwrap();
+        }
+        let sim = &mut world.sims[0];
+        let ring_mass = sim.rod.total_mass();
+        let top = sim.state.positions.iter().map(|x| x.y).fold(f64::MIN, f64::max);
+        let x = sim.state.center_of_mass(&sim.rod).x;
+        let mass = ratio * ring_mass;
+        let (mut body, surface) = crate_body(Vec2::new(x, top + half.y + 1e-3), half, mass, 0.6);
+        body.acceleration = Vec2::new(0.0, -G);
+        (body.linear_damping, body.angular_damping) = (4.0, 4.0);
+        sim.env.surfaces.push(surface);
+        world.bodies = vec![body];
+        let mut deepest = f64::NEG_INFINITY;
+        for _ in 0..(4.0 / TICK) as usize {
+            world.advance(TICK, |_, _, _, _| {}).unwrap();
+            deepest = deepest.max(depth_in_box(&world.sims[0], &world.bodies[0], half));
+        }
+        let (sim, b) = (&world.sims[0], world.bodies[0]);
+        let state = &sim.state;
+        let carried: f64 = state
+            .contacts
+            .iter()
+            .zip(state.reactions.iter().zip(&state.friction_forces))
+            .filter(|(c, _)| c.surface() == Some(0))
+            .map(|(_, (r, f))| r.y + f.y)
+            .sum();
+        let weight = (ring_mass + mass) * G;
+        let speed = state.velocities.iter().map(|u| u.norm()).fold(0.0, f64::max);
+        let edge = |i: usize| (state.positions[(i + 1) % nodes] - state.positions[i]).norm();
+        let width: f64 = (0..nodes)
+            .filter(|&i| state.contacts[i].surface() == Some(1))
+            .map(|i| 0.5 * (edge((i + nodes - 1) % nodes) + edge(i)))
+            .sum();
+        let balance = state.pressure() * width / (mass * G);
+        println!(
+            "box {ratio}× ring: v {:.2e} m/s, nodes {speed:.2e} m/s, ground carries {:.5} W, p × width / box weight {balance:.4}, deepest {deepest:.2e} m",
+            b.velocity.norm(),
+            carried / weight
+        );
+        assert!(
+            b.velocity.norm() < 1e-3 && speed < 1e-3,
+            "{ratio}×: the box moves at {:?}, a node at {speed} m/s",
+            b.velocity
+        );
+        assert!(
+            (carried / weight - 1.0).abs() < 5e-3,
+            "{ratio}×: the ground carries {carried} N of {weight} N"
+        );
+        assert!(
+            deepest <= 1e-6,
+            "{ratio}×: a node went {deepest:e} m into the box"
+        );
+        if ratio > 1.0 {
+            assert!((balance - 1.0).abs() < 0.05, "p × width / weight = {balance}");
+        }
+    }
+}
