@@ -174,6 +174,48 @@ impl RigidBody {
     }
 }
 
+/// A body's [`BodyContact`]s a step considers, at most (the first ones
+/// given).
+pub const MAX_BODY_CONTACTS: usize = 8;
+
+/// A contact of a rigid body with something the rods' step does not move
+/// (another body of its engine, the static world), which the body's
+/// motion over the step may not close: `a · (vx, vy, ω) ≤ b`. Its impulse
+/// pushes the body back along `−a` (see [`crate::border`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyContact {
+    /// The body's index.
+    pub body: usize,
+    /// The contact's normal n (towards the other side) and moment arm
+    /// `r × n` about the body's centre of mass.
+    pub a: [f64; 3],
+    /// The other side's speed along n at the contact, plus the gap over
+    /// the step (m/s).
+    pub b: f64,
+}
+
+impl BodyContact {
+    /// The contact of body `body` at world point `point`, its normal `n`
+    /// (unit, towards the other side) moving there at `other` (m/s), with
+    /// `gap` (m, ≥ 0) still open, for steps of `dt`.
+    pub fn at(
+        body: usize,
+        rigid: &RigidBody,
+        point: Vec2,
+        n: Vec2,
+        other: Vec2,
+        gap: f64,
+        dt: f64,
+    ) -> BodyContact {
+        let r = point - rigid.center;
+        BodyContact {
+            body,
+            a: [n.x, n.y, r.x * n.y - r.y * n.x],
+            b: other.dot(&n) + gap.max(0.0) / dt,
+        }
+    }
+}
+
 /// A surface's tie to a rigid body: the body (its index in the world's
 /// [`World::bodies`](crate::World::bodies)) and the shape's pose in the
 /// body's frame (see [`RigidBody::pose_of`]). The surface's own pose and

@@ -16,9 +16,12 @@
 //! The border's blocks are the rods' force Jacobian at the contact nodes
 //! (band and low-rank parts; the pair terms of ring–ring contact and the
 //! kinetic friction's slip derivative are left out, which the residual,
-//! exact, corrects over the iterations).
+//! exact, corrects over the iterations). The bodies' contacts with what
+//! the step does not move are in `limits`.
 
-use crate::body::RigidBody;
+mod limits;
+
+use crate::body::{BodyContact, RigidBody};
 use crate::collider::Surface;
 use crate::error::StepError;
 use crate::linalg::woodbury::{lu_in_place, lu_solve};
@@ -100,8 +103,10 @@ pub struct Border {
     bodies: Vec<RigidBody>,
     unknowns: Vec<Unknown>,
     links: Vec<Link>,
-    /// The bodies with links, in column order.
+    /// The bodies whose velocities are unknowns, in column order.
     active: Vec<usize>,
+    /// Their contacts outside the step.
+    limits: limits::Limits,
     blocks: Vec<Blocks>,
     /// Per border column, per member: `Z = K_yy⁻¹ K_yq`.
     z: Vec<Vec<Vec<f64>>>,
@@ -125,9 +130,17 @@ impl Border {
         Border::default()
     }
 
-    /// A step of `dt` at θ begins with `bodies`: each one's velocities start
-    /// at its free motion.
-    pub(crate) fn begin(&mut self, bodies: &[RigidBody], theta: f64, dt: f64) {
+    /// A step of `dt` at θ begins with `bodies`, the ones named in
+    /// `linked` its unknowns (their velocities start at their free
+    /// motion), under their `contacts`.
+    pub(crate) fn begin(
+        &mut self,
+        bodies: &[RigidBody],
+        contacts: &[BodyContact],
+        linked: &[usize],
+        theta: f64,
+        dt: f64,
+    ) -> Result<(), StepError> {
         self.bodies.clear();
         self.bodies.extend_from_slice(bodies);
         self.unknowns.clear();
@@ -141,10 +154,21 @@ impl Border {
                 ..Unknown::default()
             }
         }));
-        self.links.clear();
         self.active.clear();
+        for &b in linked {
+            let Some(u) = self.unknowns.get_mut(b) else {
+                return Err(StepError::UnknownBody { body: b });
+            };
+            if u.column == NONE {
+                u.column = 3 * self.active.len();
+                self.active.push(b);
+            }
+        }
+        self.limits.begin(contacts, &self.bodies, &self.unknowns);
+        self.links.clear();
         self.factored = false;
         (self.theta, self.dt) = (theta, dt);
+        Ok(())
     }
 
     /// The velocities (vx, vy, ω) of body `b` at the end of the solved step.
@@ -158,9 +182,9 @@ impl Border {
     }
 
     /// Whether the held border factors serve a chord iteration (none are
-    /// needed without links).
+    /// needed without bodies).
     pub(crate) fn factors_held(&self) -> bool {
-        self.links.is_empty() || self.factored
+        self.active.is_empty() || self.factored
     }
 
     /// Marks the held border factors stale.
@@ -197,13 +221,11 @@ impl Border {
     }
 
     /// After a round's filters: the links of every member's nodes that
-    /// touch a body, the bodies with links numbered as border columns.
+    /// touch a body, prescribed at the bodies' present iterate.
     pub(crate) fn gather(&mut self, rings: &mut impl Members) -> Result<(), StepError> {
         self.links.clear();
-        self.active.clear();
         self.factored = false;
         for u in &mut self.unknowns {
-            u.column = NONE;
             u.at = u.q;
         }
         for j in 0..rings.len() {
@@ -212,32 +234,19 @@ impl Border {
                 let Some(b) = Border::body_of(&env.surfaces, trial) else {
                     continue;
                 };
-                let Some(body) = self.bodies.get(b) else {
+                // The world links every body its rods' surfaces name.
+                if self.unknowns.get(b).is_none_or(|u| u.column == NONE) {
                     return Err(StepError::UnknownBody { body: b });
-                };
-                let touch = ws.touches[i];
-                let x = state.positions[i];
+                }
                 self.links.push(Link {
                     member: j,
                     node: i,
                     body: b,
-                    lever: x - body.center,
+                    lever: state.positions[i] - self.bodies[b].center,
                     prescribed: Mat2::identity() - ws.filter[i],
                     z0: ws.z[i],
-                    u0: touch.velocity,
+                    u0: ws.touches[i].velocity,
                 });
-                if self.unknowns[b].column == NONE {
-                    self.unknowns[b].column = 3 * self.active.len();
-                    self.active.push(b);
-                }
-            }
-        }
-        // A body no node touches any more moves freely (an earlier round's
-        // contacts may have pushed it).
-        for (u, body) in self.unknowns.iter_mut().zip(&self.bodies) {
-            if u.column == NONE {
-                u.q = body.free_velocity(self.dt);
-                (u.base, u.at) = (u.q, u.q);
             }
         }
         Ok(())
@@ -279,7 +288,8 @@ impl Border {
                 *rk += w[k] * l.g(k).dot(&h);
             }
         }
-        let (mut max, mut merit): (f64, f64) = (0.0, 0.0);
+        self.limits.add_impulses(&self.bodies, &mut self.unknowns);
+        let (mut max, mut merit) = self.limits.residual(&self.unknowns, dt);
         for &b in &self.active {
             let scale = self.force_scales(b);
             for (r, s) in self.unknowns[b].residual.iter().zip(scale) {
@@ -445,7 +455,7 @@ impl Border {
         rings: &mut R,
         mut solve: impl FnMut(&mut R) -> Result<(), StepError>,
     ) -> Result<(), StepError> {
-        if self.links.is_empty() {
+        if self.active.is_empty() {
             return Ok(());
         }
         let count = rings.len();
@@ -464,8 +474,12 @@ impl Border {
         self.schur.clear();
         self.schur.resize(columns * columns, 0.0);
         for col in 0..columns {
+            // A body no node touches has no column in the rods' rows.
+            let touched = self.links.iter().any(|l| l.body == self.active[col / 3]);
             self.load_column(rings, col);
-            solve(rings)?;
+            if touched {
+                solve(rings)?;
+            }
             self.apply_rows(rings);
             for row in 0..columns {
                 self.schur[row * columns + col] = -self.product[row];
@@ -481,6 +495,8 @@ impl Border {
         self.add_kqq(rings);
         self.pivots.resize(columns, 0);
         lu_in_place(&mut self.schur, &mut self.pivots, columns).map_err(|_| StepError::Singular)?;
+        self.limits
+            .factor(&self.schur, &self.pivots, columns, &self.bodies, &self.unknowns);
         self.factored = true;
         for j in 0..count {
             let ws = rings.get(j).2;
@@ -494,7 +510,7 @@ impl Border {
     /// made with the held factors; the held Schur complement and `Z` give
     /// the bodies' part, as in [`Border::newton`].
     pub(crate) fn chord(&mut self, rings: &mut impl Members) {
-        if !self.links.is_empty() {
+        if !self.active.is_empty() {
             self.eliminate(rings);
         }
     }
@@ -508,6 +524,7 @@ impl Border {
             *p = -u.residual[row % 3] - *p;
         }
         lu_solve(&self.schur, &self.pivots, columns, &mut self.product);
+        self.limits.solve(&mut self.product, &self.unknowns);
         for (slot, &b) in self.active.iter().enumerate() {
             let u = &mut self.unknowns[b];
             u.delta.copy_from_slice(&self.product[3 * slot..3 * slot + 3]);
@@ -573,9 +590,10 @@ impl Border {
     /// [`apply_update`](crate::rod_newton::apply_update) took the rods'),
     /// the bodies' velocities by δq.
     pub(crate) fn apply(&mut self, rings: &mut impl Members) {
-        if self.links.is_empty() {
+        if self.active.is_empty() {
             return;
         }
+        self.limits.apply();
         for l in &self.links {
             let step = l.prescribed * l.g_times(self.unknowns[l.body].delta);
             let ws = rings.get(l.member).2;
@@ -595,9 +613,10 @@ impl Border {
     /// The line search's iterate `q = base + α δq` (the nodes' part is in
     /// their `delta`).
     pub(crate) fn line_point(&mut self, rings: &mut impl Members, alpha: f64) {
-        if self.links.is_empty() {
+        if self.active.is_empty() {
             return;
         }
+        self.limits.line_point(alpha);
         for &b in &self.active {
             let u = &mut self.unknowns[b];
             for k in 0..3 {
@@ -609,9 +628,10 @@ impl Border {
 
     /// Back to the iterate before the last update.
     pub(crate) fn restore(&mut self, rings: &mut impl Members) {
-        if self.links.is_empty() {
+        if self.active.is_empty() {
             return;
         }
+        self.limits.restore();
         for &b in &self.active {
             let u = &mut self.unknowns[b];
             u.q = u.base;

@@ -67,7 +67,7 @@ pub use advance::{
     AdvanceError, AdvanceStats, Checkpoint, Simulation, TimeStepController, advance, advance_with,
     step_budget,
 };
-pub use body::{BodyLink, RigidBody};
+pub use body::{BodyContact, BodyLink, RigidBody};
 pub use collider::{Contact, Surface};
 pub use error::{BuildError, StepError};
 pub use island::IslandSolver;

@@ -19,7 +19,7 @@
 //! rods linked to one body are stepped in one island.
 
 use crate::advance::{AdvanceError, AdvanceStats, Checkpoint, Simulation, Stepper, drive};
-use crate::body::{BodyLink, RigidBody};
+use crate::body::{BodyContact, BodyLink, RigidBody};
 use crate::border::Border;
 use crate::error::StepError;
 use crate::island::{Coupling, IslandSolver};
@@ -62,6 +62,11 @@ pub struct World {
     /// island (one a body's rods share). A body no rod names is left as
     /// it is.
     pub bodies: Vec<RigidBody>,
+    /// The bodies' contacts with what the rods do not move (their
+    /// engine's other bodies, the static world), which their motion may
+    /// not close (at most [`MAX_BODY_CONTACTS`](crate::body::MAX_BODY_CONTACTS)
+    /// per body count, the first given).
+    pub body_contacts: Vec<BodyContact>,
     coupling: Coupling,
     border: Border,
     saved_bodies: Vec<RigidBody>,
@@ -121,6 +126,7 @@ impl World {
             sync_interval: SYNC_INTERVAL,
             island_solver: IslandSolver::Auto,
             bodies: Vec::new(),
+            body_contacts: Vec::new(),
             coupling: Coupling::new(),
             border: Border::new(),
             saved_bodies: Vec::new(),
@@ -298,6 +304,7 @@ impl World {
             },
             coupling: (self.ring_contact && members.len() > 1).then_some(&mut self.coupling),
             bodies: &mut self.bodies,
+            body_contacts: &self.body_contacts,
             border: &mut self.border,
             linked: &self.linked,
             settings: &settings,
@@ -371,6 +378,7 @@ struct IslandStepper<'a, O> {
     group: Group<'a>,
     coupling: Option<&'a mut Coupling>,
     bodies: &'a mut [RigidBody],
+    body_contacts: &'a [BodyContact],
     border: &'a mut Border,
     /// The bodies the members' surfaces name.
     linked: &'a [usize],
@@ -414,7 +422,13 @@ impl<O: FnMut(usize, &Rod, &RodState, &StepReport)> Stepper for IslandStepper<'_
         let border = if self.linked.is_empty() {
             None
         } else {
-            self.border.begin(self.bodies, self.settings.theta, dt);
+            self.border.begin(
+                self.bodies,
+                self.body_contacts,
+                self.linked,
+                self.settings.theta,
+                dt,
+            )?;
             Some(&mut *self.border)
         };
         step_rings(

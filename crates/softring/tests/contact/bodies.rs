@@ -5,8 +5,8 @@
 
 use softring::collider::{Pose, Shape};
 use softring::{
-    BodyLink, Damping, Environment, Material, Pressure, RigidBody, Rod, RodState, Simulation, SolverSettings,
-    Surface, Vec2, World,
+    BodyContact, BodyLink, Damping, Environment, Material, Pressure, RigidBody, Rod, RodState, Simulation,
+    SolverSettings, Surface, Vec2, World,
 };
 
 const G: f64 = 9.81;
@@ -231,4 +231,72 @@ fn light_and_heavy_boxes_rest_on_a_ring() {
             assert!((balance - 1.0).abs() < 0.05, "p × width / weight = {balance}");
         }
     }
+}
+
+/// A ring dropped onto a free box that lies on the ground (the box's two
+/// bottom corners are [`BodyContact`]s that its motion may not close):
+/// the ring comes to rest on the box (nodes below 1 mm/s after 2 s)
+/// carried by it (the box's reactions on the ring sum to its weight
+/// within 0.5 %), and the box, pressed into the ground by the ring, does
+/// not move (below 1e-6 m/s and 1e-6 m).
+#[test]
+fn a_box_on_the_ground_carries_a_ring_without_sinking() {
+    let half = Vec2::new(0.3, 0.05);
+    let (mut body, surface) = crate_body(Vec2::new(0.0, half.y), half, 1.0, 0.6);
+    body.acceleration = Vec2::new(0.0, -G);
+    let center = Vec2::new(0.0, 2.0 * half.y + R + 1e-3);
+    let mut sim = ring(center, Vec2::zeros(), 10.0, Environment::default());
+    sim.env.surfaces.push(surface);
+    let mut world = World::new(vec![sim]);
+    let start = body.center;
+    world.bodies = vec![body];
+    for _ in 0..(2.0 / TICK) as usize {
+        let b = world.bodies[0];
+        world.body_contacts.clear();
+        for x in [-half.x, half.x] {
+            let corner = b.pose_of(Pose {
+                position: Vec2::new(x, -half.y),
+                angle: 0.0,
+            });
+            let gap = corner.position.y;
+            world.body_contacts.push(BodyContact::at(
+                0,
+                &b,
+                corner.position,
+                Vec2::new(0.0, -1.0),
+                Vec2::zeros(),
+                gap,
+                TICK,
+            ));
+        }
+        world.advance(TICK, |_, _, _, _| {}).unwrap();
+    }
+    let (sim, b) = (&world.sims[0], world.bodies[0]);
+    let carried: f64 = sim
+        .state
+        .contacts
+        .iter()
+        .zip(sim.state.reactions.iter().zip(&sim.state.friction_forces))
+        .filter(|(c, _)| c.surface() == Some(0))
+        .map(|(_, (r, f))| r.y + f.y)
+        .sum();
+    let weight = sim.rod.total_mass() * G;
+    let speed = sim.state.velocities.iter().map(|u| u.norm()).fold(0.0, f64::max);
+    println!(
+        "box moved {:.2e} m, at {:.2e} m/s; ring at {speed:.2e} m/s, carried {:.5} W",
+        (b.center - start).norm(),
+        b.velocity.norm(),
+        carried / weight
+    );
+    assert!(speed < 1e-3, "the ring still moves at {speed} m/s");
+    assert!(
+        (carried / weight - 1.0).abs() < 5e-3,
+        "the box carries {carried} N of {weight} N"
+    );
+    assert!(
+        b.velocity.norm() < 1e-6 && (b.center - start).norm() < 1e-6,
+        "the box moved by {:?}, at {:?}",
+        b.center - start,
+        b.velocity
+    );
 }
