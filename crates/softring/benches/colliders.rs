@@ -11,14 +11,22 @@
 //! Second table: listing the ring pairs within contact reach of a packed
 //! pile (`islands::Touching`, what the plugin does after each tick)
 //! beside testing every node of every pair against every edge.
+//!
+//! Third table: rings under boxes whose motion the rings' step solves for
+//! (DESIGN §12) against the same boxes held still.
 
 mod common;
 
 use softring::collider::{Pose, Shape};
-use softring::{Material, Simulation, SolverSettings, Surface, Vec2};
+use softring::{
+    BodyLink, Material, Pressure, RigidBody, RodState, Simulation, SolverSettings, Surface, Vec2, World,
+};
 use std::time::Instant;
 
 const DT: f64 = 2e-3;
+
+/// A game's fixed tick, s.
+const TICK: f64 = 1.0 / 64.0;
 
 fn ring_on(surfaces: Vec<Surface>) -> Simulation {
     common::rolling_ring(surfaces, SolverSettings::default())
@@ -120,6 +128,7 @@ fn main() {
         println!("| {name} | {us:.1} | {:.2} |", us / base);
     }
     touching_table(if quick { 3 } else { 51 });
+    coupling_table(if quick { 4 } else { 64 });
 }
 
 /// `count` seed rings packed in rows 16 wide, neighbours 4 mm apart.
@@ -187,5 +196,129 @@ fn touching_table(samples: usize) {
             fast.len(),
             every / swept
         );
+    }
+}
+
+/// `count` seed rings (32 nodes, 150 N/m) on the ground 0.5 m apart, each
+/// with a 0.3 m × 0.06 m box of its own mass resting on it: each box a
+/// rigid body whose motion the rings' step solves for, settled for 2 s.
+fn boxed_rings(count: usize) -> World {
+    let half = Vec2::new(0.15, 0.03);
+    let mut sims = Vec::new();
+    let mut bodies = Vec::new();
+    for i in 0..count {
+        let x = 0.5 * i as f64;
+        let ground = Surface::ground(Vec2::zeros(), 0.0, 0.6, 0.6).unwrap();
+        let mut sim = common::rolling_ring(vec![ground], SolverSettings::default());
+        let rod = sim.rod.clone().with_pressure(Pressure::IdealGas(150.0)).unwrap();
+        let state = RodState::at_pose(&rod, Vec2::new(x, common::R + 1e-3), 0.0).unwrap();
+        sim = Simulation::new(rod, state, sim.env.clone(), SolverSettings::default()).unwrap();
+        let top = sim.state.positions.iter().map(|p| p.y).fold(f64::MIN, f64::max);
+        let mass = sim.rod.total_mass();
+        let center = Vec2::new(x, top + half.y + 1e-3);
+        let mut body = RigidBody::new(center, mass, mass * half.norm_squared() / 3.0).unwrap();
+        body.acceleration = Vec2::new(0.0, -9.81);
+        (body.linear_damping, body.angular_damping) = (4.0, 4.0);
+        let mut surface = Surface::new(
+            Shape::cuboid(half).unwrap(),
+            Pose {
+                position: center,
+                angle: 0.0,
+            },
+            0.6,
+            0.6,
+        )
+        .unwrap();
+        surface.body = Some(BodyLink {
+            body: i,
+            local: Pose::default(),
+        });
+        sim.env.surfaces.push(surface);
+        sims.push(sim);
+        bodies.push(body);
+    }
+    let mut world = World::new(sims);
+    world.bodies = bodies;
+    for _ in 0..128 {
+        world.advance(TICK, |_, _, _, _| {}).unwrap();
+    }
+    world
+}
+
+/// The same world with every box turned into a still surface where it is.
+fn frozen(world: &World) -> World {
+    let sims = world
+        .sims
+        .iter()
+        .map(|sim| {
+            let mut sim = Simulation::new(
+                sim.rod.clone(),
+                sim.state.clone(),
+                sim.env.clone(),
+                SolverSettings::default(),
+            )
+            .unwrap();
+            for s in &mut sim.env.surfaces {
+                if let Some(link) = s.body.take() {
+                    let body = &world.bodies[link.body];
+                    *s = Surface::new(s.shape.clone(), body.pose_of(link.local), 0.6, 0.6).unwrap();
+                }
+            }
+            sim
+        })
+        .collect();
+    World::new(sims)
+}
+
+/// Median ms per tick of `world` over `ticks` ticks, and Newton
+/// iterations per step.
+fn per_tick(world: &mut World, ticks: usize) -> (f64, f64) {
+    let mut times = Vec::with_capacity(ticks);
+    let (mut steps, mut iterations) = (0usize, 0usize);
+    for _ in 0..ticks {
+        let t = Instant::now();
+        world
+            .advance(TICK, |_, _, _, r| {
+                steps += 1;
+                iterations += r.iterations;
+            })
+            .unwrap();
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    (times[times.len() / 2], iterations as f64 / steps.max(1) as f64)
+}
+
+/// Third table: rings under boxes of their own mass, the boxes' motion
+/// solved with the rings' step (`softring::border`) against the same
+/// boxes held still where they rest.
+fn coupling_table(ticks: usize) {
+    println!();
+    println!(
+        "| rings, each under a box | boxes | ms per 1/64 s tick (median) | Newton iterations per step | vs still boxes |"
+    );
+    println!("|---:|---|---:|---:|---:|");
+    for count in [1usize, 8] {
+        let mut dynamic = boxed_rings(count);
+        let mut still = frozen(&dynamic);
+        // Alternating, so both see the machine alike.
+        let (mut d, mut s) = (Vec::new(), Vec::new());
+        let (mut di, mut si) = (0.0, 0.0);
+        for _ in 0..4 {
+            let (t, i) = per_tick(&mut dynamic, ticks);
+            d.push(t);
+            di = i;
+            let (t, i) = per_tick(&mut still, ticks);
+            s.push(t);
+            si = i;
+        }
+        d.sort_by(f64::total_cmp);
+        s.sort_by(f64::total_cmp);
+        let (d, s) = (d[d.len() / 2], s[s.len() / 2]);
+        println!(
+            "| {count} | dynamic (solved with the rings) | {d:.3} | {di:.2} | {:.2} |",
+            d / s
+        );
+        println!("| {count} | still (surfaces) | {s:.3} | {si:.2} | 1.00 |");
     }
 }

@@ -131,8 +131,8 @@ impl Border {
     }
 
     /// A step of `dt` at θ begins with `bodies`, the ones named in
-    /// `linked` its unknowns (their velocities start at their free
-    /// motion), under their `contacts`.
+    /// `linked` its unknowns (their velocities start at their present
+    /// ones), under their `contacts`.
     pub(crate) fn begin(
         &mut self,
         bodies: &[RigidBody],
@@ -145,7 +145,8 @@ impl Border {
         self.bodies.extend_from_slice(bodies);
         self.unknowns.clear();
         self.unknowns.extend(bodies.iter().map(|b| {
-            let q = b.free_velocity(dt);
+            // Its motion continued: at rest (a body carried), exact.
+            let q = [b.velocity.x, b.velocity.y, b.angular_velocity];
             Unknown {
                 q,
                 base: q,
