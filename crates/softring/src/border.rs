@@ -14,9 +14,10 @@
 //! `Z = K_yy⁻¹ K_yq`, `(K_qq − K_qy Z) δq = −r_b − K_qy w`,
 //! `δy = w − Z δq`, `w` the rods' Newton update without the bodies.
 //! The border's blocks are the rods' force Jacobian at the contact nodes
-//! (band and low-rank parts; the pair terms of ring–ring contact and the
-//! kinetic friction's slip derivative are left out, which the residual,
-//! exact, corrects over the iterations). The bodies' contacts with what
+//! (band and low-rank parts) and the kinetic friction's derivative on
+//! the slip past the body; the pair terms of ring–ring contact at a
+//! contact node are left out, which the residual, exact, corrects over
+//! the iterations. The bodies' contacts with what
 //! the step does not move are in `limits`.
 
 mod limits;
@@ -28,6 +29,7 @@ use crate::linalg::woodbury::{lu_in_place, lu_solve};
 use crate::linalg::{HALF_BAND, MAX_RANK, SLOTS};
 use crate::math::{Mat2, Vec2, perp};
 use crate::step::Members;
+use crate::terms::friction;
 
 /// No node: an empty slot of a captured band row.
 const NONE: usize = usize::MAX;
@@ -94,6 +96,8 @@ struct Blocks {
     column: [(usize, Mat2); SLOTS],
     low: [(Vec2, Vec2); MAX_RANK],
     rank: usize,
+    /// A sliding node's kinetic friction `∂f/∂v_rel = c t tᵀ`: (c, t).
+    slip: (f64, Vec2),
 }
 
 /// The bodies of a step and their part of its Newton system. Its buffers
@@ -335,13 +339,25 @@ impl Border {
         self.blocks.clear();
         let h = HALF_BAND as isize;
         for l in &self.links {
-            let ws = rings.get(l.member).2;
+            let (rod, _, ws, env) = rings.get(l.member);
             let mut b = Blocks {
                 row: [(NONE, Mat2::zeros()); SLOTS],
                 column: [(NONE, Mat2::zeros()); SLOTS],
                 low: [(Vec2::zeros(), Vec2::zeros()); MAX_RANK],
                 rank: ws.low_rank.len().min(MAX_RANK),
+                slip: (0.0, Vec2::zeros()),
             };
+            if let crate::collider::Contact::Sliding(k) = ws.trial[l.node]
+                && let Some(surface) = env.surfaces.get(k)
+                && surface.dynamic_friction > 0.0
+            {
+                let (i, touch) = (l.node, ws.touches[l.node]);
+                let t = crate::collider::tangent(touch.normal);
+                let (mu, lambda) = (surface.dynamic_friction, ws.lambda[i].max(0.0));
+                let eps = friction::smoothing_speed(mu, lambda, self.dt, rod.masses()[i]);
+                let (_, c) = friction::node_force(mu, lambda, t, ws.v_theta[i] - touch.velocity, eps);
+                b.slip = (c, t);
+            }
             for s in 0..SLOTS {
                 let d = s as isize - h;
                 if let Some(j) = ws.band.column(l.node, d) {
@@ -378,8 +394,12 @@ impl Border {
                 av += cu * self.dots[l.member][k];
             }
             let (w, first) = (self.bodies[l.body].inverse(), self.unknowns[l.body].column);
+            // Kinetic friction on the slip past the body: θ dt D v.
+            let (c, t) = b.slip;
+            let slip = self.theta * self.dt * c * t.dot(&v(l.node));
             for k in 0..3 {
                 self.product[first + k] -= w[k] * (l.prescribed * l.g(k)).dot(&av);
+                self.product[first + k] += w[k] * slip * t.dot(&l.g(k));
             }
         }
     }
@@ -417,6 +437,11 @@ impl Border {
             }
             let pg = l.prescribed * l.g(d);
             let ws = rings.get(l.member).2;
+            // Kinetic friction on the slip past the body: dt D G.
+            let (c, t) = blocks.slip;
+            let y = self.dt * c * t.dot(&l.g(d)) * t;
+            ws.rhs[2 * l.node] += y.x;
+            ws.rhs[2 * l.node + 1] += y.y;
             for &(j, block) in &blocks.column {
                 if j != NONE {
                     let y = -inv_theta * (block * pg);
@@ -579,7 +604,13 @@ impl Border {
                     let left = l.prescribed * l.g(r);
                     for c in 0..3 {
                         let right = l2.prescribed * l2.g(c);
-                        self.schur[(row0 + r) * columns + col0 + c] += w[r] * left.dot(&(coupling * right));
+                        let mut k = left.dot(&(coupling * right));
+                        if e == f {
+                            // Kinetic friction on the slip past the body: −dt Gᵀ D G.
+                            let (slope, t) = blocks.slip;
+                            k -= self.dt * slope * t.dot(&l.g(r)) * t.dot(&l2.g(c));
+                        }
+                        self.schur[(row0 + r) * columns + col0 + c] += w[r] * k;
                     }
                 }
             }

@@ -300,3 +300,91 @@ fn a_box_on_the_ground_carries_a_ring_without_sinking() {
         b.velocity
     );
 }
+
+/// Six rings and six free boxes of a ring's mass (μ = 0.5) dropped onto
+/// them, all in one island (every ring may touch every box; the boxes'
+/// corners are contacts with the ground their motion may not close):
+/// every tick's step is taken, and no box corner sinks below the ground
+/// by more than 1e-6 m. (Without the kinetic friction's slip derivative
+/// in the border, Newton stalled at the boxes' first impact, 3 m/s, at
+/// every step size down to 1e-6 s.) Not asserted: how deep a node ends
+/// inside a box. The boxes have no contacts with each other here, and a
+/// node was found 1.25 mm inside one (issue 16's Must show 4 asks 1e-6 m
+/// with avian's box–box contacts as limits).
+#[test]
+fn six_rings_and_six_boxes_pile_up_in_one_island() {
+    let half = Vec2::new(0.1, 0.1);
+    let n = 6;
+    let ring_mass = Rod::circle(Vec2::zeros(), R, 32, Material::SEED)
+        .unwrap()
+        .total_mass();
+    let mut bodies = Vec::new();
+    let mut box_surfaces = Vec::new();
+    for k in 0..n {
+        let c = Vec2::new(-0.6 + 0.25 * k as f64, 0.9 + 0.3 * (k % 2) as f64);
+        let (mut b, mut s) = crate_body(c, half, ring_mass, 0.5);
+        b.acceleration = Vec2::new(0.0, -G);
+        s.body = Some(BodyLink {
+            body: k,
+            local: Pose::default(),
+        });
+        bodies.push(b);
+        box_surfaces.push(s);
+    }
+    let mut sims = Vec::new();
+    for i in 0..n {
+        let mut env =
+            Environment::with_surfaces(vec![Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap()]);
+        env.surfaces.extend(box_surfaces.iter().cloned());
+        let c = Vec2::new(-0.7 + 0.28 * i as f64, 0.2 + 0.05 * (i % 2) as f64);
+        sims.push(ring(c, Vec2::zeros(), 10.0, env));
+    }
+    let mut world = World::new(sims);
+    world.bodies = bodies;
+    let (mut deepest, mut lowest) = (f64::NEG_INFINITY, f64::INFINITY);
+    for t in 0..64 {
+        world.body_contacts.clear();
+        for (k, b) in world.bodies.iter().enumerate() {
+            for x in [-half.x, half.x] {
+                for y in [-half.y, half.y] {
+                    let corner = b.pose_of(Pose {
+                        position: Vec2::new(x, y),
+                        angle: 0.0,
+                    });
+                    let gap = corner.position.y;
+                    if gap < 0.2 {
+                        let n = Vec2::new(0.0, -1.0);
+                        world.body_contacts.push(BodyContact::at(
+                            k,
+                            b,
+                            corner.position,
+                            n,
+                            Vec2::zeros(),
+                            gap,
+                            TICK,
+                        ));
+                    }
+                }
+            }
+        }
+        if let Err(e) = world.advance(TICK, |_, _, _, _| {}) {
+            panic!("tick {t}: {e}");
+        }
+        for (sim, k) in world.sims.iter().flat_map(|s| (0..n).map(move |k| (s, k))) {
+            deepest = deepest.max(depth_in_box(sim, &world.bodies[k], half));
+        }
+        for b in &world.bodies {
+            for x in [-half.x, half.x] {
+                for y in [-half.y, half.y] {
+                    let corner = b.pose_of(Pose {
+                        position: Vec2::new(x, y),
+                        angle: 0.0,
+                    });
+                    lowest = lowest.min(corner.position.y);
+                }
+            }
+        }
+    }
+    println!("deepest node in a box {deepest:.2e} m, lowest box corner {lowest:.2e} m");
+    assert!(lowest >= -1e-6, "a box corner sank to {lowest:e} m");
+}
