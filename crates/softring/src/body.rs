@@ -1,7 +1,7 @@
 //! Rigid bodies whose motion a step solves for together with the rods
 //! that touch them (DESIGN §12, docs/COUPLING.md): a dynamic body's three
 //! velocities are unknowns of the rods' Newton system
-//! ([`crate::border`]), so the body moves as the rods' contacts push it
+//! (docs/COUPLING.md), so the body moves as the rods' contacts push it
 //! and the rods' contacts move as the body does, in the same step.
 //!
 //! A body is a [`RigidBody`] of a [`World`](crate::World); a rod touches
@@ -181,7 +181,7 @@ pub const MAX_BODY_CONTACTS: usize = 8;
 /// A contact of a rigid body with something the rods' step does not move
 /// (another body of its engine, the static world), which the body's
 /// motion over the step may not close: `a · (vx, vy, ω) ≤ b`. Its impulse
-/// pushes the body back along `−a` (see [`crate::border`]).
+/// pushes the body back along `−a`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyContact {
     /// The body's index.
