@@ -15,7 +15,7 @@
 //! The world's rigid bodies ([`World::bodies`]) move with the rods that
 //! touch them: a rod's surfaces that name a body ([`BodyLink`]) are placed
 //! where the body is before every step, the body's velocities are
-//! unknowns of the step ([`crate::border`]), and it moves by them. The
+//! unknowns of the step (docs/COUPLING.md), and it moves by them. The
 //! rods linked to one body are stepped in one island.
 
 use crate::advance::{AdvanceError, AdvanceStats, Checkpoint, Simulation, Stepper, drive};
