@@ -20,16 +20,18 @@
 //! the iterations. The bodies' contacts with what
 //! the step does not move are in `limits`.
 
+mod blocks;
 mod limits;
+
+use blocks::Blocks;
 
 use crate::body::{BodyContact, RigidBody};
 use crate::collider::Surface;
 use crate::error::StepError;
+use crate::linalg::MAX_RANK;
 use crate::linalg::woodbury::{lu_in_place, lu_solve};
-use crate::linalg::{HALF_BAND, MAX_RANK, SLOTS};
 use crate::math::{Mat2, Vec2, perp};
 use crate::step::Members;
-use crate::terms::friction;
 
 /// No node: an empty slot of a captured band row.
 const NONE: usize = usize::MAX;
@@ -90,16 +92,6 @@ struct Unknown {
 /// The captured force Jacobian around one link's node, before the
 /// filter is applied: its band row `A_{c, j}` and column `A_{j, c}`
 /// (node j, block), and per low-rank term `(c_k u_k[c], u_k[c])`.
-#[derive(Debug, Clone, Copy)]
-struct Blocks {
-    row: [(usize, Mat2); SLOTS],
-    column: [(usize, Mat2); SLOTS],
-    low: [(Vec2, Vec2); MAX_RANK],
-    rank: usize,
-    /// A sliding node's kinetic friction `∂f/∂v_rel = c t tᵀ`: (c, t).
-    slip: (f64, Vec2),
-}
-
 /// The bodies of a step and their part of its Newton system. Its buffers
 /// are reused from step to step.
 #[derive(Debug, Default)]
@@ -331,145 +323,6 @@ impl Border {
         }
     }
 
-    /// The force Jacobian around every link's node, from the members'
-    /// band and low-rank parts before [`project_system`] filters them.
-    ///
-    /// [`project_system`]: crate::rod_newton::project_system
-    pub(crate) fn capture(&mut self, rings: &mut impl Members) {
-        self.blocks.clear();
-        let h = HALF_BAND as isize;
-        for l in &self.links {
-            let (rod, _, ws, env) = rings.get(l.member);
-            let mut b = Blocks {
-                row: [(NONE, Mat2::zeros()); SLOTS],
-                column: [(NONE, Mat2::zeros()); SLOTS],
-                low: [(Vec2::zeros(), Vec2::zeros()); MAX_RANK],
-                rank: ws.low_rank.len().min(MAX_RANK),
-                slip: (0.0, Vec2::zeros()),
-            };
-            if let crate::collider::Contact::Sliding(k) = ws.trial[l.node]
-                && let Some(surface) = env.surfaces.get(k)
-                && surface.dynamic_friction > 0.0
-            {
-                let (i, touch) = (l.node, ws.touches[l.node]);
-                let t = crate::collider::tangent(touch.normal);
-                let (mu, lambda) = (surface.dynamic_friction, ws.lambda[i].max(0.0));
-                let eps = friction::smoothing_speed(mu, lambda, self.dt, rod.masses()[i]);
-                let (_, c) = friction::node_force(mu, lambda, t, ws.v_theta[i] - touch.velocity, eps);
-                b.slip = (c, t);
-            }
-            for s in 0..SLOTS {
-                let d = s as isize - h;
-                if let Some(j) = ws.band.column(l.node, d) {
-                    b.row[s] = (j, ws.band.get(l.node, d));
-                    b.column[s] = (j, ws.band.get(j, -d));
-                }
-            }
-            for k in 0..b.rank {
-                let (c, u) = ws.low_rank.term(k);
-                let uc = Vec2::new(u[2 * l.node], u[2 * l.node + 1]);
-                b.low[k] = (c * uc, uc);
-            }
-            self.blocks.push(b);
-        }
-    }
-
-    /// The border's rows applied to the free vectors in the members' `rhs`
-    /// (`K_qy v` into `product`).
-    fn apply_rows(&mut self, rings: &mut impl Members) {
-        let columns = 3 * self.active.len();
-        self.product.clear();
-        self.product.resize(columns, 0.0);
-        self.member_dots(rings);
-        for (l, b) in self.links.iter().zip(&self.blocks) {
-            let ws = rings.get(l.member).2;
-            let v = |j: usize| Vec2::new(ws.rhs[2 * j], ws.rhs[2 * j + 1]);
-            let mut av = Vec2::zeros();
-            for &(j, block) in &b.row {
-                if j != NONE {
-                    av += block * v(j);
-                }
-            }
-            for (k, &(cu, _)) in b.low[..b.rank].iter().enumerate() {
-                av += cu * self.dots[l.member][k];
-            }
-            let (w, first) = (self.bodies[l.body].inverse(), self.unknowns[l.body].column);
-            // Kinetic friction on the slip past the body: θ dt D v.
-            let (c, t) = b.slip;
-            let slip = self.theta * self.dt * c * t.dot(&v(l.node));
-            for k in 0..3 {
-                self.product[first + k] -= w[k] * (l.prescribed * l.g(k)).dot(&av);
-                self.product[first + k] += w[k] * slip * t.dot(&l.g(k));
-            }
-        }
-    }
-
-    /// Per member, `(S u_k)ᵀ rhs` for its low-rank terms.
-    fn member_dots(&mut self, rings: &mut impl Members) {
-        self.dots.clear();
-        for j in 0..rings.len() {
-            let ws = rings.get(j).2;
-            let mut d = [0.0; MAX_RANK];
-            for (k, dk) in d.iter_mut().enumerate().take(ws.low_rank.len()) {
-                *dk = ws
-                    .low_rank
-                    .term(k)
-                    .1
-                    .iter()
-                    .zip(&ws.rhs)
-                    .map(|(a, b)| a * b)
-                    .sum();
-            }
-            self.dots.push(d);
-        }
-    }
-
-    /// Border column `col` (`K_yq e_col`) into the members' `rhs`.
-    fn load_column(&self, rings: &mut impl Members, col: usize) {
-        let (b, d) = (self.active[col / 3], col % 3);
-        for j in 0..rings.len() {
-            rings.get(j).2.rhs.fill(0.0);
-        }
-        let inv_theta = 1.0 / self.theta;
-        for (l, blocks) in self.links.iter().zip(&self.blocks) {
-            if l.body != b {
-                continue;
-            }
-            let pg = l.prescribed * l.g(d);
-            let ws = rings.get(l.member).2;
-            // Kinetic friction on the slip past the body: dt D G.
-            let (c, t) = blocks.slip;
-            let y = self.dt * c * t.dot(&l.g(d)) * t;
-            ws.rhs[2 * l.node] += y.x;
-            ws.rhs[2 * l.node + 1] += y.y;
-            for &(j, block) in &blocks.column {
-                if j != NONE {
-                    let y = -inv_theta * (block * pg);
-                    ws.rhs[2 * j] += y.x;
-                    ws.rhs[2 * j + 1] += y.y;
-                }
-            }
-            for (k, &(cu, _)) in blocks.low[..blocks.rank].iter().enumerate() {
-                let t = -inv_theta * cu.dot(&pg);
-                let (_, su) = ws.low_rank.term(k);
-                for (r, s) in ws.rhs.iter_mut().zip(su) {
-                    *r += t * s;
-                }
-            }
-        }
-        // Only the free components: the filter from the left.
-        for j in 0..rings.len() {
-            let ws = rings.get(j).2;
-            let identity = Mat2::identity();
-            for (r, s) in ws.rhs.as_chunks_mut::<2>().0.iter_mut().zip(&ws.filter) {
-                if *s != identity {
-                    let v = s * Vec2::new(r[0], r[1]);
-                    *r = [v.x, v.y];
-                }
-            }
-        }
-    }
-
     /// The Newton update with the bodies: on entry the members' `rhs` hold
     /// the rods' update `w` (their matrices' solve of `−M S r`), `solve`
     /// solves the members' matrices again in place; on exit `rhs` holds
@@ -560,58 +413,6 @@ impl Border {
             for (col, &dq) in self.product.iter().enumerate() {
                 for (r, z) in ws.rhs.iter_mut().zip(&self.z[col][j]) {
                     *r -= z * dq;
-                }
-            }
-        }
-    }
-
-    /// `K_qq`, added to the Schur complement: the bodies' own mass (and
-    /// damping), the contact nodes' masses moving with them, and the rods'
-    /// stiffness between contact nodes of the same member.
-    fn add_kqq(&mut self, rings: &mut impl Members) {
-        let columns = 3 * self.active.len();
-        let inv_theta = 1.0 / self.theta;
-        for &b in &self.active {
-            let (first, d) = (self.unknowns[b].column, self.bodies[b].damping_factor(self.dt));
-            for k in 0..3 {
-                self.schur[(first + k) * columns + first + k] += d[k];
-            }
-        }
-        for (e, (l, blocks)) in self.links.iter().zip(&self.blocks).enumerate() {
-            let m = rings.get(l.member).0.masses()[l.node];
-            let (w, row0) = (self.bodies[l.body].inverse(), self.unknowns[l.body].column);
-            for (f, l2) in self.links.iter().enumerate() {
-                if l2.member != l.member {
-                    continue;
-                }
-                // A_{c, c'} / θ: the band's blocks naming c', the low-rank terms.
-                let mut a = Mat2::zeros();
-                for &(j, block) in &blocks.row {
-                    if j == l2.node {
-                        a += block;
-                    }
-                }
-                let other = &self.blocks[f];
-                for k in 0..blocks.rank.min(other.rank) {
-                    a += blocks.low[k].0 * other.low[k].1.transpose();
-                }
-                let mut coupling = -inv_theta * a;
-                if e == f {
-                    coupling += m * Mat2::identity();
-                }
-                let col0 = self.unknowns[l2.body].column;
-                for r in 0..3 {
-                    let left = l.prescribed * l.g(r);
-                    for c in 0..3 {
-                        let right = l2.prescribed * l2.g(c);
-                        let mut k = left.dot(&(coupling * right));
-                        if e == f {
-                            // Kinetic friction on the slip past the body: −dt Gᵀ D G.
-                            let (slope, t) = blocks.slip;
-                            k -= self.dt * slope * t.dot(&l.g(r)) * t.dot(&l2.g(c));
-                        }
-                        self.schur[(row0 + r) * columns + col0 + c] += w[r] * k;
-                    }
                 }
             }
         }
