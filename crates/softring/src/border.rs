@@ -2,13 +2,14 @@
 //! algebra is docs/COUPLING.md). A node in contact with a body's surface
 //! has its constrained velocity components prescribed by the body's end
 //! velocities `q = (V, Ω)`: `(I − S) Δv = (I − S)(G q + c)`,
-//! `G = [I | perp(p − c_b)]`; the body's own equation over the step is
+//! `G = [I | perp(x − c_b)]` (x the node at the step's start, c_b the
+//! body's centre of mass); the body's own equation over the step is
 //!
-//! `r_b = (1 + k) q − q₀ − dt a + W Σ Gᵀ h = 0`,
+//! `r_b = (1 + c dt) q − q₀ − dt a + W Σ Gᵀ h = 0`,
 //!
 //! `h = (I − S)(m Δv − dt F) + dt f` the surface's whole impulse on the
 //! node (reaction and friction; the body gets −h), W its inverse mass
-//! and inertia, k its damping over the step, a its acceleration. The
+//! and inertia, c its damping rates, a its acceleration. The
 //! Newton matrix gains a border of three columns per body, which is
 //! eliminated by its Schur complement with the rods' own solve:
 //! `Z = K_yy⁻¹ K_yq`, `(K_qq − K_qy Z) δq = −r_b − K_qy w`,
@@ -17,8 +18,8 @@
 //! (band and low-rank parts) and the kinetic friction's derivative on
 //! the slip past the body; the pair terms of ring–ring contact at a
 //! contact node are left out, which the residual, exact, corrects over
-//! the iterations. The bodies' contacts with what
-//! the step does not move are in `limits`.
+//! the iterations. The bodies' contacts with what the step does not
+//! move are in `limits`, the blocks in `blocks`.
 
 mod blocks;
 mod limits;
@@ -33,7 +34,7 @@ use crate::linalg::woodbury::{lu_in_place, lu_solve};
 use crate::math::{Mat2, Vec2, perp};
 use crate::step::Members;
 
-/// No node: an empty slot of a captured band row.
+/// None: an empty slot of a captured band row, a body without a column.
 const NONE: usize = usize::MAX;
 
 /// A node in contact with a body's surface in this round.
