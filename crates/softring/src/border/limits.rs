@@ -37,6 +37,8 @@ pub(super) struct Limits {
     gap: Vec<f64>,
     next: Vec<f64>,
     column: Vec<f64>,
+    /// Per body, its contacts taken so far (while beginning).
+    taken: Vec<usize>,
 }
 
 impl Limits {
@@ -44,18 +46,19 @@ impl Limits {
     /// [`MAX_BODY_CONTACTS`] each, their impulses zero.
     pub(super) fn begin(&mut self, contacts: &[BodyContact], bodies: &[RigidBody], unknowns: &[Unknown]) {
         self.list.clear();
+        self.taken.clear();
+        self.taken.resize(unknowns.len(), 0);
         for c in contacts {
             let Some(u) = unknowns.get(c.body) else {
                 continue;
             };
-            if u.column == super::NONE
-                || self.list.iter().filter(|l| l.body == c.body).count() >= MAX_BODY_CONTACTS
-            {
+            if u.column == super::NONE || self.taken[c.body] >= MAX_BODY_CONTACTS {
                 continue;
             }
             let w = bodies[c.body].inverse();
             let mobility: f64 = (0..3).map(|k| c.a[k] * c.a[k] * w[k]).sum();
             if mobility > 0.0 && mobility.is_finite() {
+                self.taken[c.body] += 1;
                 self.list.push(Limit {
                     body: c.body,
                     contact: *c,

@@ -74,19 +74,8 @@ fn depth_in_box(sim: &Simulation, body: &RigidBody, half: Vec2) -> f64 {
 }
 
 fn ring_momentum(sim: &Simulation) -> (Vec2, f64) {
-    let mut p = Vec2::zeros();
-    let mut l = 0.0;
-    for ((m, v), x) in sim
-        .rod
-        .masses()
-        .iter()
-        .zip(&sim.state.velocities)
-        .zip(&sim.state.positions)
-    {
-        p += *m * v;
-        l += m * (x.x * v.y - x.y * v.x);
-    }
-    (p, l)
+    let p = sim.rod.total_mass() * sim.state.center_of_mass_velocity(&sim.rod);
+    (p, sim.state.angular_momentum(&sim.rod))
 }
 
 fn body_momentum(b: &RigidBody) -> (Vec2, f64) {
