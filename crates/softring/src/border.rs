@@ -23,6 +23,7 @@
 
 mod blocks;
 mod limits;
+mod pairs;
 
 use blocks::Blocks;
 
@@ -105,6 +106,12 @@ pub struct Border {
     /// Their contacts outside the step.
     limits: limits::Limits,
     blocks: Vec<Blocks>,
+    /// The ring–ring pair terms at the contact nodes and their rows'
+    /// share per link.
+    pairs: pairs::Pairs,
+    pair_rows: Vec<Vec2>,
+    /// `K_qq`'s blocks between links, gathered before they are added.
+    link_blocks: Vec<(usize, usize, Mat2)>,
     /// Per border column, per member: `Z = K_yy⁻¹ K_yq`.
     z: Vec<Vec<Vec<f64>>>,
     /// Per member: the rods' update `w`.

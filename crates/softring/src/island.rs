@@ -81,6 +81,9 @@ pub struct Coupling {
     z_members: Vec<(usize, usize, usize)>,
     capacitance: Vec<f64>,
     pivots: Vec<usize>,
+    /// Whether `z` and the capacitance's factors (sparse or not) serve the
+    /// terms as filtered and the members' factors held.
+    prepared: Option<bool>,
     /// For a sparse capacitance: per member, the terms touching it, and
     /// the capacitance.
     member_terms: Vec<Vec<usize>>,
@@ -111,6 +114,7 @@ impl Coupling {
     pub(crate) fn begin(&mut self, rings: &mut impl Members) {
         self.contact.begin(rings);
         self.terms.clear();
+        self.prepared = None;
         self.matrix.release();
     }
 
@@ -235,13 +239,12 @@ impl Coupling {
         false
     }
 
-    /// `b ← (D + Ũ Uᵀ)⁻¹ b` by Woodbury, given `b ← D⁻¹ b` in every
-    /// member's `rhs`.
-    fn correct(&mut self, rings: &mut impl Members, sparse: bool) -> Result<(), StepError> {
+    /// Woodbury's `Z = D⁻¹ Ũ` (a column per term) and its capacitance
+    /// `C = I + Uᵀ Z` factored (dense or sparse), for the terms assembled
+    /// and the members' factors held.
+    fn prepare(&mut self, rings: &mut impl Members, sparse: bool) -> Result<(), StepError> {
         let k = self.terms.len();
-        if k == 0 {
-            return Ok(());
-        }
+        self.prepared = None;
         while self.z.len() < k {
             self.z.push(Vec::new());
         }
@@ -283,20 +286,10 @@ impl Coupling {
             }
             self.z_members[c] = (first, second, split);
         }
-        // Uᵀ y, then t = C⁻¹ Uᵀ y with C = I + Uᵀ Z.
-        self.projected.clear();
-        self.projected.resize(k, 0.0);
-        for r in 0..k {
-            let term = self.terms[r];
-            let mut projected = 0.0;
-            for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
-                let (_, _, ws, _) = rings.get(m);
-                projected += e.x * ws.rhs[2 * node] + e.y * ws.rhs[2 * node + 1];
-            }
-            self.projected[r] = projected;
-        }
         if sparse {
             self.sparse_capacitance(rings.len());
+            self.projected.clear();
+            self.projected.resize(k, 0.0);
             self.sparse
                 .factor_and_solve(&mut self.projected)
                 .map_err(|_| StepError::Singular)?;
@@ -313,6 +306,42 @@ impl Coupling {
             }
             self.pivots.resize(k, 0);
             lu_in_place(&mut self.capacitance, &mut self.pivots, k).map_err(|_| StepError::Singular)?;
+        }
+        self.prepared = Some(sparse);
+        Ok(())
+    }
+
+    /// `b ← (D + Ũ Uᵀ)⁻¹ b` by Woodbury, given `b ← D⁻¹ b` in every
+    /// member's `rhs`; `Z` and the capacitance's factors are made once per
+    /// assembly of the terms (see [`Coupling::prepare`]) and serve every
+    /// solve with the same factors (the bodies' border columns, chord
+    /// iterations).
+    fn correct(&mut self, rings: &mut impl Members, sparse: bool) -> Result<(), StepError> {
+        let k = self.terms.len();
+        if k == 0 {
+            return Ok(());
+        }
+        if self.prepared != Some(sparse) {
+            self.prepare(rings, sparse)?;
+        }
+
+        // Uᵀ y, then t = C⁻¹ Uᵀ y with C = I + Uᵀ Z.
+        self.projected.clear();
+        self.projected.resize(k, 0.0);
+        for r in 0..k {
+            let term = self.terms[r];
+            let mut projected = 0.0;
+            for (&(m, node), e) in term.nodes.iter().zip(&term.entries) {
+                let (_, _, ws, _) = rings.get(m);
+                projected += e.x * ws.rhs[2 * node] + e.y * ws.rhs[2 * node + 1];
+            }
+            self.projected[r] = projected;
+        }
+        if sparse {
+            self.sparse
+                .solve_held(&mut self.projected)
+                .map_err(|_| StepError::Singular)?;
+        } else {
             lu_solve(&self.capacitance, &self.pivots, k, &mut self.projected);
         }
         if !self.projected.iter().all(|t| t.is_finite()) {
@@ -372,6 +401,7 @@ impl Coupling {
 
     /// Applies every member's filter to the assembled terms' vectors.
     fn filter_terms(&mut self, rings: &mut impl Members) {
+        self.prepared = None;
         let identity = Mat2::identity();
         for term in &mut self.terms {
             for (&(m, node), e) in term.nodes.iter().zip(&mut term.entries) {
@@ -480,6 +510,7 @@ impl<R: Members> Island<'_, R> {
         if let Some(coupling) = self.coupling.as_deref_mut() {
             if matrix.is_some() {
                 coupling.terms.clear();
+                coupling.prepared = None;
             }
             let terms = matrix.map(|(sx, sv)| (&mut coupling.terms, sx, sv));
             coupling.contact.accumulate(self.rings, self.dt, forces, terms)?;
@@ -547,6 +578,7 @@ impl<R: Members> System for Island<'_, R> {
         }
         if let Some(coupling) = self.coupling.as_deref_mut() {
             coupling.matrix.release();
+            coupling.prepared = None;
         }
         if let Some(border) = self.border.as_deref_mut() {
             border.invalidate();
@@ -616,6 +648,7 @@ impl<R: Members> System for Island<'_, R> {
                 assembled = true;
             }
             border.capture(self.rings);
+            border.capture_pairs(self.coupling.as_deref().map_or(&[], |c| &c.terms[..]));
         }
         let mut floor: f64 = 0.0;
         for j in 0..self.rings.len() {
@@ -648,8 +681,12 @@ impl<R: Members> System for Island<'_, R> {
             }
         }
         if let Some(border) = self.border.as_deref_mut() {
+            // Z = K_yy⁻¹ K_yq with the pair terms in K_yy, as the rods'
+            // update was solved.
             let coupling = &mut self.coupling;
-            border.newton(self.rings, |rings| solve_held(rings, coupling.as_deref_mut()))?;
+            border.newton(self.rings, |rings| {
+                solve_coupled(rings, coupling.as_deref_mut(), symmetric)
+            })?;
         }
         let mut size: f64 = 0.0;
         for j in 0..self.rings.len() {
@@ -663,13 +700,14 @@ impl<R: Members> System for Island<'_, R> {
     }
 
     fn chord_update(&mut self) -> Result<(), StepError> {
-        // With the island's own factors held (the direct solve), the chord
-        // iteration solves the coupled matrix; else each member's alone.
+        // The held factors of the coupled matrix: the island's own (the
+        // direct solve), or the members' with Woodbury's held correction.
         for j in 0..self.rings.len() {
             let (rod, _, ws, _) = self.rings.get(j);
             chord_rhs(rod, ws);
         }
-        solve_held(self.rings, self.coupling.as_deref_mut())?;
+        let symmetric = self.theta != 0.5;
+        solve_coupled(self.rings, self.coupling.as_deref_mut(), symmetric)?;
         if let Some(border) = self.border.as_deref_mut() {
             border.chord(self.rings);
         }
@@ -700,6 +738,23 @@ impl<R: Members> System for Island<'_, R> {
         if let Some(border) = self.border.as_deref_mut() {
             border.line_point(self.rings, alpha);
         }
+    }
+}
+
+/// `rhs ← K⁻¹ rhs` in every member with the factors held, the pair terms
+/// in `K`: by the island's whole matrix where it holds its factors, else
+/// by each member's own and the coupled correction [`Coupling::solve`].
+fn solve_coupled(
+    rings: &mut impl Members,
+    coupling: Option<&mut Coupling>,
+    symmetric: bool,
+) -> Result<(), StepError> {
+    match coupling {
+        Some(c) if !c.matrix.holds() && !c.terms.is_empty() => {
+            solve_held(rings, None)?;
+            c.solve(rings, symmetric)
+        }
+        c => solve_held(rings, c),
     }
 }
 

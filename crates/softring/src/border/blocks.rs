@@ -71,10 +71,13 @@ impl Border {
         self.product.clear();
         self.product.resize(columns, 0.0);
         self.member_dots(rings);
-        for (l, b) in self.links.iter().zip(&self.blocks) {
+        self.pair_rows.clear();
+        self.pair_rows.resize(self.links.len(), Vec2::zeros());
+        self.pairs.add_rows(rings, &mut self.pair_rows);
+        for ((l, b), &pair) in self.links.iter().zip(&self.blocks).zip(&self.pair_rows) {
             let ws = rings.get(l.member).2;
             let v = |j: usize| Vec2::new(ws.rhs[2 * j], ws.rhs[2 * j + 1]);
-            let mut av = Vec2::zeros();
+            let mut av = pair;
             for &(j, block) in &b.row {
                 if j != NONE {
                     av += block * v(j);
@@ -147,6 +150,7 @@ impl Border {
                 }
             }
         }
+        self.pairs.add_column(&self.links, rings, b, d, self.theta);
         // Only the free components: the filter from the left.
         for j in 0..rings.len() {
             let ws = rings.get(j).2;
@@ -172,9 +176,10 @@ impl Border {
                 self.schur[(first + k) * columns + first + k] += d[k];
             }
         }
+        let mut coupled = std::mem::take(&mut self.link_blocks);
+        coupled.clear();
         for (e, (l, blocks)) in self.links.iter().zip(&self.blocks).enumerate() {
             let m = rings.get(l.member).0.masses()[l.node];
-            let (w, row0) = (self.bodies[l.body].inverse(), self.unknowns[l.body].column);
             for (f, l2) in self.links.iter().enumerate() {
                 if l2.member != l.member {
                     continue;
@@ -194,20 +199,41 @@ impl Border {
                 if e == f {
                     coupling += m * Mat2::identity();
                 }
-                let col0 = self.unknowns[l2.body].column;
-                for r in 0..3 {
-                    let left = l.prescribed * l.g(r);
-                    for c in 0..3 {
-                        let right = l2.prescribed * l2.g(c);
-                        let mut k = left.dot(&(coupling * right));
-                        if e == f {
-                            // Kinetic friction on the slip past the body: −dt Gᵀ D G.
-                            let (slope, t) = blocks.slip;
-                            k -= self.dt * slope * t.dot(&l.g(r)) * t.dot(&l2.g(c));
+                coupled.push((e, f, coupling));
+                if e == f {
+                    // Kinetic friction on the slip past the body: −dt Gᵀ D G.
+                    let (slope, t) = blocks.slip;
+                    let (w, row0) = (self.bodies[l.body].inverse(), self.unknowns[l.body].column);
+                    for r in 0..3 {
+                        for c in 0..3 {
+                            let k = self.dt * slope * t.dot(&l.g(r)) * t.dot(&l.g(c));
+                            self.schur[(row0 + r) * columns + row0 + c] -= w[r] * k;
                         }
-                        self.schur[(row0 + r) * columns + col0 + c] += w[r] * k;
                     }
                 }
+            }
+        }
+        // The pair terms between contact nodes, of one member or two.
+        self.pairs
+            .for_each_block(|e, f, a| coupled.push((e, f, -inv_theta * a)));
+        for &(e, f, coupling) in &coupled {
+            self.add_link_block(e, f, coupling);
+        }
+        self.link_blocks = coupled;
+    }
+
+    /// Adds `W_e (P_e G_e)ᵀ coupling (P_f G_f)` to the Schur complement's
+    /// block of links `e` (its body's rows) and `f` (its body's columns).
+    fn add_link_block(&mut self, e: usize, f: usize, coupling: Mat2) {
+        let columns = 3 * self.active.len();
+        let (l, l2) = (&self.links[e], &self.links[f]);
+        let (w, row0) = (self.bodies[l.body].inverse(), self.unknowns[l.body].column);
+        let col0 = self.unknowns[l2.body].column;
+        for r in 0..3 {
+            let left = l.prescribed * l.g(r);
+            for c in 0..3 {
+                let right = l2.prescribed * l2.g(c);
+                self.schur[(row0 + r) * columns + col0 + c] += w[r] * left.dot(&(coupling * right));
             }
         }
     }

@@ -290,18 +290,10 @@ fn a_box_on_the_ground_carries_a_ring_without_sinking() {
     );
 }
 
-/// Six rings and six free boxes of a ring's mass (μ = 0.5) dropped onto
-/// them, all in one island (every ring may touch every box; the boxes'
-/// corners are contacts with the ground their motion may not close):
-/// every tick's step is taken, and no box corner sinks below the ground
-/// by more than 1e-6 m. (Without the kinetic friction's slip derivative
-/// in the border, Newton stalled at the boxes' first impact, 3 m/s, at
-/// every step size down to 1e-6 s.) Not asserted: how deep a node ends
-/// inside a box. The boxes have no contacts with each other here, and a
-/// node was found 1.25 mm inside one (issue 16's Must show 4 asks 1e-6 m
-/// with avian's box–box contacts as limits).
-#[test]
-fn six_rings_and_six_boxes_pile_up_in_one_island() {
+/// Six rings side by side on the ground and six free boxes of a ring's
+/// mass (μ = 0.5) above them, falling, all in one world (every ring may
+/// touch every box), and the boxes' half extents.
+fn six_rings_and_six_boxes() -> (World, Vec2) {
     let half = Vec2::new(0.1, 0.1);
     let n = 6;
     let ring_mass = Rod::circle(Vec2::zeros(), R, 32, Material::SEED)
@@ -330,34 +322,63 @@ fn six_rings_and_six_boxes_pile_up_in_one_island() {
     }
     let mut world = World::new(sims);
     world.bodies = bodies;
-    let (mut deepest, mut lowest) = (f64::NEG_INFINITY, f64::INFINITY);
-    for t in 0..64 {
-        world.body_contacts.clear();
-        for (k, b) in world.bodies.iter().enumerate() {
-            for x in [-half.x, half.x] {
-                for y in [-half.y, half.y] {
-                    let corner = b.pose_of(Pose {
-                        position: Vec2::new(x, y),
-                        angle: 0.0,
-                    });
-                    let gap = corner.position.y;
-                    if gap < 0.2 {
-                        let n = Vec2::new(0.0, -1.0);
-                        world.body_contacts.push(BodyContact::at(
-                            k,
-                            b,
-                            corner.position,
-                            n,
-                            Vec2::zeros(),
-                            gap,
-                            TICK,
-                        ));
-                    }
+    (world, half)
+}
+
+/// Body `k`'s corners near the ground as contacts its motion may not
+/// close, into `world.body_contacts` (cleared first).
+fn ground_contacts(world: &mut World, half: Vec2) {
+    world.body_contacts.clear();
+    for (k, b) in world.bodies.iter().enumerate() {
+        for x in [-half.x, half.x] {
+            for y in [-half.y, half.y] {
+                let corner = b.pose_of(Pose {
+                    position: Vec2::new(x, y),
+                    angle: 0.0,
+                });
+                let gap = corner.position.y;
+                if gap < 0.2 {
+                    let n = Vec2::new(0.0, -1.0);
+                    world.body_contacts.push(BodyContact::at(
+                        k,
+                        b,
+                        corner.position,
+                        n,
+                        Vec2::zeros(),
+                        gap,
+                        TICK,
+                    ));
                 }
             }
         }
-        if let Err(e) = world.advance(TICK, |_, _, _, _| {}) {
-            panic!("tick {t}: {e}");
+    }
+}
+
+/// Six rings and six free boxes of a ring's mass (μ = 0.5) dropped onto
+/// them, all in one island (every ring may touch every box; the boxes'
+/// corners are contacts with the ground their motion may not close):
+/// every tick's step is taken, and no box corner sinks below the ground
+/// by more than 1e-6 m. (Without the kinetic friction's slip derivative
+/// in the border, Newton stalled at the boxes' first impact, 3 m/s, at
+/// every step size down to 1e-6 s.) The chord iterations' held factors
+/// are the island's coupled matrix's (Woodbury's correction kept with the
+/// members' factors): at most 12.6 Newton iterations a step (12.30
+/// measured; 13.52 when the chords solved with the members' own factors
+/// alone). Not asserted: how deep a node ends inside a box. The boxes
+/// have no contacts with each other here, and a node was found 2 mm
+/// inside one (issue 16's Must show 4 asks 1e-6 m with avian's box–box
+/// contacts as limits).
+#[test]
+fn six_rings_and_six_boxes_pile_up_in_one_island() {
+    let (mut world, half) = six_rings_and_six_boxes();
+    let n = world.bodies.len();
+    let (mut deepest, mut lowest) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut stats = softring::AdvanceStats::new();
+    for t in 0..64 {
+        ground_contacts(&mut world, half);
+        match world.advance(TICK, |_, _, _, _| {}) {
+            Ok(s) => stats.merge(&s),
+            Err(e) => panic!("tick {t}: {e}"),
         }
         for (sim, k) in world.sims.iter().flat_map(|s| (0..n).map(move |k| (s, k))) {
             deepest = deepest.max(depth_in_box(sim, &world.bodies[k], half));
@@ -374,6 +395,113 @@ fn six_rings_and_six_boxes_pile_up_in_one_island() {
             }
         }
     }
-    println!("deepest node in a box {deepest:.2e} m, lowest box corner {lowest:.2e} m");
+    println!(
+        "deepest node in a box {deepest:.2e} m, lowest box corner {lowest:.2e} m; {} steps ({} rejected), {:.2} Newton iterations a step",
+        stats.accepted,
+        stats.rejected,
+        stats.mean_iterations()
+    );
     assert!(lowest >= -1e-6, "a box corner sank to {lowest:e} m");
+    assert!(
+        stats.mean_iterations() <= 12.6,
+        "{:.2} Newton iterations a step",
+        stats.mean_iterations()
+    );
+}
+
+/// Two soft rings side by side between two walls and a box of 50 times a
+/// ring's mass lying across both, squashing them against each other: the
+/// nodes at the top of their flattened contact touch the box too.
+fn two_rings_under_a_heavy_box() -> World {
+    let walls = [(-0.3, 1.0), (0.3, -1.0)]
+        .map(|(x, n)| Surface::half_plane(Vec2::new(x, 0.0), Vec2::new(n, 0.0), 0.5, 0.5).unwrap());
+    let half = Vec2::new(0.28, 0.03);
+    let mass = 50.0
+        * Rod::circle(Vec2::zeros(), R, 32, Material::SEED)
+            .unwrap()
+            .total_mass();
+    let (mut body, surface) = crate_body(Vec2::new(0.0, 2.0 * R + half.y + 2e-3), half, mass, 0.5);
+    body.acceleration = Vec2::new(0.0, -G);
+    (body.linear_damping, body.angular_damping) = (4.0, 4.0);
+    let sims = [-1.0, 1.0]
+        .into_iter()
+        .map(|side| {
+            let mut env =
+                Environment::with_surfaces(vec![Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap()]);
+            env.surfaces.extend(walls.iter().cloned());
+            env.surfaces.push(surface.clone());
+            ring(Vec2::new(side * (R + 2e-3), R + 1e-3), Vec2::zeros(), 10.0, env)
+        })
+        .collect();
+    let mut world = World::new(sims);
+    world.bodies = vec![body];
+    world
+}
+
+/// Islands of rings and boxes solved by exact Newton (no chord
+/// iterations): near the solution (below 1 mN) every iteration divides
+/// the residual by 100 at least, in every tick's last solve, for the six
+/// rings and six boxes above and for two rings squashed against each
+/// other by a heavy box. The bodies' Schur complement `Z = K_yy⁻¹ K_yq`
+/// is solved with the ring–ring pair terms in `K_yy` (with the members'
+/// own factors alone Newton converged linearly in 14 of the six rings'
+/// ticks), and the pair terms at the nodes a box touches are in the
+/// bodies' blocks (the iterations a step bounded below what leaving them
+/// out gives).
+#[test]
+fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
+    for (scene, mut world, half) in [
+        (
+            "six rings and boxes",
+            six_rings_and_six_boxes().0,
+            Some(Vec2::new(0.1, 0.1)),
+        ),
+        ("two rings under a box", two_rings_under_a_heavy_box(), None),
+    ] {
+        for sim in &mut world.sims {
+            let settings = SolverSettings {
+                newton_tol: 1e-11,
+                newton_max_iter: 60,
+                jacobian_reuse: false,
+                ..*sim.settings()
+            };
+            sim.set_settings(settings).unwrap();
+        }
+        let (mut checked, mut linear) = (0, Vec::new());
+        let mut stats = softring::AdvanceStats::new();
+        for t in 0..64 {
+            if let Some(half) = half {
+                ground_contacts(&mut world, half);
+            }
+            match world.advance(TICK, |_, _, _, _| {}) {
+                Ok(s) => stats.merge(&s),
+                Err(e) => panic!("{scene}, tick {t}: {e}"),
+            }
+            let h = world.sims[0].workspace().residual_history().to_vec();
+            // Near the solution (below 1 mN, the rings' weight ~0.3 N) and
+            // above the rounding floor.
+            for w in h.windows(2) {
+                if w[0] < 1e-3 && w[1] > 1e-9 {
+                    checked += 1;
+                    if w[1] > 1e-2 * w[0] {
+                        linear.push((t, w[0], w[1]));
+                    }
+                }
+            }
+        }
+        println!(
+            "{scene}: {checked} iterations near the solution checked; {} steps, {} rejected, {:.2} iterations a step",
+            stats.accepted,
+            stats.rejected,
+            stats.mean_iterations()
+        );
+        assert!(
+            checked >= 10,
+            "{scene}: only {checked} iterations near the solution"
+        );
+        assert!(
+            linear.is_empty(),
+            "{scene}: not quadratic (tick, from, to): {linear:?}"
+        );
+    }
 }
