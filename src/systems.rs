@@ -427,7 +427,9 @@ fn stage(staged: &mut Staged, sim: &Simulation) {
 
 /// Which surfaces are touched now, against the last tick: a contact that
 /// ended or started becomes an event; the tick's impulses (taken out of
-/// `tick_impulse`) add to the contacts that go on.
+/// `tick_impulse`) add to the contacts, the last tick's too (a contact
+/// that ends this tick pushed during it), and a surface pushed within the
+/// tick but no longer touched at its end starts and ends in it.
 fn contact_events(
     sim: &Simulation,
     surfaces: &[Entity],
@@ -436,6 +438,17 @@ fn contact_events(
     events: &mut Vec<ContactEvent>,
 ) {
     let touches = |k: usize| sim.state.contacts.iter().any(|c| c.surface() == Some(k));
+    for (k, &surface) in surfaces.iter().enumerate() {
+        let impulse = tick_impulse
+            .get_mut(k)
+            .map_or(0.0, |i| std::mem::take(&mut i.normal));
+        if let Some(entry) = touching.iter_mut().find(|(e, _)| *e == surface) {
+            entry.1 += impulse;
+        } else if touches(k) || impulse > 0.0 {
+            events.push(ContactEvent::Started(surface, impulse));
+            touching.push((surface, impulse));
+        }
+    }
     touching.retain(|&(surface, total)| {
         // (A collider of several parts is touched if any part is.)
         let still = surfaces
@@ -447,15 +460,4 @@ fn contact_events(
         }
         still
     });
-    for (k, &surface) in surfaces.iter().enumerate() {
-        let impulse = tick_impulse
-            .get_mut(k)
-            .map_or(0.0, |i| std::mem::take(&mut i.normal));
-        if let Some(entry) = touching.iter_mut().find(|(e, _)| *e == surface) {
-            entry.1 += impulse;
-        } else if touches(k) {
-            events.push(ContactEvent::Started(surface, impulse));
-            touching.push((surface, impulse));
-        }
-    }
 }

@@ -148,6 +148,52 @@ fn a_ring_falls_bounces_and_comes_to_rest_with_ordered_contact_messages() {
     assert!((stats.time - 6.0).abs() < 1e-9, "simulated {}", stats.time);
 }
 
+/// A contact's messages carry its whole normal impulse: from the tick
+/// before `ContactStarted` to the tick of `ContactEnded`, the ring's
+/// vertical momentum changes by the reported impulse less its weight's
+/// over those ticks (within 0.1 %; the tick a contact ends in pushes too,
+/// and was once left out of the total: 4.4 % of this bounce's).
+#[test]
+fn a_bounces_reported_impulse_is_its_momentum_change() {
+    let mut app = app();
+    let ring = app.world_mut().spawn(seed_ring()).id();
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.5));
+    let momentum = |app: &App| {
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        sim.state.center_of_mass_velocity(&sim.rod).y * sim.rod.total_mass()
+    };
+    run_ticks(&mut app, 1);
+    let mass = {
+        let sim = app.world().get::<RingBody>(ring).unwrap().simulation().unwrap();
+        sim.rod.total_mass()
+    };
+    let (mut before, mut start, mut ended) = (momentum(&app), None, None);
+    for t in 0..(2.0 * HZ) as usize {
+        let last = momentum(&app);
+        run_ticks(&mut app, 1);
+        let events = &app.world().resource::<Log>().1;
+        if start.is_none() && !events.is_empty() {
+            (start, before) = (Some(t), last);
+        }
+        if events.len() >= 2 {
+            ended = Some((t, momentum(&app)));
+            break;
+        }
+    }
+    let (Some(first), Some((last, after))) = (start, ended) else {
+        panic!("no bounce: {:?}", app.world().resource::<Log>().1);
+    };
+    let events = &app.world().resource::<Log>().1;
+    assert!(events[0].2 && !events[1].2, "started, then ended: {events:?}");
+    let weight = mass * 9.81 * (last - first + 1) as f64 / HZ;
+    let change = after - before + weight;
+    let j = events[1].1;
+    assert!(
+        (j - change).abs() < 1e-3 * change,
+        "reported {j} N·s, momentum change plus weight {change} N·s over ticks {first}..={last}"
+    );
+}
+
 #[test]
 fn plugin_and_solver_give_the_same_trajectory() {
     let mut app = app();
