@@ -15,11 +15,10 @@
 //! `Z = K_yy⁻¹ K_yq`, `(K_qq − K_qy Z) δq = −r_b − K_qy w`,
 //! `δy = w − Z δq`, `w` the rods' Newton update without the bodies.
 //! The border's blocks are the rods' force Jacobian at the contact nodes
-//! (band and low-rank parts) and the kinetic friction's derivative on
-//! the slip past the body; the pair terms of ring–ring contact at a
-//! contact node are left out, which the residual, exact, corrects over
-//! the iterations. The bodies' contacts with what the step does not
-//! move are in `limits`, the blocks in `blocks`.
+//! (band and low-rank parts), the kinetic friction's derivative on the
+//! slip past the body, and the ring–ring pair terms that name a contact
+//! node. The bodies' contacts with what the step does not move are in
+//! `limits`, the blocks in `blocks` and `pairs`.
 
 mod blocks;
 mod limits;

@@ -450,13 +450,17 @@ fn two_rings_under_a_heavy_box() -> World {
 /// out gives).
 #[test]
 fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
-    for (scene, mut world, half) in [
+    // The Newton iterations a step (active-set rounds included) at most:
+    // 11.18 and 3.94 measured; for the six rings and boxes 11.46 without
+    // the pair blocks, 11.76 with their sign flipped.
+    for (scene, mut world, half, most) in [
         (
             "six rings and boxes",
             six_rings_and_six_boxes().0,
             Some(Vec2::new(0.1, 0.1)),
+            11.3,
         ),
-        ("two rings under a box", two_rings_under_a_heavy_box(), None),
+        ("two rings under a box", two_rings_under_a_heavy_box(), None, 4.5),
     ] {
         for sim in &mut world.sims {
             let settings = SolverSettings {
@@ -502,6 +506,11 @@ fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
         assert!(
             linear.is_empty(),
             "{scene}: not quadratic (tick, from, to): {linear:?}"
+        );
+        assert!(
+            stats.mean_iterations() <= most,
+            "{scene}: {:.2} Newton iterations a step, more than {most}",
+            stats.mean_iterations()
         );
     }
 }
