@@ -181,7 +181,11 @@ pub const MAX_BODY_CONTACTS: usize = 8;
 /// A contact of a rigid body with something the rods' step does not move
 /// (another body of its engine, the static world), which the body's
 /// motion over the step may not close: `a · (vx, vy, ω) ≤ b`. Its impulse
-/// pushes the body back along `−a`.
+/// pushes the body back along `−a`. A contact of two of the world's
+/// bodies ([`BodyContact::between`]) is one constraint on both,
+/// `a · q + a₂ · q₂ ≤ b`, its impulse equal and opposite on them; where
+/// the step moves only one of the two, the other's present velocity is
+/// taken as given.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyContact {
     /// The body's index.
@@ -190,8 +194,13 @@ pub struct BodyContact {
     /// `r × n` about the body's centre of mass.
     pub a: [f64; 3],
     /// The other side's speed along n at the contact, plus the gap over
-    /// the step (m/s).
+    /// the step (m/s); for a contact of two bodies, the gap over the step
+    /// alone.
     pub b: f64,
+    /// The other body of a contact of two (its index) and its row `a₂ =
+    /// −(n, r₂ × n)`, `r₂` the contact's offset from its centre of mass;
+    /// None where the other side is not one of the world's bodies.
+    pub other: Option<(usize, [f64; 3])>,
 }
 
 impl BodyContact {
@@ -207,12 +216,37 @@ impl BodyContact {
         gap: f64,
         dt: f64,
     ) -> BodyContact {
-        let r = point - rigid.center;
         BodyContact {
             body,
-            a: [n.x, n.y, r.x * n.y - r.y * n.x],
+            a: BodyContact::row(rigid, point, n),
             b: other.dot(&n) + gap.max(0.0) / dt,
+            other: None,
         }
+    }
+
+    /// The contact of bodies `one` and `two` (indices and bodies) at world
+    /// point `point`, its normal `n` (unit, from `one` towards `two`), with
+    /// `gap` (m, ≥ 0) still open, for steps of `dt`.
+    pub fn between(
+        (one, first): (usize, &RigidBody),
+        (two, second): (usize, &RigidBody),
+        point: Vec2,
+        n: Vec2,
+        gap: f64,
+        dt: f64,
+    ) -> BodyContact {
+        BodyContact {
+            body: one,
+            a: BodyContact::row(first, point, n),
+            b: gap.max(0.0) / dt,
+            other: Some((two, BodyContact::row(second, point, -n))),
+        }
+    }
+
+    /// `(n, r × n)` of a contact at `point` along `n` of `rigid`.
+    fn row(rigid: &RigidBody, point: Vec2, n: Vec2) -> [f64; 3] {
+        let r = point - rigid.center;
+        [n.x, n.y, r.x * n.y - r.y * n.x]
     }
 }
 

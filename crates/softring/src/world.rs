@@ -332,7 +332,8 @@ impl World {
         self.sims.iter().any(|s| links(s).next().is_some())
     }
 
-    /// Joins the islands of rods that name the same body.
+    /// Joins the islands of rods that name the same body, or two bodies
+    /// in contact.
     fn unite_by_bodies(&mut self) {
         self.first_rod.clear();
         self.first_rod.resize(self.bodies.len(), usize::MAX);
@@ -345,6 +346,17 @@ impl World {
                         self.islands.unite(*first, i);
                     }
                 }
+            }
+        }
+        // Two bodies in contact that rods name: one island, so that the
+        // contact's impulse is one unknown of the step of both.
+        for c in &self.body_contacts {
+            if let Some((other, _)) = c.other
+                && let (Some(&one), Some(&two)) = (self.first_rod.get(c.body), self.first_rod.get(other))
+                && one != usize::MAX
+                && two != usize::MAX
+            {
+                self.islands.unite(one, two);
             }
         }
     }

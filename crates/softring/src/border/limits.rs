@@ -1,7 +1,9 @@
 //! A body's contacts with what the rods' step does not move (its engine's
 //! other bodies, static ground), which its motion over the step may not
 //! close: `a · q ≤ b`, each with an impulse λ ≥ 0 that pushes the body
-//! back (`+W a λ` in its equation), `λ (b − a · q) = 0`. They are
+//! back (`+W a λ` in its equation), `λ (b − a · q) = 0`; a contact of two
+//! of the step's bodies is one such constraint on both, `a · q + a₂ · q₂
+//! ≤ b`, its impulse on each (`+W₂ a₂ λ` on the second). They are
 //! unknowns of the step with the bodies' velocities: each Newton (or
 //! chord) update solves the linearised complementarity problem over the
 //! Schur complement by projected Gauss–Seidel, `δq = δq₀ − Y Δλ`,
@@ -14,12 +16,16 @@ use crate::linalg::woodbury::lu_solve;
 /// Projected Gauss–Seidel sweeps per update, at most.
 const SWEEPS: usize = 64;
 
-/// One contact of a body and its impulse.
+/// One contact of a body (or of two) and its impulse.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Limit {
-    pub(super) body: usize,
-    contact: BodyContact,
-    /// `a · W a`: the body's own inverse mass along the contact.
+    /// The bodies (the first `count`) and their rows `a`.
+    sides: [(usize, [f64; 3]); 2],
+    count: usize,
+    /// The right-hand side, the motion of a side the step does not move
+    /// taken in.
+    b: f64,
+    /// `Σ a · W a`: the bodies' own inverse mass along the contact.
     mobility: f64,
     lambda: f64,
     base: f64,
@@ -43,47 +49,68 @@ pub(super) struct Limits {
 
 impl Limits {
     /// The contacts of the bodies with a border column, at most
-    /// [`MAX_BODY_CONTACTS`] each, their impulses zero.
+    /// [`MAX_BODY_CONTACTS`] each, their impulses zero; a side without
+    /// a column moves at its present velocity.
     pub(super) fn begin(&mut self, contacts: &[BodyContact], bodies: &[RigidBody], unknowns: &[Unknown]) {
         self.list.clear();
         self.taken.clear();
         self.taken.resize(unknowns.len(), 0);
         for c in contacts {
-            let Some(u) = unknowns.get(c.body) else {
-                continue;
+            let mut l = Limit {
+                sides: [(0, [0.0; 3]); 2],
+                count: 0,
+                b: c.b,
+                mobility: 0.0,
+                lambda: 0.0,
+                base: 0.0,
+                delta: 0.0,
             };
-            if u.column == super::NONE || self.taken[c.body] >= MAX_BODY_CONTACTS {
-                continue;
+            let mut known = true;
+            for (body, a) in std::iter::once((c.body, c.a)).chain(c.other) {
+                let Some(u) = unknowns.get(body) else {
+                    known = false;
+                    break;
+                };
+                if u.column == super::NONE {
+                    l.b -= dot(&a, &u.q);
+                } else {
+                    let w = bodies[body].inverse();
+                    l.mobility += (0..3).map(|k| a[k] * a[k] * w[k]).sum::<f64>();
+                    l.sides[l.count] = (body, a);
+                    l.count += 1;
+                }
             }
-            let w = bodies[c.body].inverse();
-            let mobility: f64 = (0..3).map(|k| c.a[k] * c.a[k] * w[k]).sum();
-            if mobility > 0.0 && mobility.is_finite() {
-                self.taken[c.body] += 1;
-                self.list.push(Limit {
-                    body: c.body,
-                    contact: *c,
-                    mobility,
-                    lambda: 0.0,
-                    base: 0.0,
-                    delta: 0.0,
-                });
+            let full = l.sides[..l.count]
+                .iter()
+                .any(|&(body, _)| self.taken[body] >= MAX_BODY_CONTACTS);
+            if known && !full && l.count > 0 && l.mobility > 0.0 && l.mobility.is_finite() && l.b.is_finite()
+            {
+                for &(body, _) in &l.sides[..l.count] {
+                    self.taken[body] += 1;
+                }
+                self.list.push(l);
             }
         }
     }
 
-    /// `a · q − b` of limit `l` at its body's iterate.
+    /// `Σ a · q − b` of limit `l` at its bodies' iterate.
     fn excess(l: &Limit, unknowns: &[Unknown]) -> f64 {
-        let q = unknowns[l.body].q;
-        (0..3).map(|k| l.contact.a[k] * q[k]).sum::<f64>() - l.contact.b
+        l.sides[..l.count]
+            .iter()
+            .map(|(body, a)| dot(a, &unknowns[*body].q))
+            .sum::<f64>()
+            - l.b
     }
 
-    /// Adds each impulse to its body's residual, `W a λ`.
+    /// Adds each impulse to its bodies' residuals, `W a λ`.
     pub(super) fn add_impulses(&self, bodies: &[RigidBody], unknowns: &mut [Unknown]) {
         for l in &self.list {
-            let w = bodies[l.body].inverse();
-            let r = &mut unknowns[l.body].residual;
-            for k in 0..3 {
-                r[k] += w[k] * l.contact.a[k] * l.lambda;
+            for &(body, a) in &l.sides[..l.count] {
+                let w = bodies[body].inverse();
+                let r = &mut unknowns[body].residual;
+                for k in 0..3 {
+                    r[k] += w[k] * a[k] * l.lambda;
+                }
             }
         }
     }
@@ -114,11 +141,13 @@ impl Limits {
         self.y.clear();
         self.y.resize(n * columns, 0.0);
         for (c, l) in self.list.iter().enumerate() {
-            let (w, first) = (bodies[l.body].inverse(), unknowns[l.body].column);
             self.column.clear();
             self.column.resize(columns, 0.0);
-            for k in 0..3 {
-                self.column[first + k] = w[k] * l.contact.a[k];
+            for &(body, a) in &l.sides[..l.count] {
+                let (w, first) = (bodies[body].inverse(), unknowns[body].column);
+                for k in 0..3 {
+                    self.column[first + k] += w[k] * a[k];
+                }
             }
             lu_solve(schur, pivots, columns, &mut self.column);
             self.y[c * columns..(c + 1) * columns].copy_from_slice(&self.column);
@@ -126,10 +155,9 @@ impl Limits {
         self.delassus.clear();
         self.delassus.resize(n * n, 0.0);
         for (r, l) in self.list.iter().enumerate() {
-            let first = unknowns[l.body].column;
             for c in 0..n {
-                let y = &self.y[c * columns + first..c * columns + first + 3];
-                self.delassus[r * n + c] = (0..3).map(|k| l.contact.a[k] * y[k]).sum();
+                let y = &self.y[c * columns..(c + 1) * columns];
+                self.delassus[r * n + c] = Limits::along(l, unknowns, y);
             }
         }
     }
@@ -146,8 +174,7 @@ impl Limits {
         self.gap.clear();
         self.next.clear();
         for l in &self.list {
-            let first = unknowns[l.body].column;
-            let moved: f64 = (0..3).map(|k| l.contact.a[k] * dq[first + k]).sum();
+            let moved = Limits::along(l, unknowns, dq);
             self.gap.push(Limits::excess(l, unknowns) + moved);
             self.next.push(l.lambda);
         }
@@ -182,6 +209,16 @@ impl Limits {
         }
     }
 
+    /// `Σ a · v` of limit `l` for `v` over the border's columns.
+    fn along(l: &Limit, unknowns: &[Unknown], v: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for &(body, a) in &l.sides[..l.count] {
+            let first = unknowns[body].column;
+            sum += (0..3).map(|k| a[k] * v[first + k]).sum::<f64>();
+        }
+        sum
+    }
+
     /// Takes the impulses' update.
     pub(super) fn apply(&mut self) {
         for l in &mut self.list {
@@ -203,4 +240,8 @@ impl Limits {
             l.lambda = l.base;
         }
     }
+}
+
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }

@@ -136,6 +136,94 @@ fn a_ring_thrown_at_a_free_box_conserves_momentum() {
     assert!(deepest <= 1e-6, "a node went {deepest:e} m into the box");
 }
 
+/// The contacts of box `one`'s right face's corners with box `two`'s
+/// left face (boxes of half extents `half`, side by side along x), a gap
+/// of up to 5 cm: as one contact of the two bodies each, or (`lagged`) as
+/// two contacts of each body with the other moving at its present
+/// velocity.
+fn row_contacts(world: &mut World, (one, two): (usize, usize), half: Vec2, lagged: bool) {
+    world.body_contacts.clear();
+    let (a, b) = (world.bodies[one], world.bodies[two]);
+    let turn = |angle: f64, v: Vec2| {
+        Vec2::new(
+            angle.cos() * v.x - angle.sin() * v.y,
+            angle.sin() * v.x + angle.cos() * v.y,
+        )
+    };
+    let n = turn(b.angle, Vec2::x());
+    let face = b.center - turn(b.angle, Vec2::new(half.x, 0.0));
+    for y in [-half.y, half.y] {
+        let p = a.center + turn(a.angle, Vec2::new(half.x, y));
+        let gap = (face - p).dot(&n);
+        if gap > 0.05 {
+            continue;
+        }
+        if lagged {
+            let at = |body: &RigidBody| {
+                let r = p - body.center;
+                body.velocity + body.angular_velocity * Vec2::new(-r.y, r.x)
+            };
+            world
+                .body_contacts
+                .push(BodyContact::at(one, &a, p, n, at(&b), gap, TICK));
+            world
+                .body_contacts
+                .push(BodyContact::at(two, &b, p, -n, at(&a), gap, TICK));
+        } else {
+            world
+                .body_contacts
+                .push(BodyContact::between((one, &a), (two, &b), p, n, gap, TICK));
+        }
+    }
+}
+
+/// In free space, the seed's ring thrown at 3 m/s at a free box that
+/// touches a second one (each of the ring's mass, side by side): the
+/// boxes' contact is one unknown impulse of the ring's step, equal and
+/// opposite on both, so total linear momentum is conserved to 1e-7 of
+/// the ring's and the far box is set moving. (With each box's contact
+/// taken against the other's present velocity, the boxes stopped each
+/// other like walls: the momentum went from 0.094 to −0.049 N·s, the ring
+/// bounced back, the far box left at 1.4 cm/s.)
+#[test]
+fn a_ring_pushes_a_row_of_two_boxes_conserving_momentum() {
+    let half = Vec2::new(0.1, 0.1);
+    let env = Environment::zero_gravity();
+    let mut sim = ring(Vec2::new(-0.5, 0.0), Vec2::new(3.0, 0.0), 10.0, env);
+    let mass = sim.rod.total_mass();
+    let (near, near_surface) = crate_body(Vec2::zeros(), half, mass, 0.5);
+    let (far, mut far_surface) = crate_body(Vec2::new(2.0 * half.x + 1e-4, 0.0), half, mass, 0.5);
+    far_surface.body = Some(BodyLink {
+        body: 1,
+        local: Pose::default(),
+    });
+    sim.env.surfaces.extend([near_surface, far_surface]);
+    let mut world = World::new(vec![sim]);
+    world.bodies = vec![near, far];
+    let total = |w: &World| {
+        let (p, _) = ring_momentum(&w.sims[0]);
+        p + body_momentum(&w.bodies[0]).0 + body_momentum(&w.bodies[1]).0
+    };
+    let p0 = total(&world);
+    let mut deepest = f64::NEG_INFINITY;
+    for _ in 0..32 {
+        row_contacts(&mut world, (0, 1), half, false);
+        world.advance(TICK, |_, _, _, _| {}).unwrap();
+        deepest = deepest.max(depth_in_box(&world.sims[0], &world.bodies[0], half));
+    }
+    let p1 = total(&world);
+    let (a, b) = (world.bodies[0], world.bodies[1]);
+    let overlap = (a.center.x + half.x) - (b.center.x - half.x);
+    println!(
+        "p {p0:?} → {p1:?}, near v {:?}, far v {:?}, overlap {overlap:.2e}, deepest {deepest:.2e}",
+        a.velocity, b.velocity
+    );
+    assert!(b.velocity.x > 0.5, "the far box was not pushed: {:?}", b.velocity);
+    assert!((p1 - p0).norm() <= 1e-7 * p0.norm(), "momentum {p0:?} → {p1:?}");
+    assert!(overlap <= 1e-6, "the boxes overlap by {overlap:e} m");
+    assert!(deepest <= 1e-6, "a node went {deepest:e} m into the box");
+}
+
 /// A light box (1 % of the ring's mass) and a heavy one (50×) set on a
 /// 128-node ring inflated to 150 N/m on the ground (issue 16, Must show
 /// 2, as the plugin's test of it), each dropped from 1 mm once the ring
