@@ -29,6 +29,7 @@ use blocks::Blocks;
 use crate::body::{BodyContact, RigidBody};
 use crate::collider::Surface;
 use crate::error::StepError;
+use crate::island::{Coupling, solve_coupled};
 use crate::linalg::MAX_RANK;
 use crate::linalg::woodbury::{lu_in_place, lu_solve};
 use crate::math::{Mat2, Vec2, perp};
@@ -115,6 +116,9 @@ pub struct Border {
     z: Vec<Vec<Vec<f64>>>,
     /// Per member: the rods' update `w`.
     w: Vec<Vec<f64>>,
+    /// Every border column's right-hand side and solution over the
+    /// island's whole matrix, column-major.
+    batch: Vec<f64>,
     /// Per member, per low-rank term: `(S u_k)ᵀ v` of the vector at hand.
     dots: Vec<[f64; MAX_RANK]>,
     /// The Schur complement's LU factors and pivots.
@@ -331,15 +335,18 @@ impl Border {
     }
 
     /// The Newton update with the bodies: on entry the members' `rhs` hold
-    /// the rods' update `w` (their matrices' solve of `−M S r`), `solve`
-    /// solves the members' matrices again in place; on exit `rhs` holds
-    /// the rods' part of the update and the bodies' part is held for
-    /// [`Border::apply`]. The Schur complement is factored and kept with
-    /// `Z` for chord iterations.
+    /// the rods' update `w` (their matrices' solve of `−M S r`, with the
+    /// island's `coupling` if any, its matrix `symmetric` or not, as
+    /// [`solve_coupled`] solves it again for `Z`: every column in one
+    /// solve where the island's whole matrix holds its factors); on exit
+    /// `rhs` holds the rods' part of the update and the bodies' part is
+    /// held for [`Border::apply`]. The Schur complement is factored and
+    /// kept with `Z` for chord iterations.
     pub(crate) fn newton<R: Members>(
         &mut self,
         rings: &mut R,
-        mut solve: impl FnMut(&mut R) -> Result<(), StepError>,
+        mut coupling: Option<&mut Coupling>,
+        symmetric: bool,
     ) -> Result<(), StepError> {
         if self.active.is_empty() {
             return Ok(());
@@ -359,23 +366,34 @@ impl Border {
         // (row-major; rows and columns in border order).
         self.schur.clear();
         self.schur.resize(columns * columns, 0.0);
-        for col in 0..columns {
-            // A body no node touches has no column in the rods' rows.
-            let touched = self.links.iter().any(|l| l.body == self.active[col / 3]);
-            self.load_column(rings, col);
-            if touched {
-                solve(rings)?;
+        if let Some(matrix) = coupling.as_deref_mut().and_then(Coupling::held_matrix) {
+            // Every column's right-hand side, one solve, then each column.
+            let size = matrix.size();
+            let mut batch = std::mem::take(&mut self.batch);
+            batch.clear();
+            batch.resize(size * columns, 0.0);
+            for (col, b) in batch.chunks_exact_mut(size).enumerate() {
+                self.load_column(rings, col);
+                matrix.gather(rings, b);
             }
-            self.apply_rows(rings);
-            for row in 0..columns {
-                self.schur[row * columns + col] = -self.product[row];
+            let solved = matrix.solve_many(&mut batch, columns);
+            if solved.is_ok() {
+                for (col, x) in batch.chunks_exact(size).enumerate() {
+                    matrix.scatter_from(rings, x);
+                    self.take_column(rings, col);
+                }
             }
-            let z = &mut self.z[col];
-            z.resize_with(count.max(z.len()), Vec::new);
-            for (j, zj) in z.iter_mut().enumerate().take(count) {
-                let ws = rings.get(j).2;
-                zj.clear();
-                zj.extend_from_slice(&ws.rhs);
+            self.batch = batch;
+            solved.map_err(|()| StepError::Singular)?;
+        } else {
+            for col in 0..columns {
+                // A body no node touches has no column in the rods' rows.
+                let touched = self.links.iter().any(|l| l.body == self.active[col / 3]);
+                self.load_column(rings, col);
+                if touched {
+                    solve_coupled(rings, coupling.as_deref_mut(), symmetric)?;
+                }
+                self.take_column(rings, col);
             }
         }
         self.add_kqq(rings);
@@ -390,6 +408,23 @@ impl Border {
         }
         self.eliminate(rings);
         Ok(())
+    }
+
+    /// Border column `col` solved in the members' `rhs`: `−K_qy Z` into
+    /// the Schur complement's column, and `Z`'s column kept.
+    fn take_column(&mut self, rings: &mut impl Members, col: usize) {
+        let (columns, count) = (3 * self.active.len(), rings.len());
+        self.apply_rows(rings);
+        for row in 0..columns {
+            self.schur[row * columns + col] = -self.product[row];
+        }
+        let z = &mut self.z[col];
+        z.resize_with(count.max(z.len()), Vec::new);
+        for (j, zj) in z.iter_mut().enumerate().take(count) {
+            let ws = rings.get(j).2;
+            zj.clear();
+            zj.extend_from_slice(&ws.rhs);
+        }
     }
 
     /// A chord update with the bodies: `rhs` holds the rods' update `w`

@@ -15,7 +15,7 @@ mod solve;
 
 #[cfg(test)]
 pub(crate) use solve::apply_own;
-use solve::solve_coupled;
+pub(crate) use solve::solve_coupled;
 
 use crate::border::Border;
 use crate::error::StepError;
@@ -103,6 +103,12 @@ pub struct Coupling {
 }
 
 impl Coupling {
+    /// The island's whole matrix, if it holds the factors of the members'
+    /// current matrix.
+    pub(crate) fn held_matrix(&mut self) -> Option<&mut crate::island_matrix::IslandMatrix> {
+        self.matrix.holds().then_some(&mut self.matrix)
+    }
+
     /// Empty buffers.
     pub fn new() -> Coupling {
         Coupling::default()
@@ -327,10 +333,7 @@ impl<R: Members> System for Island<'_, R> {
         if let Some(border) = self.border.as_deref_mut() {
             // Z = K_yy⁻¹ K_yq with the pair terms in K_yy, as the rods'
             // update was solved.
-            let coupling = &mut self.coupling;
-            border.newton(self.rings, |rings| {
-                solve_coupled(rings, coupling.as_deref_mut(), symmetric)
-            })?;
+            border.newton(self.rings, self.coupling.as_deref_mut(), symmetric)?;
         }
         let mut size: f64 = 0.0;
         for j in 0..self.rings.len() {

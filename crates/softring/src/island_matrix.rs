@@ -75,6 +75,44 @@ impl IslandMatrix {
         Ok(())
     }
 
+    /// The unknowns of the held matrix (the members' and their low-rank
+    /// terms').
+    pub(crate) fn size(&self) -> usize {
+        self.rhs.len()
+    }
+
+    /// The members' `rhs` into `out` (of [`size`](IslandMatrix::size)),
+    /// the low-rank unknowns' part zero: a right-hand side of
+    /// [`solve_many`](IslandMatrix::solve_many).
+    pub(crate) fn gather(&self, rings: &mut impl Members, out: &mut [f64]) {
+        out.fill(0.0);
+        for j in 0..rings.len() {
+            let ws = rings.get(j).2;
+            let start = self.offsets[j].0;
+            out[start..start + ws.rhs.len()].copy_from_slice(&ws.rhs);
+        }
+    }
+
+    /// `b ← K⁻¹ b` with the held factors for `columns` right-hand sides
+    /// made by [`gather`](IslandMatrix::gather), column-major in `b`.
+    pub(crate) fn solve_many(&mut self, b: &mut [f64], columns: usize) -> Result<(), ()> {
+        if !self.held {
+            return Err(());
+        }
+        self.matrix.solve_held_many(b, columns).map_err(|_| ())
+    }
+
+    /// The members' parts of a solution `x` (of
+    /// [`size`](IslandMatrix::size)) into their `rhs`.
+    pub(crate) fn scatter_from(&self, rings: &mut impl Members, x: &[f64]) {
+        for j in 0..rings.len() {
+            let ws = rings.get(j).2;
+            let start = self.offsets[j].0;
+            let n = ws.rhs.len();
+            ws.rhs.copy_from_slice(&x[start..start + n]);
+        }
+    }
+
     /// The solution's parts back to the members' `rhs`.
     fn scatter(&self, rings: &mut impl Members) {
         for j in 0..rings.len() {

@@ -374,7 +374,7 @@ fn add_coupling(terms: &[CrossTerm], v: &[Vec<f64>], out: &mut [Vec<f64>], sign:
 /// `rhs ← K⁻¹ rhs` in every member with the factors held, the pair terms
 /// in `K`: by the island's whole matrix where it holds its factors, else
 /// by each member's own and the coupled correction [`Coupling::solve`].
-pub(super) fn solve_coupled(
+pub(crate) fn solve_coupled(
     rings: &mut impl Members,
     coupling: Option<&mut Coupling>,
     symmetric: bool,
@@ -402,6 +402,11 @@ pub(super) fn solve_held(rings: &mut impl Members, coupling: Option<&mut Couplin
     }
     for j in 0..rings.len() {
         let ws = rings.get(j).2;
+        // A member's zero part solves to zero (the bodies' border columns
+        // name the few members a body touches).
+        if ws.rhs.iter().all(|&b| b == 0.0) {
+            continue;
+        }
         ws.woodbury
             .solve_again(&mut ws.solver as &mut dyn SparseSolver, &ws.low_rank, &mut ws.rhs)
             .map_err(|_| StepError::Singular)?;

@@ -48,6 +48,10 @@ pub struct SparseCapacitance {
     /// Which factorisation of the assembled matrix last succeeded (none
     /// since `begin` or a failed one).
     factored: Option<Factorisation>,
+    /// Scratch of [`solve_held_many`](SparseCapacitance::solve_held_many)
+    /// and its size in bytes (it only grows).
+    many: Option<MemBuffer>,
+    many_bytes: usize,
 }
 
 /// The two factorisations of [`SparseCapacitance`].
@@ -276,6 +280,57 @@ impl SparseCapacitance {
         }
     }
 
+    /// [`solve_held`](SparseCapacitance::solve_held) for `columns`
+    /// right-hand sides at once, column-major in `b`: the factor is read
+    /// once for all of them.
+    pub fn solve_held_many(&mut self, b: &mut [f64], columns: usize) -> Result<(), FactorError> {
+        let n = self.n;
+        assert_eq!(b.len(), n * columns, "right-hand sides of the matrix's size");
+        let req = match self.factored {
+            None => return Err(FactorError::Singular),
+            Some(Factorisation::Lu) => {
+                let a = self.analysed.as_ref().expect("an LU made");
+                a.symbolic.solve_in_place_scratch::<f64>(columns, Par::Seq)
+            }
+            Some(Factorisation::Ldlt) => {
+                let a = self.analysed_symmetric.as_ref().expect("an LDLᵀ made");
+                a.symbolic.solve_in_place_scratch::<f64>(columns, Par::Seq)
+            }
+        };
+        if self.many.is_none() || req.unaligned_bytes_required() > self.many_bytes {
+            self.many = Some(MemBuffer::new(req));
+            self.many_bytes = req.unaligned_bytes_required();
+        }
+        let mem = self.many.as_mut().expect("scratch made");
+        let rhs = MatMut::from_column_major_slice_mut(b, n, columns);
+        match self.factored {
+            None => return Err(FactorError::Singular),
+            Some(Factorisation::Lu) => {
+                let a = self.analysed.as_ref().expect("an LU made");
+                LuRef::new_unchecked(&a.symbolic, &self.numeric).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    MemStack::new(mem),
+                );
+            }
+            Some(Factorisation::Ldlt) => {
+                let a = self.analysed_symmetric.as_ref().expect("an LDLᵀ made");
+                LdltRef::new(&a.symbolic, &a.factor).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs,
+                    Par::Seq,
+                    MemStack::new(mem),
+                );
+            }
+        }
+        if b.iter().all(|t| t.is_finite()) {
+            Ok(())
+        } else {
+            Err(FactorError::Singular)
+        }
+    }
+
     /// Every column closed, `b` of the matrix's size, the entries finite.
     fn check(&self, b: &[f64]) -> Result<(), FactorError> {
         assert_eq!(self.col_ptr.len(), self.n + 1, "every column closed");
@@ -376,10 +431,12 @@ mod tests {
                 scale * (3.0 * x[1] + 2.0 * x[2]),
                 scale * (x[0] + 5.0 * x[2]),
             ];
+            let rhs = b;
             m.factor_and_solve(&mut b).unwrap();
             for (bi, xi) in b.iter().zip(x) {
                 assert!((bi - xi).abs() < 1e-14, "{b:?} vs {x:?}");
             }
+            assert_solves_many(&mut m, &rhs, &x, 1e-14);
         }
     }
 
@@ -434,10 +491,31 @@ mod tests {
                     chain + coupled
                 })
                 .collect();
+            let rhs = b.clone();
             m.factor_and_solve_symmetric(&mut b).unwrap();
+            assert_solves_many(&mut m, &rhs, &x, 1e-13);
             let error = b.iter().zip(&x).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             assert!(error < 1e-13, "round {round}: error {error:e}");
             assert_eq!(m.ordering.uses, round, "round {round}: the ordering was not kept");
+        }
+    }
+
+    /// The held factors solve three right-hand sides at once (multiples
+    /// of `rhs`, whose solution is `x`) as they solve one.
+    fn assert_solves_many(m: &mut SparseCapacitance, rhs: &[f64], x: &[f64], tolerance: f64) {
+        let scales = [1.0, -2.0, 0.5];
+        let mut many: Vec<f64> = scales
+            .iter()
+            .flat_map(|s| rhs.iter().map(move |b| s * b))
+            .collect();
+        m.solve_held_many(&mut many, scales.len()).unwrap();
+        for (column, s) in many.chunks_exact(rhs.len()).zip(scales) {
+            let error = column
+                .iter()
+                .zip(x)
+                .map(|(a, b)| (a - s * b).abs())
+                .fold(0.0, f64::max);
+            assert!(error < tolerance * s.abs(), "scale {s}: error {error:e}");
         }
     }
 

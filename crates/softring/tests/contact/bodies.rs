@@ -539,8 +539,9 @@ fn two_rings_under_a_heavy_box() -> World {
 #[test]
 fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
     // The Newton iterations a step (active-set rounds included) at most:
-    // 11.18 and 3.94 measured; for the six rings and boxes 11.46 without
-    // the pair blocks, 11.76 with their sign flipped.
+    // 11.18 and 3.94 measured (and 11.18 with the island's whole matrix:
+    // the bodies' columns in one solve); for the six rings and boxes 11.46
+    // without the pair blocks, 11.76 with their sign flipped.
     for (scene, mut world, half, most) in [
         (
             "six rings and boxes",
@@ -549,6 +550,16 @@ fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
             11.3,
         ),
         ("two rings under a box", two_rings_under_a_heavy_box(), None, 4.5),
+        (
+            "six rings and boxes, the island's whole matrix",
+            {
+                let mut world = six_rings_and_six_boxes().0;
+                world.island_solver = softring::IslandSolver::Direct;
+                world
+            },
+            Some(Vec2::new(0.1, 0.1)),
+            11.3,
+        ),
     ] {
         for sim in &mut world.sims {
             let settings = SolverSettings {
