@@ -30,7 +30,6 @@ use crate::body::{BodyContact, RigidBody};
 use crate::collider::Surface;
 use crate::error::StepError;
 use crate::island::{Coupling, solve_coupled};
-use crate::linalg::MAX_RANK;
 use crate::linalg::woodbury::{lu_in_place, lu_solve};
 use crate::math::{Mat2, Vec2, perp};
 use crate::step::Members;
@@ -119,8 +118,14 @@ pub struct Border {
     /// Every border column's right-hand side and solution over the
     /// island's whole matrix, column-major.
     batch: Vec<f64>,
-    /// Per member, per low-rank term: `(S u_k)ᵀ v` of the vector at hand.
-    dots: Vec<[f64; MAX_RANK]>,
+    /// Every link's captured low-rank parts, `(c_k u_k[c], u_k[c])` per
+    /// term of its member, each link's from its `Blocks::low_start` (all
+    /// the member's terms: gas, damping and every self-contact pair).
+    low: Vec<(Vec2, Vec2)>,
+    /// Per member, per low-rank term: `(S u_k)ᵀ v` of the vector at hand,
+    /// each member's from `dot_start`.
+    dots: Vec<f64>,
+    dot_start: Vec<usize>,
     /// The Schur complement's LU factors and pivots.
     schur: Vec<f64>,
     pivots: Vec<usize>,

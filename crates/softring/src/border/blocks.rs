@@ -5,7 +5,7 @@
 //! body.
 
 use super::{Border, NONE};
-use crate::linalg::{HALF_BAND, MAX_RANK, SLOTS};
+use crate::linalg::{HALF_BAND, SLOTS};
 use crate::math::{Mat2, Vec2};
 use crate::step::Members;
 use crate::terms::friction;
@@ -14,7 +14,9 @@ use crate::terms::friction;
 pub(super) struct Blocks {
     row: [(usize, Mat2); SLOTS],
     column: [(usize, Mat2); SLOTS],
-    low: [(Vec2, Vec2); MAX_RANK],
+    /// Where its low-rank parts begin in `Border::low`, and how many
+    /// (its member's every term).
+    low_start: usize,
     rank: usize,
     /// A sliding node's kinetic friction `∂f/∂v_rel = c t tᵀ`: (c, t).
     slip: (f64, Vec2),
@@ -27,14 +29,15 @@ impl Border {
     /// [`project_system`]: crate::rod_newton::project_system
     pub(crate) fn capture(&mut self, rings: &mut impl Members) {
         self.blocks.clear();
+        self.low.clear();
         let h = HALF_BAND as isize;
         for l in &self.links {
             let (rod, _, ws, env) = rings.get(l.member);
             let mut b = Blocks {
                 row: [(NONE, Mat2::zeros()); SLOTS],
                 column: [(NONE, Mat2::zeros()); SLOTS],
-                low: [(Vec2::zeros(), Vec2::zeros()); MAX_RANK],
-                rank: ws.low_rank.len().min(MAX_RANK),
+                low_start: self.low.len(),
+                rank: ws.low_rank.len(),
                 slip: (0.0, Vec2::zeros()),
             };
             if let crate::collider::Contact::Sliding(k) = ws.trial[l.node]
@@ -58,7 +61,7 @@ impl Border {
             for k in 0..b.rank {
                 let (c, u) = ws.low_rank.term(k);
                 let uc = Vec2::new(u[2 * l.node], u[2 * l.node + 1]);
-                b.low[k] = (c * uc, uc);
+                self.low.push((c * uc, uc));
             }
             self.blocks.push(b);
         }
@@ -83,8 +86,9 @@ impl Border {
                     av += block * v(j);
                 }
             }
-            for (k, &(cu, _)) in b.low[..b.rank].iter().enumerate() {
-                av += cu * self.dots[l.member][k];
+            let dots = &self.dots[self.dot_start[l.member]..];
+            for (&(cu, _), &dot) in self.low[b.low_start..b.low_start + b.rank].iter().zip(dots) {
+                av += cu * dot;
             }
             let (w, first) = (self.bodies[l.body].inverse(), self.unknowns[l.body].column);
             // Kinetic friction on the slip past the body: θ dt D v.
@@ -100,20 +104,13 @@ impl Border {
     /// Per member, `(S u_k)ᵀ rhs` for its low-rank terms.
     fn member_dots(&mut self, rings: &mut impl Members) {
         self.dots.clear();
+        self.dot_start.clear();
         for j in 0..rings.len() {
             let ws = rings.get(j).2;
-            let mut d = [0.0; MAX_RANK];
-            for (k, dk) in d.iter_mut().enumerate().take(ws.low_rank.len()) {
-                *dk = ws
-                    .low_rank
-                    .term(k)
-                    .1
-                    .iter()
-                    .zip(&ws.rhs)
-                    .map(|(a, b)| a * b)
-                    .sum();
+            self.dot_start.push(self.dots.len());
+            for u in ws.low_rank.vectors() {
+                self.dots.push(u.iter().zip(&ws.rhs).map(|(a, b)| a * b).sum());
             }
-            self.dots.push(d);
         }
     }
 
@@ -142,7 +139,8 @@ impl Border {
                     ws.rhs[2 * j + 1] += y.y;
                 }
             }
-            for (k, &(cu, _)) in blocks.low[..blocks.rank].iter().enumerate() {
+            let low = &self.low[blocks.low_start..blocks.low_start + blocks.rank];
+            for (k, &(cu, _)) in low.iter().enumerate() {
                 let t = -inv_theta * cu.dot(&pg);
                 let (_, su) = ws.low_rank.term(k);
                 for (r, s) in ws.rhs.iter_mut().zip(su) {
@@ -192,8 +190,9 @@ impl Border {
                     }
                 }
                 let other = &self.blocks[f];
+                // One member's terms: the same count at both nodes.
                 for k in 0..blocks.rank.min(other.rank) {
-                    a += blocks.low[k].0 * other.low[k].1.transpose();
+                    a += self.low[blocks.low_start + k].0 * self.low[other.low_start + k].1.transpose();
                 }
                 let mut coupling = -inv_theta * a;
                 if e == f {
