@@ -613,3 +613,54 @@ fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
         );
     }
 }
+
+/// A soft silicone ring (ideal gas of 0.5 N/m) crushed flat on the ground
+/// by a box of 50 times its mass: the box comes to rest on the ring's two
+/// layers, which self contact keeps apart (its bottom at least the two
+/// rods' diameters, 4 r0, above the ground) and it stops. Ignored: it
+/// fails at tick 18 (2026-12-24), "node 15 would reach edge 17 of its own
+/// rod" at `dt_min`: the box, landing at 1.6 m/s, drives a node at the
+/// pancake's fold through the rod's stiffness onto the ground layer, the
+/// self-contact barrier (stiff enough for the node's own approach) lets
+/// the gap shrink to 1e-7 m and then 1e-11 m, and no step can move. The
+/// plugin's pile of rings and boxes ends the same way (docs/COUPLING.md).
+#[test]
+#[ignore = "fails at tick 18: a self-contact gap closed to ~1e-11 m under a body"]
+fn a_soft_ring_crushed_under_a_heavy_box_rests_on_its_two_layers() {
+    let half = Vec2::new(0.25, 0.03);
+    let mass = 50.0
+        * Rod::circle(Vec2::zeros(), R, 32, Material::SEED)
+            .unwrap()
+            .total_mass();
+    let (mut body, surface) = crate_body(Vec2::new(0.0, 2.0 * R + half.y + 2e-3), half, mass, 0.5);
+    body.acceleration = Vec2::new(0.0, -G);
+    (body.linear_damping, body.angular_damping) = (4.0, 4.0);
+    let mut env = Environment::with_surfaces(vec![Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap()]);
+    env.surfaces.push(surface);
+    let rod = Rod::circle(Vec2::zeros(), R, 32, Material::SILICONE)
+        .unwrap()
+        .with_pressure(Pressure::IdealGas(0.5))
+        .unwrap()
+        .with_damping(Damping::Deformation(5.0))
+        .unwrap();
+    let r0 = rod.material().rod_radius;
+    let state = RodState::at_pose(&rod, Vec2::new(0.0, R + 1e-3), 0.0).unwrap();
+    let sim = Simulation::new(rod, state, env, SolverSettings::default()).unwrap();
+    let mut world = World::new(vec![sim]);
+    world.bodies = vec![body];
+    for t in 0..128 {
+        if let Err(e) = world.advance(TICK, |_, _, _, _| {}) {
+            panic!("tick {t}: {e}");
+        }
+    }
+    let bottom = world.bodies[0].center.y - half.y;
+    assert!(
+        bottom >= 4.0 * r0 - 1e-6,
+        "the box's bottom {bottom:e} m above the ground"
+    );
+    assert!(
+        world.bodies[0].velocity.norm() < 1e-3,
+        "the box still moves at {:e} m/s",
+        world.bodies[0].velocity.norm()
+    );
+}
