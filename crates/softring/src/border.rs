@@ -233,6 +233,44 @@ impl Border {
         }
     }
 
+    /// Into `ws.inertia`, per node of a rod of `masses`: its own mass plus
+    /// that of every body the rod touches in this round. A heavy body
+    /// pressing a ring drives it through the rod's stiffness, so a node
+    /// at a fold closes on the ring's other layer with the body's
+    /// momentum behind it, not its own: the self-contact barrier must be
+    /// stiff enough to absorb that, or it stops the body only at a
+    /// vanishing gap where no step can move. A body locked on both axes
+    /// adds nothing, as a kinematic collider would.
+    pub(crate) fn set_inertia(
+        &self,
+        masses: &[f64],
+        ws: &mut crate::workspace::Workspace,
+        surfaces: &[Surface],
+    ) {
+        let mut pressing = 0.0;
+        for (i, &trial) in ws.trial.iter().enumerate() {
+            let Some(b) = Border::body_of(surfaces, trial) else {
+                continue;
+            };
+            // Each body once, at its first node.
+            let first = !ws.trial[..i]
+                .iter()
+                .any(|&t| Border::body_of(surfaces, t) == Some(b));
+            if let Some(body) = self.bodies.get(b)
+                && first
+            {
+                let w = body.inverse_mass.x.max(body.inverse_mass.y);
+                if w > 0.0 {
+                    pressing += 1.0 / w;
+                }
+            }
+        }
+        ws.inertia.clear();
+        if pressing > 0.0 {
+            ws.inertia.extend(masses.iter().map(|m| m + pressing));
+        }
+    }
+
     /// After a round's filters: the links of every member's nodes that
     /// touch a body, prescribed at the bodies' present iterate.
     pub(crate) fn gather(&mut self, rings: &mut impl Members) -> Result<(), StepError> {

@@ -300,12 +300,17 @@ fn check_self_contact_path(
         *start = x - origin;
         *end = *start + dt * v;
     }
+    let masses = if ws.inertia.is_empty() {
+        rod.masses()
+    } else {
+        &ws.inertia
+    };
     ws.self_contact.check_path(
         &ws.barrier,
         &ws.path_start,
         &ws.path_end,
         &state.velocities,
-        rod.masses(),
+        masses,
     )
 }
 

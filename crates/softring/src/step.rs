@@ -310,6 +310,9 @@ fn prepare_round(
     contact::touches(state, ws, surfaces);
     if let Some(border) = border {
         border.set_touches(state, ws, surfaces);
+        border.set_inertia(rod.masses(), ws, surfaces);
+    } else {
+        ws.inertia.clear();
     }
     let nodes = ws
         .filter

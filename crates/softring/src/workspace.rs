@@ -92,6 +92,11 @@ pub struct Workspace {
     /// node 0's start position (for self contact).
     pub(crate) path_start: Vec<Vec2>,
     pub(crate) path_end: Vec<Vec2>,
+    /// Per node, the mass whose approach self contact's barrier is made
+    /// stiff enough to absorb where rigid bodies move with the rod: the
+    /// node's own plus the bodies' it touches in this round, which push
+    /// the whole rod (empty without bodies: the nodes' own masses serve).
+    pub(crate) inertia: Vec<f64>,
     /// The gas pressure at the last iterate's x_θ, N/m.
     pub(crate) pressure: f64,
     /// The report of a checked step not yet committed.
@@ -151,6 +156,7 @@ impl Workspace {
             },
             path_start: vec![Vec2::zeros(); n],
             path_end: vec![Vec2::zeros(); n],
+            inertia: Vec::new(),
             pressure: 0.0,
             pending: Default::default(),
         }

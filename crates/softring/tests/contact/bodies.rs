@@ -615,17 +615,18 @@ fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
 }
 
 /// A soft silicone ring (ideal gas of 0.5 N/m) crushed flat on the ground
-/// by a box of 50 times its mass: the box comes to rest on the ring's two
-/// layers, which self contact keeps apart (its bottom at least the two
-/// rods' diameters, 4 r0, above the ground) and it stops. Ignored: it
-/// fails at tick 18 (2026-12-24), "node 15 would reach edge 17 of its own
-/// rod" at `dt_min`: the box, landing at 1.6 m/s, drives a node at the
-/// pancake's fold through the rod's stiffness onto the ground layer, the
-/// self-contact barrier (stiff enough for the node's own approach) lets
-/// the gap shrink to 1e-7 m and then 1e-11 m, and no step can move. The
-/// plugin's pile of rings and boxes ends the same way (docs/COUPLING.md).
+/// by a box of 50 times its mass, landing at 1.6 m/s: the box comes to
+/// rest (below 1 mm/s after 5 s; its bounce on the squeezed gas decays
+/// as its damping, 4/s, says) on the ring's two layers, which self
+/// contact keeps apart (its bottom at least the two rods' diameters,
+/// 4 r0, above the ground), and it stays centred. A node at the
+/// pancake's fold, pushed through the rod by the box, closes on the
+/// ground layer at 1.4 m/s: with a barrier only stiff enough for that
+/// node's own approach the gap shrank to 1.5e-11 m at tick 18 and no
+/// step could move ("node 15 would reach edge 17 of its own rod"); the
+/// barrier now absorbs the approach of the node with the bodies that
+/// press its rod.
 #[test]
-#[ignore = "fails at tick 18: a self-contact gap closed to ~1e-11 m under a body"]
 fn a_soft_ring_crushed_under_a_heavy_box_rests_on_its_two_layers() {
     let half = Vec2::new(0.25, 0.03);
     let mass = 50.0
@@ -648,12 +649,18 @@ fn a_soft_ring_crushed_under_a_heavy_box_rests_on_its_two_layers() {
     let sim = Simulation::new(rod, state, env, SolverSettings::default()).unwrap();
     let mut world = World::new(vec![sim]);
     world.bodies = vec![body];
-    for t in 0..128 {
+    for t in 0..320 {
         if let Err(e) = world.advance(TICK, |_, _, _, _| {}) {
             panic!("tick {t}: {e}");
         }
     }
     let bottom = world.bodies[0].center.y - half.y;
+    println!(
+        "box bottom {bottom:.5} m (4 r0 = {:.5}), speed {:.2e} m/s, x {:.2e} m",
+        4.0 * r0,
+        world.bodies[0].velocity.norm(),
+        world.bodies[0].center.x
+    );
     assert!(
         bottom >= 4.0 * r0 - 1e-6,
         "the box's bottom {bottom:e} m above the ground"
@@ -663,4 +670,6 @@ fn a_soft_ring_crushed_under_a_heavy_box_rests_on_its_two_layers() {
         "the box still moves at {:e} m/s",
         world.bodies[0].velocity.norm()
     );
+    let drift = world.bodies[0].center.x.abs();
+    assert!(drift < 1e-9, "the box drifted {drift:e} m sideways");
 }
