@@ -64,14 +64,12 @@ impl IslandMatrix {
         if !self.held {
             return Err(());
         }
-        self.rhs.fill(0.0);
-        for j in 0..rings.len() {
-            let ws = rings.get(j).2;
-            let start = self.offsets[j].0;
-            self.rhs[start..start + ws.rhs.len()].copy_from_slice(&ws.rhs);
-        }
-        self.matrix.solve_held(&mut self.rhs).map_err(|_| ())?;
-        self.scatter(rings);
+        let mut rhs = std::mem::take(&mut self.rhs);
+        self.gather(rings, &mut rhs);
+        let solved = self.matrix.solve_held(&mut rhs).map_err(|_| ());
+        self.rhs = rhs;
+        solved?;
+        self.scatter_from(rings, &self.rhs);
         Ok(())
     }
 
@@ -82,8 +80,8 @@ impl IslandMatrix {
     }
 
     /// The members' `rhs` into `out` (of [`size`](IslandMatrix::size)),
-    /// the low-rank unknowns' part zero: a right-hand side of
-    /// [`solve_many`](IslandMatrix::solve_many).
+    /// the low-rank unknowns' part zero: a right-hand side of the whole
+    /// matrix (for [`solve_many`](IslandMatrix::solve_many) one column).
     pub(crate) fn gather(&self, rings: &mut impl Members, out: &mut [f64]) {
         out.fill(0.0);
         for j in 0..rings.len() {
@@ -103,23 +101,13 @@ impl IslandMatrix {
     }
 
     /// The members' parts of a solution `x` (of
-    /// [`size`](IslandMatrix::size)) into their `rhs`.
+    /// [`size`](IslandMatrix::size)) back into their `rhs`.
     pub(crate) fn scatter_from(&self, rings: &mut impl Members, x: &[f64]) {
         for j in 0..rings.len() {
             let ws = rings.get(j).2;
             let start = self.offsets[j].0;
             let n = ws.rhs.len();
             ws.rhs.copy_from_slice(&x[start..start + n]);
-        }
-    }
-
-    /// The solution's parts back to the members' `rhs`.
-    fn scatter(&self, rings: &mut impl Members) {
-        for j in 0..rings.len() {
-            let ws = rings.get(j).2;
-            let start = self.offsets[j].0;
-            let n = ws.rhs.len();
-            ws.rhs.copy_from_slice(&self.rhs[start..start + n]);
         }
     }
 
@@ -147,13 +135,10 @@ impl IslandMatrix {
             self.offsets[j].1 = total;
             total += rings.get(j).2.low_rank.len();
         }
-        self.rhs.clear();
-        self.rhs.resize(total, 0.0);
-        for j in 0..count {
-            let ws = rings.get(j).2;
-            let start = self.offsets[j].0;
-            self.rhs[start..start + ws.rhs.len()].copy_from_slice(&ws.rhs);
-        }
+        let mut rhs = std::mem::take(&mut self.rhs);
+        rhs.resize(total, 0.0);
+        self.gather(rings, &mut rhs);
+        self.rhs = rhs;
         // The pair terms' entries bucketed by column (a counting sort);
         // symmetric, only the lower triangle is kept (faer reads no more).
         // A pair's consecutive terms (the barrier's normal and curvature
@@ -285,7 +270,7 @@ impl IslandMatrix {
         } else {
             m.factor_and_solve(&mut self.rhs).map_err(|_| ())?;
         }
-        self.scatter(rings);
+        self.scatter_from(rings, &self.rhs);
         self.held = true;
         Ok(())
     }

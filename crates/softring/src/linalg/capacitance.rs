@@ -9,7 +9,7 @@
 //! the next of a resting pile; only a new pattern allocates.
 
 use super::FactorError;
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::perm::PermRef;
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::cholesky::{
@@ -48,8 +48,9 @@ pub struct SparseCapacitance {
     /// Which factorisation of the assembled matrix last succeeded (none
     /// since `begin` or a failed one).
     factored: Option<Factorisation>,
-    /// Scratch of [`solve_held_many`](SparseCapacitance::solve_held_many)
-    /// and its size in bytes (it only grows).
+    /// The solves' scratch ([`solve_held_many`](SparseCapacitance::solve_held_many),
+    /// [`solve_held`](SparseCapacitance::solve_held)) and its size in
+    /// bytes (it only grows).
     many: Option<MemBuffer>,
     many_bytes: usize,
 }
@@ -162,10 +163,8 @@ impl SparseCapacitance {
             let pattern = self.pattern();
             let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default())
                 .map_err(|_| FactorError::Singular)?;
-            let req = StackReq::any_of(&[
-                symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
-                symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-            ]);
+            // The solves have their own scratch (`many`).
+            let req = symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default());
             self.analysed = Some(Analysis {
                 pattern,
                 symbolic,
@@ -210,10 +209,8 @@ impl SparseCapacitance {
         {
             let pattern = self.pattern();
             let symbolic = self.symbolic_cholesky(&pattern)?;
-            let req = StackReq::any_of(&[
-                symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-                symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-            ]);
+            // The solves have their own scratch (`many`).
+            let req = symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default());
             let factor = vec![0.0; symbolic.len_val()];
             self.analysed_symmetric = Some(SymmetricAnalysis {
                 pattern,
@@ -249,35 +246,7 @@ impl SparseCapacitance {
     /// overwriting `b`; an error if there are none or the solution is not
     /// finite.
     pub fn solve_held(&mut self, b: &mut [f64]) -> Result<(), FactorError> {
-        let n = self.n;
-        assert_eq!(b.len(), n, "right-hand side of the matrix's size");
-        let rhs = MatMut::from_column_major_slice_mut(b, n, 1);
-        match self.factored {
-            None => return Err(FactorError::Singular),
-            Some(Factorisation::Lu) => {
-                let a = self.analysed.as_mut().expect("an LU made");
-                LuRef::new_unchecked(&a.symbolic, &self.numeric).solve_in_place_with_conj(
-                    Conj::No,
-                    rhs,
-                    Par::Seq,
-                    MemStack::new(&mut a.mem),
-                );
-            }
-            Some(Factorisation::Ldlt) => {
-                let a = self.analysed_symmetric.as_mut().expect("an LDLᵀ made");
-                LdltRef::new(&a.symbolic, &a.factor).solve_in_place_with_conj(
-                    Conj::No,
-                    rhs,
-                    Par::Seq,
-                    MemStack::new(&mut a.mem),
-                );
-            }
-        }
-        if b.iter().all(|t| t.is_finite()) {
-            Ok(())
-        } else {
-            Err(FactorError::Singular)
-        }
+        self.solve_held_many(b, 1)
     }
 
     /// [`solve_held`](SparseCapacitance::solve_held) for `columns`

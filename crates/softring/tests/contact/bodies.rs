@@ -497,13 +497,10 @@ fn six_rings_and_six_boxes_pile_up_in_one_island() {
     );
 }
 
-/// Two soft rings side by side between two walls and a box of 50 times a
-/// ring's mass lying across both, squashing them against each other: the
-/// nodes at the top of their flattened contact touch the box too.
-fn two_rings_under_a_heavy_box() -> World {
-    let walls = [(-0.3, 1.0), (0.3, -1.0)]
-        .map(|(x, n)| Surface::half_plane(Vec2::new(x, 0.0), Vec2::new(n, 0.0), 0.5, 0.5).unwrap());
-    let half = Vec2::new(0.28, 0.03);
+/// A box of half extents `half` and 50 times the seed's ring's mass as
+/// body 0, falling (damped, 4/s) from just above two ring radii, and its
+/// surface (μ 0.5).
+fn heavy_box(half: Vec2) -> (RigidBody, Surface) {
     let mass = 50.0
         * Rod::circle(Vec2::zeros(), R, 32, Material::SEED)
             .unwrap()
@@ -511,6 +508,16 @@ fn two_rings_under_a_heavy_box() -> World {
     let (mut body, surface) = crate_body(Vec2::new(0.0, 2.0 * R + half.y + 2e-3), half, mass, 0.5);
     body.acceleration = Vec2::new(0.0, -G);
     (body.linear_damping, body.angular_damping) = (4.0, 4.0);
+    (body, surface)
+}
+
+/// Two soft rings side by side between two walls and a box of 50 times a
+/// ring's mass lying across both, squashing them against each other: the
+/// nodes at the top of their flattened contact touch the box too.
+fn two_rings_under_a_heavy_box() -> World {
+    let walls = [(-0.3, 1.0), (0.3, -1.0)]
+        .map(|(x, n)| Surface::half_plane(Vec2::new(x, 0.0), Vec2::new(n, 0.0), 0.5, 0.5).unwrap());
+    let (body, surface) = heavy_box(Vec2::new(0.28, 0.03));
     let sims = [-1.0, 1.0]
         .into_iter()
         .map(|side| {
@@ -629,13 +636,7 @@ fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
 #[test]
 fn a_soft_ring_crushed_under_a_heavy_box_rests_on_its_two_layers() {
     let half = Vec2::new(0.25, 0.03);
-    let mass = 50.0
-        * Rod::circle(Vec2::zeros(), R, 32, Material::SEED)
-            .unwrap()
-            .total_mass();
-    let (mut body, surface) = crate_body(Vec2::new(0.0, 2.0 * R + half.y + 2e-3), half, mass, 0.5);
-    body.acceleration = Vec2::new(0.0, -G);
-    (body.linear_damping, body.angular_damping) = (4.0, 4.0);
+    let (body, surface) = heavy_box(half);
     let mut env = Environment::with_surfaces(vec![Surface::ground(Vec2::zeros(), 0.0, 0.5, 0.5).unwrap()]);
     env.surfaces.push(surface);
     let rod = Rod::circle(Vec2::zeros(), R, 32, Material::SILICONE)
