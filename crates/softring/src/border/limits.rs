@@ -6,14 +6,20 @@
 //! ≤ b`, its impulse on each (`+W₂ a₂ λ` on the second). They are
 //! unknowns of the step with the bodies' velocities: each Newton (or
 //! chord) update solves the linearised complementarity problem over the
-//! Schur complement by projected Gauss–Seidel, `δq = δq₀ − Y Δλ`,
-//! `Y = Σ⁻¹ W aᵀ`, and the residual measures `min(λ D, b − a · q)`.
+//! Schur complement, `δq = δq₀ − Y Δλ`, `Y = Σ⁻¹ W aᵀ`, exactly by
+//! Lemke's pivoting (a body held by more contacts than it has degrees of
+//! freedom, as a box in a corner, makes its Delassus matrix `D`
+//! singular, where projected Gauss–Seidel, kept as the fallback, stalls),
+//! and the residual measures `min(λ D, b − a · q)`.
 
 use super::Unknown;
 use crate::body::{BodyContact, MAX_BODY_CONTACTS, RigidBody};
+use crate::linalg::lcp::Lemke;
 use crate::linalg::woodbury::lu_solve;
 
-/// Projected Gauss–Seidel sweeps per update, at most.
+/// Projected Gauss–Seidel sweeps per update, at most, before Lemke's
+/// pivoting, and after it where that fails.
+const FEW_SWEEPS: usize = 8;
 const SWEEPS: usize = 64;
 
 /// One contact of a body (or of two) and its impulse.
@@ -45,6 +51,9 @@ pub(super) struct Limits {
     column: Vec<f64>,
     /// Per body, its contacts taken so far (while beginning).
     taken: Vec<usize>,
+    /// The complementarity problem's constant term and its solver.
+    q: Vec<f64>,
+    lemke: Lemke,
 }
 
 impl Limits {
@@ -163,8 +172,8 @@ impl Limits {
     }
 
     /// The impulses' update for the bodies' update `dq` without them (in
-    /// border order, replaced by the update with them): projected
-    /// Gauss–Seidel on the linearised complementarity problem.
+    /// border order, replaced by the update with them): the linearised
+    /// complementarity problem solved.
     pub(super) fn solve(&mut self, dq: &mut [f64], unknowns: &[Unknown]) {
         let n = self.list.len();
         if n == 0 {
@@ -178,7 +187,38 @@ impl Limits {
             self.gap.push(Limits::excess(l, unknowns) + moved);
             self.next.push(l.lambda);
         }
-        for _ in 0..SWEEPS {
+        // Projected Gauss–Seidel from the present impulses, which in a
+        // resting contact converges in a few sweeps; if it does not,
+        // exactly by complementary pivoting, `w = D λ' − D λ − gap`, and
+        // where that fails, on by Gauss–Seidel.
+        if !self.sweep(FEW_SWEEPS) {
+            self.q.clear();
+            for c in 0..n {
+                let row = &self.delassus[c * n..(c + 1) * n];
+                let pushed = row.iter().zip(&self.list).map(|(d, l)| d * l.lambda).sum::<f64>();
+                self.q.push(-self.gap[c] - pushed);
+            }
+            if !self.lemke.solve(&self.delassus, &self.q, &mut self.next) {
+                for (next, l) in self.next.iter_mut().zip(&self.list) {
+                    *next = l.lambda;
+                }
+                self.sweep(SWEEPS);
+            }
+        }
+        for (c, l) in self.list.iter_mut().enumerate() {
+            l.delta = self.next[c] - l.lambda;
+            let y = &self.y[c * columns..(c + 1) * columns];
+            for (d, yk) in dq.iter_mut().zip(y) {
+                *d -= yk * l.delta;
+            }
+        }
+    }
+
+    /// Projected Gauss–Seidel on the linearised problem from the impulses
+    /// in `next`, `sweeps` at most: whether it converged.
+    fn sweep(&mut self, sweeps: usize) -> bool {
+        let n = self.list.len();
+        for _ in 0..sweeps {
             let mut change: f64 = 0.0;
             for c in 0..n {
                 let d = self.delassus[c * n + c];
@@ -197,16 +237,10 @@ impl Limits {
                 self.next[c] = value;
             }
             if change <= 1e-12 {
-                break;
+                return true;
             }
         }
-        for (c, l) in self.list.iter_mut().enumerate() {
-            l.delta = self.next[c] - l.lambda;
-            let y = &self.y[c * columns..(c + 1) * columns];
-            for (d, yk) in dq.iter_mut().zip(y) {
-                *d -= yk * l.delta;
-            }
-        }
+        false
     }
 
     /// `Σ a · v` of limit `l` for `v` over the border's columns.

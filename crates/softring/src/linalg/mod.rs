@@ -7,6 +7,7 @@ pub mod banded;
 pub mod block_ldlt;
 pub mod capacitance;
 pub mod dense;
+pub mod lcp;
 pub mod sparse;
 pub mod woodbury;
 
