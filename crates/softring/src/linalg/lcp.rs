@@ -1,8 +1,9 @@
 //! Lemke's complementary pivoting for a small dense linear
 //! complementarity problem: find `z ≥ 0` with `w = M z + q ≥ 0` and
 //! `zᵀ w = 0`. It solves every such problem with `M` positive
-//! semidefinite that has a solution, also when `M` is singular (a body
-//! held by more contacts than it has degrees of freedom), where
+//! semidefinite that has a solution (barring cycling on a degenerate
+//! one, which its bound on pivots stops), also when `M` is singular (a
+//! body held by more contacts than it has degrees of freedom), where
 //! projected Gauss–Seidel converges only slowly along the null space.
 
 /// The tableau and basis of one solve, reused from solve to solve (no
@@ -162,8 +163,8 @@ mod tests {
         assert!(Lemke::new().solve(&m, &q, &mut z));
         let exact = violation(&m, &q, &z);
         assert!(exact < 1e-12, "violation {exact:e}");
-        // Its null space: λ and λ + t (1, −1, −1, 1)·k are as good, and the
-        // contacts press (the box is pushed into the corner).
+        // (λ + t (1, −1, −1, 1) is as good: M's null space.) The box is
+        // pushed into the corner, so its contacts press.
         assert!(z.iter().sum::<f64>() > 0.0);
         // Projected Gauss–Seidel's 64 sweeps (the bodies' limits' before)
         // converge slowly along the spread of M's eigenvalues: here the
@@ -192,9 +193,9 @@ mod tests {
         assert!(!Lemke::new().solve(&[0.0], &[-1.0], &mut [0.0]));
     }
 
-    /// Random positive definite problems of up to 40 contacts, half of
-    /// them separating: complementarity to rounding, and `q ≥ 0` gives
-    /// zero.
+    /// Random positive definite problems of up to 40 contacts, some
+    /// pressing and some separating: complementarity to rounding, and
+    /// `q ≥ 0` (every contact separating) gives zero.
     #[test]
     fn random_positive_definite_problems_are_solved_to_rounding() {
         let mut seed = 7_u64;
