@@ -101,13 +101,19 @@ impl Border {
         }
     }
 
-    /// Per member, `(S u_k)ᵀ rhs` for its low-rank terms.
+    /// Per member a body touches, `(S u_k)ᵀ rhs` for its low-rank terms
+    /// (the links, in member order, name no other).
     fn member_dots(&mut self, rings: &mut impl Members) {
         self.dots.clear();
         self.dot_start.clear();
+        let mut links = self.links.iter().map(|l| l.member).peekable();
         for j in 0..rings.len() {
-            let ws = rings.get(j).2;
             self.dot_start.push(self.dots.len());
+            while links.next_if(|&m| m < j).is_some() {}
+            if links.peek() != Some(&j) {
+                continue;
+            }
+            let ws = rings.get(j).2;
             for u in ws.low_rank.vectors() {
                 self.dots.push(u.iter().zip(&ws.rhs).map(|(a, b)| a * b).sum());
             }
