@@ -280,7 +280,7 @@ impl IslandMatrix {
 mod tests {
     use super::*;
     use crate::linalg::LinearSolverKind;
-    use crate::math::{Mat2, Vec2};
+    use crate::math::{Mat2, Vec2, noise};
     use crate::rod::{Material, Rod};
     use crate::settings::Environment;
     use crate::state::RodState;
@@ -302,14 +302,6 @@ mod tests {
         fn get(&mut self, j: usize) -> (&Rod, &RodState, &mut Workspace, &Environment) {
             (&self.rods[j], &self.states[j], &mut self.ws[j], &self.env)
         }
-    }
-
-    /// A deterministic pseudo-random number in [−1, 1).
-    fn noise(k: &mut u64) -> f64 {
-        *k = k
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (*k >> 11) as f64 / (1u64 << 52) as f64 - 1.0
     }
 
     /// Members with random bands (diagonally dominant; symmetric if

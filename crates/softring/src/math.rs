@@ -153,3 +153,13 @@ fn segments_touch(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
         || (o3 == 0.0 && on(c, d, a))
         || (o4 == 0.0 && on(c, d, b))
 }
+
+/// A deterministic pseudo-random number in [−1, 1) from the linear
+/// congruential state `k` (advanced), for the unit tests' random cases.
+#[cfg(test)]
+pub(crate) fn noise(k: &mut u64) -> f64 {
+    *k = k
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (*k >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}

@@ -18,8 +18,11 @@ use crate::linalg::lcp::Lemke;
 use crate::linalg::woodbury::lu_solve;
 
 /// Projected Gauss–Seidel sweeps per update, at most, before Lemke's
-/// pivoting, and after it where that fails.
+/// pivoting.
 const FEW_SWEEPS: usize = 8;
+
+/// Projected Gauss–Seidel sweeps, at most, where Lemke's pivoting finds
+/// no solution.
 const SWEEPS: usize = 64;
 
 /// One contact of a body (or of two) and its impulse.

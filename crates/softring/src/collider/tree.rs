@@ -176,12 +176,8 @@ mod tests {
     #[test]
     fn an_overlap_query_finds_exactly_the_overlapping_boxes() {
         let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        // In [0, 1).
+        let mut next = || 0.5 * (crate::math::noise(&mut seed) + 1.0);
         let boxes: Vec<Aabb> = (0..500)
             .map(|_| {
                 let c = Vec2::new(100.0 * next(), 20.0 * next());

@@ -199,12 +199,7 @@ mod tests {
     #[test]
     fn random_positive_definite_problems_are_solved_to_rounding() {
         let mut seed = 7_u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut next = || crate::math::noise(&mut seed);
         let mut lemke = Lemke::new();
         for n in [1, 2, 5, 13, 40] {
             let a: Vec<f64> = (0..n * n).map(|_| next()).collect();
