@@ -43,6 +43,13 @@ const WARM_ENOUGH: f64 = 3.0;
 /// the iteration cap on slow chord iterations in hard steps.
 const CHORD_CONTRACTION: f64 = 0.05;
 
+/// A round's solve with an early judgement is judged when its residual
+/// is within this multiple of the tolerance: far enough to tell whether
+/// the active set changes (then the round ends there and the next one
+/// starts from its iterate), and only a round that does not goes on to
+/// the tolerance.
+const ROUND_TOLERANCE: f64 = 1e3;
+
 /// A converged Newton solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Solved {
@@ -53,6 +60,9 @@ pub(crate) struct Solved {
     pub factorizations: usize,
     /// Final force-scaled residual, N.
     pub residual: f64,
+    /// Whether the early judgement found the round's active set changed
+    /// (the solve then stopped short of the tolerance).
+    pub changed_early: bool,
     /// Gas pressure at x_θ, N/m.
     pub pressure: f64,
 }
@@ -99,15 +109,24 @@ pub(crate) trait System {
 /// Solves the step's nonlinear system for every node's Δv, with the
 /// filter and z already in the workspaces. Leaves the converged iterate
 /// (Δv, x_θ, v_θ, forces) in the workspaces; the states are not touched.
-pub(crate) fn solve(
-    system: &mut impl System,
+/// With `early`, the active set is judged by it (see `ROUND_TOLERANCE`):
+/// it returns whether the round is settled, and if so the solve goes on
+/// to the tolerance; else it stops there.
+pub(crate) fn solve<S: System>(
+    system: &mut S,
     settings: &SolverSettings,
     first_round: bool,
+    mut early: Option<&mut dyn FnMut(&mut S) -> bool>,
 ) -> Result<Solved, StepError> {
     let (theta, dt) = system.theta_dt();
     system.start(first_round);
     let force_scale = system.force_scale();
-    let tol = settings.newton_tol * force_scale;
+    let full_tol = settings.newton_tol * force_scale;
+    let mut tol = if early.is_some() {
+        ROUND_TOLERANCE * full_tol
+    } else {
+        full_tol
+    };
     let (sx, sv) = (theta * theta * dt * dt, theta * dt);
     system.clear_history(settings.newton_max_iter + 1);
     let (mut iterations, mut factorizations) = (0, 0);
@@ -167,11 +186,25 @@ pub(crate) fn solve(
     // The tolerance, raised to the rounding floor of the residual where that
     // is higher: for very fine or stiff rods the forces that one rounding of
     // the coordinates makes (~EI·ε·|x|/l̄⁴ per node) exceed the tolerance.
-    let mut reachable = tol.max(reusable.unwrap_or(0.0));
+    let mut floor = reusable.unwrap_or(0.0);
+    let mut reachable = tol.max(floor);
+    let mut changed_early = false;
     loop {
         system.record(current.max);
         if current.max <= reachable {
-            break;
+            match early.take() {
+                // Short of the tolerance: judged here, and if settled on
+                // to the tolerance from this iterate.
+                Some(judge) if current.max > full_tol.max(floor) => {
+                    if !judge(system) {
+                        changed_early = true;
+                        break;
+                    }
+                    tol = full_tol;
+                    reachable = tol.max(floor);
+                }
+                _ => break,
+            }
         }
         if iterations == settings.newton_max_iter {
             return Err(StepError::NotConverged {
@@ -202,7 +235,8 @@ pub(crate) fn solve(
         let update = system.newton_update((theta, sx, sv), assembled)?;
         assembled = false;
         factorizations += 1;
-        reachable = tol.max(update.floor);
+        floor = update.floor;
+        reachable = tol.max(floor);
         let before = current.merit;
         // Backtracking on the mass-weighted residual norm ‖m r‖₂, for which
         // the Newton direction is a descent direction; an iterate whose
@@ -237,6 +271,7 @@ pub(crate) fn solve(
         iterations,
         factorizations,
         residual: current.max,
+        changed_early,
         pressure: current.pressure,
     })
 }

@@ -184,6 +184,12 @@ pub(crate) fn step_rings(
         coupling.begin(rings);
     }
     let (mut iterations, mut factorizations) = (0, 0);
+    // Where several rods or bodies are solved together, a node changing
+    // state anywhere re-solves them all: a round's solve is then judged
+    // as soon as it is within `ROUND_TOLERANCE` of converging, and only a
+    // round that changes nothing goes on to the tolerance (and is judged
+    // again there).
+    let inexact = rings.len() > 1 || border.is_some();
     let mut rounds = 0;
     let solved = loop {
         for j in 0..rings.len() {
@@ -209,7 +215,12 @@ pub(crate) fn step_rings(
             theta: settings.theta,
             dt,
         };
-        let solved = match solve(&mut system, settings, rounds == 0) {
+        // This round is the last allowed to go on for a lagged force alone.
+        let lag_settles = rounds + 1 > settings.max_contact_rounds;
+        let mut early =
+            |island: &mut crate::island::Island<'_, _>| judge(island, settings.theta, lag_settles, true);
+        let early = inexact.then_some(&mut early as &mut dyn FnMut(&mut _) -> bool);
+        let solved = match solve(&mut system, settings, rounds == 0, early) {
             Ok(solved) => solved,
             // A prediction from a wild last acceleration (the midpoint rule's
             // stiff modes alternate) can land a node far from the ground in
@@ -229,17 +240,8 @@ pub(crate) fn step_rings(
         iterations += solved.iterations;
         factorizations += solved.factorizations;
         rounds += 1;
-        if let Some(border) = border.as_deref() {
-            border.end_placements(rings);
-        }
-        let mut change = contact::Change::None;
-        for j in 0..rings.len() {
-            let (rod, state, ws, env) = rings.get(j);
-            change = change.max(contact::refine(rod, state, ws, &env.surfaces, dt, settings.theta));
-        }
-        if change == contact::Change::None
-            || (change == contact::Change::Lag && rounds > settings.max_contact_rounds)
-        {
+        // (A solve stopped by its early judgement is not judged again.)
+        if !solved.changed_early && judge(&mut system, settings.theta, lag_settles, false) {
             break solved;
         }
         if rounds > settings.max_contact_rounds {
@@ -264,6 +266,39 @@ pub(crate) fn step_rings(
         report(j, r);
     }
     Ok(())
+}
+
+/// The end of a round's solve: every rod's active set refined at the
+/// bodies' solved motion ([`contact::refine`]). Returns whether it is
+/// settled: nothing changed, or only a lagged normal force where
+/// `lag_settles`. A settled `early` judgement (the solve short of its
+/// tolerance) leaves the lagged forces as the solve had them, for it to
+/// go on with the same problem.
+fn judge<R: Rings>(
+    island: &mut crate::island::Island<'_, R>,
+    theta: f64,
+    lag_settles: bool,
+    early: bool,
+) -> bool {
+    if let Some(border) = island.border.as_deref() {
+        border.end_placements(island.rings);
+    }
+    let mut change = contact::Change::None;
+    for j in 0..island.rings.len() {
+        let (rod, state, ws, env) = island.rings.get(j);
+        if early {
+            ws.lambda_spare.copy_from_slice(&ws.lambda);
+        }
+        change = change.max(contact::refine(rod, state, ws, &env.surfaces, island.dt, theta));
+    }
+    let settled = change == contact::Change::None || (change == contact::Change::Lag && lag_settles);
+    if settled && early {
+        for j in 0..island.rings.len() {
+            let ws = island.rings.get(j).2;
+            ws.lambda.copy_from_slice(&ws.lambda_spare);
+        }
+    }
+    settled
 }
 
 /// A rod's step begins: its inputs checked, its self contact configured,

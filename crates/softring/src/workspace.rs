@@ -62,6 +62,9 @@ pub struct Workspace {
     pub(crate) factored: Factored,
     pub(crate) trial: Vec<Contact>,
     pub(crate) lambda: Vec<f64>,
+    /// `lambda` before a round's refinement: a round solved on to the
+    /// tolerance keeps the lagged forces it was solved with.
+    pub(crate) lambda_spare: Vec<f64>,
     pub(crate) released: Vec<bool>,
     pub(crate) detached: Vec<bool>,
     pub(crate) pinned: Vec<bool>,
@@ -139,6 +142,7 @@ impl Workspace {
             },
             trial: vec![Contact::Free; n],
             lambda: vec![0.0; n],
+            lambda_spare: vec![0.0; n],
             released: vec![false; n],
             detached: vec![false; n],
             pinned: vec![false; n],
@@ -211,6 +215,7 @@ impl Workspace {
                 + self.rhs_spare.capacity()
                 + self.residuals.capacity()
                 + self.lambda.capacity()
+                + self.lambda_spare.capacity()
                 + self.normal_force_rates.capacity()
                 + self.edge_order.capacity())
                 * 8

@@ -626,7 +626,7 @@ fn newton_converges_quadratically_in_islands_of_rings_and_boxes() {
 /// rest (below 1 mm/s after 5 s; its bounce on the squeezed gas decays
 /// as its damping, 4/s, says) on the ring's two layers, which self
 /// contact keeps apart (its bottom at least the two rods' diameters,
-/// 4 r0, above the ground), and it stays centred. A node at the
+/// 4 r0, above the ground), near the centre and level. A node at the
 /// pancake's fold, pushed through the rod by the box, closes on the
 /// ground layer at 1.4 m/s: with a barrier only stiff enough for that
 /// node's own approach the gap shrank to 1.5e-11 m at tick 18 and no
@@ -671,6 +671,13 @@ fn a_soft_ring_crushed_under_a_heavy_box_rests_on_its_two_layers() {
         "the box still moves at {:e} m/s",
         world.bodies[0].velocity.norm()
     );
-    let drift = world.bodies[0].center.x.abs();
-    assert!(drift < 1e-9, "the box drifted {drift:e} m sideways");
+    // The centred crush is a balance the bounce does not keep: a rounding
+    // asymmetry of 1e-19 m grows about e-fold every 2.6 ticks while the
+    // box bounces on the gas, and the fold settles 9.5 mm to one side with
+    // the box 7.6e-4 rad off level (when the rounding happens to stay
+    // mirror-symmetric, it stays centred). A box that slid off or rocked
+    // (a reaction's torque or friction wrong) ends far beyond these.
+    let (drift, tilt) = (world.bodies[0].center.x.abs(), world.bodies[0].angle.abs());
+    assert!(drift < 0.02, "the box drifted {drift:e} m sideways");
+    assert!(tilt < 2e-3, "the box rests {tilt:e} rad off level");
 }
