@@ -671,12 +671,14 @@ fn a_soft_ring_crushed_under_a_heavy_box_rests_on_its_two_layers() {
         "the box still moves at {:e} m/s",
         world.bodies[0].velocity.norm()
     );
-    // The centred crush is a balance the bounce does not keep: a rounding
-    // asymmetry of 1e-19 m grows about e-fold every 2.6 ticks while the
-    // box bounces on the gas, and the fold settles 9.5 mm to one side with
-    // the box 7.6e-4 rad off level (when the rounding happens to stay
-    // mirror-symmetric, it stays centred). A box that slid off or rocked
-    // (a reaction's torque or friction wrong) ends far beyond these.
+    // The centred crush is not kept to rounding: an asymmetry of 1e-19 m
+    // (from the order of a sum) grows about e-fold every 2.6 ticks while
+    // the box bounces on the gas, and the pancake settles 9.5 mm to one
+    // side with the box 7.6e-4 rad off level; the drift stays 0 only where
+    // the rounding happens to stay mirror-symmetric. (How much of that
+    // growth is physical, the pancake rolling between box and ground, is
+    // not yet settled.) A box that slid off or rocked (a reaction's torque
+    // or friction wrong) ends far beyond these bounds.
     let (drift, tilt) = (world.bodies[0].center.x.abs(), world.bodies[0].angle.abs());
     assert!(drift < 0.02, "the box drifted {drift:e} m sideways");
     assert!(tilt < 2e-3, "the box rests {tilt:e} rad off level");
