@@ -50,7 +50,8 @@ const CHORD_CONTRACTION: f64 = 0.05;
 /// the tolerance.
 const ROUND_TOLERANCE: f64 = 1e3;
 
-/// A converged Newton solve.
+/// A converged Newton solve (or one its early judgement stopped short:
+/// see `changed_early`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Solved {
     /// Newton iterations (linear solves).
@@ -111,7 +112,8 @@ pub(crate) trait System {
 /// (Δv, x_θ, v_θ, forces) in the workspaces; the states are not touched.
 /// With `early`, the active set is judged by it (see `ROUND_TOLERANCE`):
 /// it returns whether the round is settled, and if so the solve goes on
-/// to the tolerance; else it stops there.
+/// to the tolerance; else it stops there, and the iterate it leaves is
+/// the next round's start, not a converged one.
 pub(crate) fn solve<S: System>(
     system: &mut S,
     settings: &SolverSettings,
