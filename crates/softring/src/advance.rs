@@ -5,6 +5,7 @@ use crate::error::{BuildError, StepError};
 use crate::math::Vec2;
 use crate::rod::Rod;
 use crate::settings::{Environment, SolverSettings};
+use crate::sleep::Sleep;
 use crate::state::RodState;
 use crate::step::{StepReport, step, step_limited};
 use crate::workspace::Workspace;
@@ -343,6 +344,7 @@ pub struct Simulation {
     pub(crate) settings: SolverSettings,
     pub(crate) workspace: Workspace,
     pub(crate) controller: TimeStepController,
+    pub(crate) sleep: Sleep,
 }
 
 impl Simulation {
@@ -390,6 +392,7 @@ impl Simulation {
             settings,
             workspace,
             controller,
+            sleep: Sleep::default(),
         })
     }
 
@@ -413,15 +416,7 @@ impl Simulation {
 
     /// Advances by exactly `duration` seconds (see [`advance`]).
     pub fn advance(&mut self, duration: f64) -> Result<AdvanceStats, AdvanceError> {
-        advance(
-            &self.rod,
-            &mut self.state,
-            &mut self.workspace,
-            &self.env,
-            &self.settings,
-            &mut self.controller,
-            duration,
-        )
+        self.advance_observing(duration, |_, _, _| {})
     }
 
     /// [`advance`](Self::advance), calling `observer` after every accepted
@@ -442,8 +437,15 @@ impl Simulation {
         duration: f64,
         mut observer: impl FnMut(&Rod, &RodState, &StepReport),
     ) -> Result<AdvanceStats, AdvanceError> {
+        if self.sleep.asleep {
+            if self.may_sleep() {
+                self.state.time += duration;
+                return Ok(AdvanceStats::new());
+            }
+            self.wake();
+        }
         let rod = &self.rod;
-        advance_with(
+        let result = advance_with(
             rod,
             &mut self.state,
             &mut self.workspace,
@@ -452,7 +454,36 @@ impl Simulation {
             &mut self.controller,
             duration,
             &mut |state, report| observer(rod, state, report),
-        )
+        );
+        match result {
+            Ok(_)
+                if self
+                    .sleep
+                    .observe(&self.settings, &self.state, &self.env, duration) =>
+            {
+                self.sleep.fall_asleep(&mut self.state)
+            }
+            Ok(_) => {}
+            Err(_) => self.wake(),
+        }
+        result
+    }
+
+    /// Whether the ring sleeps (see [`crate::sleep`]): its advances only
+    /// move its clock until it is woken.
+    pub fn is_sleeping(&self) -> bool {
+        self.sleep.asleep
+    }
+
+    /// Wakes the ring (see [`crate::sleep`]), and starts its still time
+    /// again: to call after changing its state or surfaces by hand.
+    pub fn wake(&mut self) {
+        self.sleep.wake();
+    }
+
+    /// Whether the ring may sleep at all now (see [`crate::sleep`]).
+    pub(crate) fn may_sleep(&self) -> bool {
+        crate::sleep::may_sleep(&self.settings, &self.state, &self.env)
     }
 
     /// Recovers a ring whose step cannot be taken (see
@@ -463,6 +494,7 @@ impl Simulation {
     /// push-out distance, m.
     pub fn recover(&mut self, fallback: Option<&[Vec2]>) -> f64 {
         self.controller = TimeStepController::new(&self.settings);
+        self.sleep.wake();
         crate::recover::recover_rigid(&self.rod, &mut self.state, &self.env.surfaces, fallback)
     }
 
@@ -510,6 +542,7 @@ impl Simulation {
     pub fn save(&self, checkpoint: &mut Checkpoint) {
         checkpoint.state.clone_from(&self.state);
         checkpoint.controller = self.controller;
+        checkpoint.sleep = self.sleep;
     }
 
     /// Back to the state and controller of `checkpoint`: the advances since
@@ -518,6 +551,7 @@ impl Simulation {
     pub fn restore(&mut self, checkpoint: &Checkpoint) {
         self.state.clone_from(&checkpoint.state);
         self.controller = checkpoint.controller;
+        self.sleep = checkpoint.sleep;
     }
 
     /// Centre of mass, m.
@@ -538,6 +572,7 @@ impl Simulation {
 pub struct Checkpoint {
     state: RodState,
     controller: TimeStepController,
+    sleep: Sleep,
 }
 
 impl Checkpoint {
@@ -546,6 +581,7 @@ impl Checkpoint {
         Checkpoint {
             state: sim.state.clone(),
             controller: sim.controller,
+            sleep: sim.sleep,
         }
     }
 

@@ -55,6 +55,7 @@ pub mod rod_newton;
 #[cfg(feature = "serde")]
 pub mod scene;
 pub mod settings;
+pub mod sleep;
 pub mod state;
 pub mod step;
 pub mod summary;
@@ -76,6 +77,7 @@ pub use math::{Mat2, Vec2};
 pub use ring_contact::FrictionCombine;
 pub use rod::{CollisionLayers, Damping, Material, Pressure, Rod};
 pub use settings::{Environment, SolverSettings};
+pub use sleep::Sleeping;
 pub use state::{Gas, NodeConstraint, RodState};
 pub use step::{StepReport, step};
 pub use workspace::Workspace;

@@ -50,6 +50,10 @@ pub struct SolverSettings {
     /// own non-adjacent edges by a barrier, so it never passes through
     /// itself. Off, a ring crushed flat fails its step instead.
     pub self_contact: bool,
+    /// Sleeping (see [`crate::sleep`]): a ring still for a while stops
+    /// being stepped until something disturbs it; `None` (the default)
+    /// steps every ring every time.
+    pub sleeping: Option<crate::sleep::Sleeping>,
 }
 
 impl Default for SolverSettings {
@@ -65,6 +69,7 @@ impl Default for SolverSettings {
             max_contact_rounds: 8,
             jacobian_reuse: true,
             self_contact: true,
+            sleeping: None,
         }
     }
 }
@@ -95,6 +100,10 @@ impl SolverSettings {
                 field: "max_contact_rounds",
                 value: 0.0,
             });
+        }
+        if let Some(sleeping) = self.sleeping {
+            positive("sleeping.speed", sleeping.speed)?;
+            positive("sleeping.time", sleeping.time)?;
         }
         if !(0.5..=1.0).contains(&self.theta) {
             return Err(BuildError::OutOfRange {

@@ -286,6 +286,23 @@ impl World {
                 observer(i, rod, state, report)
             });
         }
+        // An island asleep (every member, none woken) only moves its
+        // clocks; one with a member awake wakes whole (see `crate::sleep`).
+        let mut asleep = self.linked.is_empty();
+        for &i in members {
+            asleep &= self.sims[i].sleep.asleep && self.sims[i].may_sleep();
+        }
+        if asleep {
+            for &i in members {
+                self.sims[i].state.time += duration;
+            }
+            return Ok(AdvanceStats::new());
+        }
+        if members.iter().any(|&i| self.sims[i].sleep.asleep) {
+            for &i in members {
+                self.sims[i].wake();
+            }
+        }
         let first = members[0];
         let settings = self.sims[first].settings;
         self.coupling.contact.combine = self.friction_combine;
@@ -314,8 +331,19 @@ impl World {
             observer,
         };
         let result = drive(&mut stepper, &settings, &mut controller, duration);
+        let mut still = result.is_ok() && self.linked.is_empty();
         for &i in members {
-            self.sims[i].controller = controller;
+            let sim = &mut *self.sims[i];
+            sim.controller = controller;
+            still &= sim.sleep.observe(&sim.settings, &sim.state, &sim.env, duration);
+        }
+        for &i in members {
+            let sim = &mut *self.sims[i];
+            if still {
+                sim.sleep.fall_asleep(&mut sim.state);
+            } else if result.is_err() {
+                sim.wake();
+            }
         }
         result
     }

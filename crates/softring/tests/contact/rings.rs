@@ -311,3 +311,159 @@ fn touching_pairs_are_the_rods_within_reach() {
     assert!(found.len() >= 8 && found.len() <= sims.len() * 2, "{found:?}");
     assert!(!found.contains(&(3, 4)) && found.contains(&(2, 3)), "{found:?}");
 }
+
+/// Sleeping (`softring::sleep`): three rings side by side on the ground
+/// settle and fall asleep; asleep, a tick takes no step, moves no node
+/// (bit for bit) and keeps the ground's reaction equal to their weight
+/// (0.1 %). A fourth ring dropped into the saddle between two of them
+/// wakes those it reaches (rings left asleep would carry it frozen, and
+/// the ground would not feel its weight); the heap settles, never
+/// crossing, falls asleep again, and the ground carries all four (0.1 %).
+/// Rings within reach of each other are always both asleep or both
+/// awake (an island sleeps whole). A ring asleep on ground that starts to
+/// move wakes and rolls with it; one with sleeping off (the default)
+/// never sleeps.
+#[test]
+fn resting_rings_sleep_and_wake_when_a_ring_lands_on_them() {
+    // Ground and two walls (rings on flat ground alone roll apart under a
+    // ring in their saddle).
+    let ground = Surface::half_plane(Vec2::zeros(), Vec2::new(0.0, 1.0), 0.6, 0.6).unwrap();
+    let left = Surface::half_plane(Vec2::new(-0.465, 0.0), Vec2::new(1.0, 0.0), 0.6, 0.6).unwrap();
+    let right = Surface::half_plane(Vec2::new(0.465, 0.0), Vec2::new(-1.0, 0.0), 0.6, 0.6).unwrap();
+    let env = Environment::with_surfaces(vec![ground, left, right]);
+    let sleeping = softring::Sleeping {
+        speed: 2e-3,
+        time: 0.25,
+    };
+    let settings = SolverSettings {
+        sleeping: Some(sleeping),
+        ..SolverSettings::default()
+    };
+    let damped = |mut sim: Simulation| {
+        sim.rod = sim.rod.clone().with_damping(Damping::Deformation(300.0)).unwrap();
+        sim
+    };
+    let row = |k: usize| {
+        let center = Vec2::new(0.31 * (k as f64 - 1.0), 0.151);
+        damped(seed_ring(center, Vec2::zeros(), &env, settings))
+    };
+    let mut world = World::new((0..3).map(row).collect());
+    let r = world.sims[0].rod.material().rod_radius;
+    let weight = |w: &World| w.sims.iter().map(|s| s.rod.total_mass() * 9.81).sum::<f64>();
+    // The surfaces' upward push: every contact's reaction and friction.
+    let carried = |w: &World| {
+        w.sims
+            .iter()
+            .flat_map(|s| {
+                let st = &s.state;
+                (0..st.nodes())
+                    .filter(|&i| st.contacts[i].surface().is_some())
+                    .map(|i| (st.reactions[i] + st.friction_forces[i]).y)
+            })
+            .sum::<f64>()
+    };
+    let check = |w: &World, tick: usize| {
+        for a in 0..w.sims.len() {
+            for b in a + 1..w.sims.len() {
+                let (c, x) = clearance(&w.sims[a].state.positions, &w.sims[b].state.positions);
+                assert!(!x, "rings {a} and {b} crossed at tick {tick}");
+                assert!(
+                    c >= 2.0 * r - 1e-6,
+                    "rings {a} and {b} came within {c:e} m at tick {tick}"
+                );
+                if softring::islands::within_reach(&w.sims[a], &w.sims[b]) {
+                    assert_eq!(
+                        w.sims[a].is_sleeping(),
+                        w.sims[b].is_sleeping(),
+                        "rings {a} and {b} touch, one asleep, at tick {tick}"
+                    );
+                }
+            }
+        }
+    };
+    let dt = 1.0 / 64.0;
+    let mut asleep = false;
+    for tick in 0..640 {
+        world.advance(dt, |_, _, _, _| {}).unwrap();
+        check(&world, tick);
+        asleep = world.sims.iter().all(|s| s.is_sleeping());
+        if asleep {
+            break;
+        }
+    }
+    assert!(asleep, "the rings never fell asleep");
+    let held: Vec<Vec<Vec2>> = world.sims.iter().map(|s| s.state.positions.clone()).collect();
+    let start = world.sims[0].state.time;
+    for _ in 0..32 {
+        let stats = world.advance(dt, |_, _, _, _| {}).unwrap();
+        assert_eq!(stats.accepted, 0, "a sleeping ring took a step");
+    }
+    for (sim, held) in world.sims.iter().zip(&held) {
+        assert!(sim.is_sleeping());
+        assert_eq!(&sim.state.positions, held, "a sleeping ring moved");
+        assert!((sim.state.time - (start + 32.0 * dt)).abs() < 1e-12);
+    }
+    let (w3, c3) = (weight(&world), carried(&world));
+    assert!(
+        (c3 - w3).abs() < 1e-3 * w3,
+        "asleep, the ground carries {c3} N of {w3} N"
+    );
+    // A fourth ring dropped into the saddle between rings 1 and 2.
+    let above = Vec2::new(0.155, 0.151 + 0.3 + 0.1);
+    let mut newcomer = damped(seed_ring(above, Vec2::zeros(), &env, settings));
+    newcomer.state.time = world.sims[0].state.time;
+    world.sims.push(Box::new(newcomer));
+    let (mut woke, mut again) = (false, false);
+    for tick in 0..960 {
+        world.advance(dt, |_, _, _, _| {}).unwrap();
+        check(&world, tick);
+        woke |= !world.sims[1].is_sleeping() && !world.sims[2].is_sleeping();
+        again = world.sims.iter().all(|s| s.is_sleeping());
+        if woke && again {
+            break;
+        }
+    }
+    assert!(woke, "the rings did not wake when a ring landed on them");
+    assert!(again, "the four rings never fell asleep");
+    let (w4, c4) = (weight(&world), carried(&world));
+    assert!(
+        (c4 - w4).abs() < 1e-3 * w4,
+        "after the landing the ground carries {c4} N of {w4} N"
+    );
+    // The ground starts to move under a sleeping ring: it wakes and rides.
+    let mut alone = World::new(vec![row(1)]);
+    for _ in 0..640 {
+        alone.advance(dt, |_, _, _, _| {}).unwrap();
+        if alone.sims[0].is_sleeping() {
+            break;
+        }
+    }
+    assert!(alone.sims[0].is_sleeping(), "a ring alone never fell asleep");
+    let x0 = alone.sims[0].center_of_mass().x;
+    alone.sims[0].env.surfaces[0].velocity = Vec2::new(0.1, 0.0);
+    alone.sims[0].env.surfaces[0].epoch = alone.sims[0].state.time;
+    for _ in 0..32 {
+        alone.advance(dt, |_, _, _, _| {}).unwrap();
+    }
+    assert!(!alone.sims[0].is_sleeping(), "asleep on moving ground");
+    // Stuck to ground that jumps to V, a hoop's centre takes V/2 (its
+    // angular momentum about the contact point is kept): 0.025 m in 0.5 s;
+    // asleep it would not move at all.
+    let moved = alone.sims[0].center_of_mass().x - x0;
+    assert!(
+        (moved - 0.025).abs() < 5e-3,
+        "rolled {moved} m on ground that moved 0.05 m"
+    );
+    // Sleeping off: never asleep.
+    let mut awake = World::new(vec![damped(seed_ring(
+        Vec2::new(0.0, 0.151),
+        Vec2::zeros(),
+        &env,
+        SolverSettings::default(),
+    ))]);
+    for _ in 0..128 {
+        awake.advance(dt, |_, _, _, _| {}).unwrap();
+    }
+    assert!(!awake.sims[0].is_sleeping());
+    assert!(awake.sims[0].state.velocities.iter().any(|v| *v != Vec2::zeros()));
+}
