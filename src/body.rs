@@ -76,6 +76,10 @@ pub struct RingBody {
     /// the step staged is used by Writeback only if none came after it.
     #[reflect(ignore)]
     pub(crate) revision: u64,
+    /// The revision the `Step` set last saw: a newer one (an edit since)
+    /// wakes the ring (see `softring::sleep`).
+    #[reflect(ignore)]
+    pub(crate) seen_revision: u64,
     /// The pose and node positions the step left for Writeback.
     #[reflect(ignore)]
     pub(crate) staged: Staged,
@@ -286,6 +290,12 @@ pub struct RingStats {
     pub area_ratio: f64,
     /// Active-set rounds (Newton solves) over all accepted steps.
     pub rounds: usize,
+    /// Whether the ring sleeps after the last tick (see
+    /// [`softring::sleep`]; only with [`SolverSettings::sleeping`] set):
+    /// it is not stepped until something disturbs it.
+    ///
+    /// [`SolverSettings::sleeping`]: softring::SolverSettings::sleeping
+    pub sleeping: bool,
     /// The last tick's step statistics alone.
     #[reflect(ignore)]
     pub tick: softring::AdvanceStats,

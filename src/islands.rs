@@ -135,7 +135,14 @@ pub(crate) fn plan(
     for (i, &entity) in contacts.order.iter().enumerate() {
         let (_, mut body, stats, _) = rings.get_mut(entity).expect("a listed ring");
         let body = &mut *body;
-        let sim = body.sim.as_deref().expect("a built ring");
+        // An edit since the last tick (a teleport, an impulse, a force,
+        // `RingBody::simulation_mut`) wakes a sleeping ring.
+        let sim = body.sim.as_deref_mut().expect("a built ring");
+        if body.seen_revision != body.revision {
+            sim.wake();
+            body.seen_revision = body.revision;
+        }
+        let sim = &*sim;
         contacts.islands.push(sim, dt);
         contacts.layers.push(sim.rod.layers());
         radius = radius.max(sim.rod.material().rod_radius);

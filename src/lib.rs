@@ -105,7 +105,7 @@ pub mod prelude {
         SoftRingSolver, SoftRingSystems, SoftRod, SoftSurface, StepFailed,
     };
     pub use bevy::math::DVec2;
-    pub use softring::{Damping, LinearSolverKind, Material, Pressure, SolverSettings};
+    pub use softring::{Damping, LinearSolverKind, Material, Pressure, Sleeping, SolverSettings};
 }
 
 /// The ordered system sets of the plugin, in its schedule.

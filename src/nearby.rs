@@ -220,6 +220,18 @@ impl Colliders {
                 _ => Contact::Free,
             };
         }
+        // Surfaces that changed (moved, edited, added or gone) wake a
+        // sleeping ring; the same ones (the list regathered) do not.
+        if sim.env.surfaces.len() != list.len()
+            || !sim
+                .env
+                .surfaces
+                .iter()
+                .zip(list.iter())
+                .all(|(a, (_, b))| a.same_but_epoch(b))
+        {
+            sim.wake();
+        }
         body.surfaces.clear();
         body.surfaces.extend(list.iter().map(|(e, _)| *e));
         sim.env.surfaces.clear();

@@ -93,6 +93,7 @@ pub(crate) fn prepare<S: RestShape>(
         if !fresh && !edited {
             if settings_changed && let Some(sim) = body.sim.as_deref_mut() {
                 sim.env.gravity = g;
+                sim.wake();
                 if let Err(e) = sim.set_settings(settings) {
                     error!("SoftRingSolver: {e}");
                 }
@@ -322,7 +323,10 @@ pub(crate) fn pressure(
         };
         let checked = Gas::of(&sim.rod, gas.0);
         match checked {
-            Ok(gas) => sim.state.gas = gas,
+            Ok(gas) => {
+                sim.state.gas = gas;
+                sim.wake();
+            }
             Err(e) => report(&mut invalid, entity, format!("RingGas.{e}; the gas is unchanged")),
         }
     }
@@ -349,6 +353,7 @@ pub(crate) fn collision(
         let Some(sim) = body.sim.as_deref_mut() else {
             continue;
         };
+        sim.wake();
         let rod = &sim.rod;
         if rod.friction() == collision.friction && rod.layers() == collision.layers {
             continue;

@@ -282,6 +282,7 @@ pub(crate) fn finish(
     stats.last_max_impulse = totals.max_impulse;
     stats.last_max_force = force;
     stats.time = sim.state.time;
+    stats.sleeping = sim.is_sleeping();
     stats.pressure = sim.state.pressure();
     stats.area_ratio = if sim.rod.is_closed() {
         sim.state.area() / sim.rod.rest_area()

@@ -364,3 +364,145 @@ fn the_diagnostics_plugin_measures_every_tick() {
     let history = store.get(&SoftRingDiagnosticsPlugin::SUBSTEPS).unwrap();
     assert!(history.history_len() >= 20, "one measurement a tick");
 }
+
+/// The ring's sleep flag, its accepted steps so far and its Transform.
+fn sleep_of(app: &App, ring: Entity) -> (bool, usize, Vec3) {
+    let stats = app.world().get::<RingStats>(ring).unwrap();
+    let t = app.world().get::<Transform>(ring).unwrap().translation;
+    (stats.sleeping, stats.steps_accepted, t)
+}
+
+/// Runs until `ring` sleeps (at most `ticks`); whether it did.
+fn run_until_asleep(app: &mut App, ring: Entity, ticks: usize) -> bool {
+    for _ in 0..ticks {
+        run_ticks(app, 1);
+        if sleep_of(app, ring).0 {
+            return true;
+        }
+    }
+    false
+}
+
+/// With [`SolverSettings::sleeping`] set, a ring at rest on a plank falls
+/// asleep ([`RingStats::sleeping`]) and, asleep, takes no step and keeps
+/// its `Transform`; the plank despawned, it wakes, falls and sleeps on
+/// the ground (its lowest node on it to 1e-6 m); a [`RingImpulse`] wakes
+/// it and sends it rolling at half the impulse's speed; a ring dropped onto the
+/// sleeping one wakes it (the plugin's islands) and rests on it.
+#[test]
+fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
+    let mut app = app();
+    app.insert_resource(SoftRingSolver(SolverSettings {
+        sleeping: Some(Sleeping {
+            speed: 5e-3,
+            time: 0.25,
+        }),
+        ..SolverSettings::default()
+    }));
+    app.world_mut().spawn(SoftSurface::ground(0.0, 0.6));
+    let plank = app
+        .world_mut()
+        .spawn((
+            SoftCollider::rectangle(1.0, 0.1),
+            Transform::from_xyz(0.0, 0.5, 0.0),
+        ))
+        .id();
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingDamping(Damping::Deformation(100.0)),
+            Transform::from_xyz(0.0, 0.701, 0.0),
+        ))
+        .id();
+    assert!(
+        run_until_asleep(&mut app, ring, 256),
+        "never fell asleep on the plank"
+    );
+    let (_, steps, pose) = sleep_of(&app, ring);
+    run_ticks(&mut app, 16);
+    let (asleep, later, still) = sleep_of(&app, ring);
+    assert!(asleep);
+    assert_eq!(later, steps, "a sleeping ring took steps");
+    assert_eq!(still, pose, "a sleeping ring moved");
+    // The plank goes: the ring wakes and falls onto the ground.
+    app.world_mut().despawn(plank);
+    run_ticks(&mut app, 2);
+    assert!(!sleep_of(&app, ring).0, "asleep in the air");
+    assert!(
+        run_until_asleep(&mut app, ring, 512),
+        "never fell asleep on the ground"
+    );
+    let lowest = app
+        .world()
+        .get::<RingBody>(ring)
+        .unwrap()
+        .simulation()
+        .unwrap()
+        .state
+        .positions
+        .iter()
+        .map(|p| p.y)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        lowest.abs() < 1e-6,
+        "asleep with its lowest node at y = {lowest:e}"
+    );
+    // A push: 0.3 m/s sideways.
+    let mass = app
+        .world()
+        .get::<RingBody>(ring)
+        .unwrap()
+        .simulation()
+        .unwrap()
+        .rod
+        .total_mass();
+    app.world_mut()
+        .entity_mut(ring)
+        .insert(RingImpulse::linear(DVec2::new(0.3 * mass, 0.0)));
+    let x0 = sleep_of(&app, ring).2.x;
+    run_ticks(&mut app, 8);
+    let (asleep, _, pushed) = sleep_of(&app, ring);
+    assert!(!asleep, "asleep after a push");
+    let moved = (pushed.x - x0) as f64;
+    // Pushed at its centre, a hoop on frictional ground is braked to
+    // rolling at half the speed (its angular momentum about the contact
+    // point is kept): 8 ticks at 0.15 m/s, 18.75 mm (20 %: a flattened
+    // ring is not quite a hoop).
+    assert!(
+        (moved - 0.01875).abs() < 0.00375,
+        "moved {moved} m after the push"
+    );
+    // It rolls on for ever; stopped by hand, it sleeps again.
+    *app.world_mut().get_mut::<RingVelocity>(ring).unwrap() = RingVelocity::default();
+    assert!(
+        run_until_asleep(&mut app, ring, 512),
+        "never fell asleep after it was stopped"
+    );
+    // A ring dropped onto it.
+    let x = sleep_of(&app, ring).2.x;
+    let turn = Quat::from_rotation_z(std::f32::consts::PI / 32.0);
+    let above = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingDamping(Damping::Deformation(100.0)),
+            Transform::from_xyz(x, 0.6, 0.0).with_rotation(turn),
+        ))
+        .id();
+    let mut woke = false;
+    for _ in 0..64 {
+        run_ticks(&mut app, 1);
+        woke |= !sleep_of(&app, ring).0;
+    }
+    assert!(woke, "the lower ring slept through the landing");
+    let (y_below, y_above) = (sleep_of(&app, ring).2.y, sleep_of(&app, above).2.y);
+    assert!(
+        y_above > y_below + 0.2,
+        "the upper ring at {y_above} m, the lower at {y_below} m"
+    );
+    let log = app.world().resource::<Log>();
+    assert!(log.0.is_empty(), "{:?}", log.0);
+}

@@ -36,7 +36,8 @@ struct Args {
     #[arg(long, default_value_t = 16)]
     pour_ticks: usize,
     /// Simulated time before the resting ticks at most, s: settling ends
-    /// earlier once no node moves faster than 5 cm/s.
+    /// earlier once no node moves faster than 5 cm/s (with sleeping, once
+    /// every ring sleeps).
     #[arg(long, default_value_t = 10.0)]
     settle: f64,
     /// Ticks timed at rest.
@@ -51,6 +52,18 @@ struct Args {
     /// How softring solves an island's coupled linear system.
     #[arg(long, value_enum, default_value_t = Island::Auto)]
     island_solver: Island,
+    /// Whether softring's still rings sleep (its default thresholds:
+    /// every node below 5 cm/s for 0.5 s); `both` runs each pile twice.
+    #[arg(long, value_enum, default_value_t = Sleep::Off)]
+    sleep: Sleep,
+}
+
+/// Which softring piles sleep.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+enum Sleep {
+    Off,
+    On,
+    Both,
 }
 
 /// softring's `IslandSolver`s.
@@ -119,16 +132,22 @@ trait Pile {
     fn tick(&mut self) -> Option<(f64, f64)>;
     /// Per body, its fastest node's speed, m/s.
     fn speeds(&self) -> Vec<f64>;
+    /// How many bodies sleep (where the engine puts them to sleep).
+    fn asleep(&self) -> Option<usize> {
+        None
+    }
 }
 
-struct Softring(softring::World);
+/// softring's world, and whether its rings sleep.
+struct Softring(softring::World, bool);
 
 impl Softring {
-    fn new(n: usize, settings: Settings, island: Island) -> Softring {
+    fn new(n: usize, settings: Settings, island: Island, sleep: bool) -> Softring {
         let h = box_height(n);
+        let sleeping = if sleep { "sleeping: Some(())," } else { "" };
         let solver = match settings {
-            Settings::Seed => String::new(),
-            Settings::Game => format!("solver: (dt_max: {TICK}, impulse_limit: None),"),
+            Settings::Seed => format!("solver: ({sleeping}),"),
+            Settings::Game => format!("solver: (dt_max: {TICK}, impulse_limit: None, {sleeping}),"),
         };
         let rings: String = layout(n)
             .iter()
@@ -146,7 +165,7 @@ impl Softring {
         let scene = softring::scene::Scene::from_ron(&text, "pile").expect("a valid scene");
         let mut world = scene.build_world().expect("a valid world");
         world.island_solver = island.solver();
-        Softring(world)
+        Softring(world, sleep)
     }
 }
 
@@ -166,6 +185,10 @@ impl Pile for Softring {
             .iter()
             .map(|s| s.state.velocities.iter().map(|v| v.norm()).fold(0.0, f64::max))
             .collect()
+    }
+    fn asleep(&self) -> Option<usize> {
+        self.1
+            .then(|| self.0.sims.iter().filter(|s| s.is_sleeping()).count())
     }
 }
 
@@ -262,7 +285,12 @@ fn measure(name: &str, n: usize, pile: &mut dyn Pile, args: &Args) {
     let mut at_rest = None;
     for k in 1..=settle_ticks {
         pile.tick();
-        if k % CHECK_EVERY == 0 && pile.speeds().iter().all(|&s| s <= MOVING) {
+        // A sleeping pile rests once every body sleeps.
+        let still = match pile.asleep() {
+            Some(a) => a == n,
+            _ => pile.speeds().iter().all(|&s| s <= MOVING),
+        };
+        if k % CHECK_EVERY == 0 && still {
             at_rest = Some((args.pour_ticks + k) as f64 * TICK);
             break;
         }
@@ -273,11 +301,12 @@ fn measure(name: &str, n: usize, pile: &mut dyn Pile, args: &Args) {
     let fastest = speeds.iter().copied().fold(0.0, f64::max);
     let moving = speeds.iter().filter(|&&s| s > MOVING).count();
     println!(
-        "| {name} | {n} | {pour:.2} | {} | {} | {rest:.2} | {} | {:.2} | {fastest:.3} | {moving} | {:.0} s |",
+        "| {name} | {n} | {pour:.2} | {} | {} | {rest:.2} | {} | {:.2} | {fastest:.3} | {moving} | {} | {:.0} s |",
         counts(pour_counts),
         at_rest.map_or("not by the cap".into(), |t| format!("{t:.2} s")),
         counts(rest_counts),
         tick_ms / rest,
+        pile.asleep().map_or("—".into(), |a| a.to_string()),
         wall.elapsed().as_secs_f64()
     );
 }
@@ -291,20 +320,22 @@ fn main() {
     println!(
         "| engine | rings | ms/tick pouring | steps/ring, iterations/step | at rest from | ms/tick resting | \
          steps/ring, iterations/step | × real time resting | fastest node at the end, m/s | \
-         bodies moving > 5 cm/s | wall |"
+         bodies moving > 5 cm/s | asleep at the end | wall |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for &n in &args.rings {
         if args.engine != Engine::Softring {
             measure("rapier2d", n, &mut Rapier::new(n), &args);
         }
         if args.engine != Engine::Rapier && n <= args.softring_max {
-            measure(
-                "softring",
-                n,
-                &mut Softring::new(n, args.settings, args.island_solver),
-                &args,
-            );
+            for sleep in [false, true] {
+                if args.sleep == (if sleep { Sleep::Off } else { Sleep::On }) {
+                    continue;
+                }
+                let name = if sleep { "softring, sleeping" } else { "softring" };
+                let mut pile = Softring::new(n, args.settings, args.island_solver, sleep);
+                measure(name, n, &mut pile, &args);
+            }
         }
     }
 }

@@ -119,6 +119,30 @@ pub struct Surface {
 }
 
 impl Surface {
+    /// Whether `other` is this surface, but for the time its pose is
+    /// given at (`epoch`): the same for a static surface.
+    pub fn same_but_epoch(&self, other: &Surface) -> bool {
+        let Surface {
+            shape,
+            pose,
+            velocity,
+            angular_velocity,
+            epoch: _,
+            static_friction,
+            dynamic_friction,
+            impulse_limited,
+            body,
+        } = self;
+        *shape == other.shape
+            && *pose == other.pose
+            && *velocity == other.velocity
+            && *angular_velocity == other.angular_velocity
+            && *static_friction == other.static_friction
+            && *dynamic_friction == other.dynamic_friction
+            && *impulse_limited == other.impulse_limited
+            && *body == other.body
+    }
+
     /// A static collider of `shape` at `pose`, checked finite.
     pub fn new(
         shape: Shape,
