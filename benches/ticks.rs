@@ -8,6 +8,9 @@
 //!
 //! Second table: one such ring dropped onto a box among 1 to 10 000 other
 //! boxes scattered over a field 2 km wide (the plugin's broad phase).
+//!
+//! Third table: rings at rest on the ground (settled for 2 s), awake and
+//! with `SolverSettings::sleeping` at its defaults (asleep by then).
 
 use bevy::app::{TaskPoolOptions, TaskPoolPlugin};
 use bevy::prelude::*;
@@ -118,6 +121,53 @@ fn main() {
         let base = *base.get_or_insert(ms);
         println!("| {boxes} | {ms:.3} | {:.2} |", ms / base);
     }
+    println!();
+    println!("| rings at rest | sleeping | ms per tick (median) | rings asleep |");
+    println!("|---:|---|---:|---:|");
+    for &rings in if quick { &[16][..] } else { &[64, 256, 1024][..] } {
+        for sleeping in [false, true] {
+            let (ms, asleep) = resting(rings, sleeping);
+            let on = if sleeping { "on" } else { "off" };
+            println!("| {rings} | {on} | {ms:.3} | {asleep} |");
+        }
+    }
+}
+
+/// `rings` seed rings (each alone) settled on the ground for 2 s, then
+/// 64 ticks timed: the median ms per tick and the rings asleep at the end.
+fn resting(rings: usize, sleeping: bool) -> (f64, usize) {
+    let mut app = app(0, 1e-3);
+    app.insert_resource(SoftRingSolver(SolverSettings {
+        sleeping: sleeping.then(Sleeping::default),
+        ..Default::default()
+    }));
+    for k in 0..rings {
+        app.world_mut().spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingDamping(Damping::Deformation(20.0)),
+            Transform::from_xyz(0.4 * k as f32, 0.152, 0.0),
+        ));
+    }
+    let tick = |app: &mut App| {
+        let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
+        while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
+            app.update();
+        }
+    };
+    for _ in 0..128 {
+        tick(&mut app);
+    }
+    let mut times = Vec::new();
+    for _ in 0..64 {
+        let t = Instant::now();
+        tick(&mut app);
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    let mut query = app.world_mut().query::<&RingStats>();
+    let asleep = query.iter(app.world()).filter(|s| s.sleeping).count();
+    (times[times.len() / 2], asleep)
 }
 
 /// One ring dropped onto a box among `boxes` − 1 others scattered over a

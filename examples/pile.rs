@@ -1,9 +1,10 @@
 //! Rings poured into a box through a funnel: the seed's ring, eight at
 //! first and one more every half second up to `POURED`, tumbling over
 //! each other and coming to rest in a heap, every ring touching its
-//! neighbours (ring–ring contact: never crossing, with friction). The HUD
-//! adds the ring count, the touching pairs and the smallest gap between
-//! two rings.
+//! neighbours (ring–ring contact: never crossing, with friction). Still,
+//! the heap sleeps (the scene sets `sleeping`) until a new ring lands on
+//! it. The HUD adds the ring count, how many sleep, the touching pairs
+//! and the smallest gap between two rings.
 //!
 //! `cargo run --release --example pile` (`--headless`, `--scene FILE`,
 //! `--screenshot FILE.png --frames N`).
@@ -54,9 +55,16 @@ fn pour(mut commands: Commands, time: Res<Time>, rings: Query<(), With<SoftRing>
     ));
 }
 
-/// The pile's line under the HUD: rings, touching pairs, smallest gap.
-fn pile_hud(rings: Query<&RingBody>, contacts: Res<RingContacts>, mut controls: ResMut<Controls>) {
+/// The pile's line under the HUD: rings, sleeping rings, touching pairs,
+/// smallest gap.
+fn pile_hud(
+    rings: Query<&RingBody>,
+    stats: Query<&RingStats>,
+    contacts: Res<RingContacts>,
+    mut controls: ResMut<Controls>,
+) {
     let sims: Vec<_> = rings.iter().filter_map(|b| b.simulation()).collect();
+    let asleep = stats.iter().filter(|s| s.sleeping).count();
     let mut gap = f64::INFINITY;
     for &(a, b) in contacts.touching() {
         let (Ok(a), Ok(b)) = (rings.get(a), rings.get(b)) else {
@@ -73,7 +81,7 @@ fn pile_hud(rings: Query<&RingBody>, contacts: Res<RingContacts>, mut controls: 
         "—".to_string()
     };
     controls.help = format!(
-        "{} rings, {} pairs touching, smallest gap between two rings {gap}",
+        "{} rings ({asleep} asleep), {} pairs touching, smallest gap between two rings {gap}",
         sims.len(),
         contacts.touching().len()
     );

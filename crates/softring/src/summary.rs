@@ -80,6 +80,9 @@ pub struct Summary {
     /// Most ring pairs touching (within the barrier's reach) at once, at
     /// the end of an output frame.
     pub ring_contacts_max: usize,
+    /// Rings (and rods) asleep at the end of the run (see
+    /// [`crate::sleep`]; none unless the settings let them sleep).
+    pub rings_asleep_at_end: usize,
     /// Mean Newton iterations (linear solves) per Newton solve (per
     /// active-set round).
     pub newton_iterations_mean: f64,
@@ -110,6 +113,7 @@ impl Summary {
             min_self_gap: stats.min_self_gap.is_finite().then_some(stats.min_self_gap),
             min_ring_gap: stats.min_ring_gap.is_finite().then_some(stats.min_ring_gap),
             ring_contacts_max: 0,
+            rings_asleep_at_end: 0,
             newton_iterations_mean: stats.newton_iterations as f64 / stats.rounds.max(1) as f64,
             factorizations_mean: stats.factorizations as f64 / stats.rounds.max(1) as f64,
             rounds_per_step: stats.rounds as f64 / stats.accepted.max(1) as f64,
@@ -166,6 +170,9 @@ impl std::fmt::Display for Summary {
                 "ring–ring contact: smallest gap {:.3e} m, at most {} pairs touching",
                 gap, self.ring_contacts_max
             )?;
+        }
+        if self.rings_asleep_at_end > 0 {
+            writeln!(f, "{} asleep at the end", self.rings_asleep_at_end)?;
         }
         Ok(())
     }

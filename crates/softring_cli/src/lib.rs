@@ -62,6 +62,7 @@ pub fn simulate(scene: &Scene, mut progress: impl FnMut(u64, u64)) -> Result<Run
     let simulated = frames.last().map_or(0.0, |f| f.time);
     let mut summary = Summary::new(simulated, wall.elapsed().as_secs_f64(), &stats, trackers);
     summary.ring_contacts_max = ring_contacts_max;
+    summary.rings_asleep_at_end = world.sims.iter().filter(|s| s.is_sleeping()).count();
     Ok(Run {
         frames,
         summary,

@@ -107,6 +107,7 @@ fn summary_json_has_the_documented_keys() {
         "steps_rejected",
         "newton_iterations_mean",
         "ring_contacts_max",
+        "rings_asleep_at_end",
     ] {
         assert!(s[key].is_number(), "missing {key}: {s}");
     }
