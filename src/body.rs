@@ -230,6 +230,14 @@ impl RingBody {
         self.revision += 1;
         self.sim.as_deref_mut()
     }
+
+    /// Wakes the ring if it sleeps (see [`softring::sleep`]); it may fall
+    /// asleep again once it has been still for the settings' time.
+    pub fn wake(&mut self) {
+        if let Some(sim) = self.sim.as_deref_mut() {
+            sim.wake();
+        }
+    }
 }
 
 /// Node positions of the last two ticks, for interpolated rendering, m.

@@ -280,6 +280,15 @@ impl RingImpulse {
 #[reflect(Component, Default)]
 pub struct NodeImpulses(pub Vec<(usize, DVec2)>);
 
+/// Keeps a ring awake when [`SolverSettings::sleeping`] lets the others
+/// sleep (avian's `SleepingDisabled`): a ring the game watches closely,
+/// say. Removing it lets the ring fall asleep once still.
+///
+/// [`SolverSettings::sleeping`]: softring::SolverSettings::sleeping
+#[derive(Component, Reflect, Debug, Clone, Copy, PartialEq, Default)]
+#[reflect(Component, Default)]
+pub struct RingSleepingDisabled;
+
 /// Limits the surfaces a ring touches to these surface entities (without
 /// it, a ring touches every [`SoftSurface`]). Changing it takes effect at
 /// the next tick; contacts with surfaces no longer listed end.

@@ -70,7 +70,7 @@ pub use body::{RingBody, RingNodes, RingStats};
 pub use colliders::{ColliderFriction, ColliderVelocity, SoftCollider};
 pub use components::{
     NodeForces, NodeImpulses, NodePins, RingCollision, RingDamping, RingForce, RingGas, RingImpulse,
-    RingMaterial, RingSurfaces, RingVelocity, SoftRing, SoftRod, SoftSurface,
+    RingMaterial, RingSleepingDisabled, RingSurfaces, RingVelocity, SoftRing, SoftRod, SoftSurface,
 };
 pub use diagnostics::SoftRingDiagnosticsPlugin;
 pub use islands::RingContacts;
@@ -100,9 +100,9 @@ pub mod prelude {
     pub use crate::{
         ColliderFriction, ColliderVelocity, ContactEnded, ContactStarted, NodeForces, NodeImpulses, NodePins,
         RingBody, RingCollision, RingContacts, RingDamping, RingForce, RingGas, RingImpulse, RingInvalid,
-        RingMaterial, RingNodes, RingRecovered, RingStats, RingSurfaces, RingVelocity, RingsSeparated,
-        RingsTouched, SoftCollider, SoftRing, SoftRingDiagnosticsPlugin, SoftRingGravity, SoftRingPlugin,
-        SoftRingSolver, SoftRingSystems, SoftRod, SoftSurface, StepFailed,
+        RingMaterial, RingNodes, RingRecovered, RingSleepingDisabled, RingStats, RingSurfaces, RingVelocity,
+        RingsSeparated, RingsTouched, SoftCollider, SoftRing, SoftRingDiagnosticsPlugin, SoftRingGravity,
+        SoftRingPlugin, SoftRingSolver, SoftRingSystems, SoftRod, SoftSurface, StepFailed,
     };
     pub use bevy::math::DVec2;
     pub use softring::{Damping, LinearSolverKind, Material, Pressure, Sleeping, SolverSettings};
@@ -271,6 +271,7 @@ impl Plugin for SoftRingPlugin {
             .register_type::<SoftRod>()
             .register_type::<NodePins>()
             .register_type::<RingSurfaces>()
+            .register_type::<RingSleepingDisabled>()
             .register_type::<SoftSurface>()
             .register_type::<SoftCollider>()
             .register_type::<ColliderFriction>()

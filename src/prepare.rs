@@ -197,6 +197,7 @@ type Pushes<'a> = (
     Option<Ref<'a, NodeForces>>,
     Option<Mut<'a, RingImpulse>>,
     Option<Mut<'a, NodeImpulses>>,
+    bevy::ecs::query::Has<crate::components::RingSleepingDisabled>,
 );
 
 /// `Prepare` (second): what the user wrote since the last tick, in this
@@ -204,19 +205,24 @@ type Pushes<'a> = (
 /// end, the velocity is kept); a written [`RingVelocity`] sets the rigid
 /// motion (the deformation is kept); [`RingImpulse`] and [`NodeImpulses`]
 /// are applied once and cleared; [`RingForce`] and [`NodeForces`] set the
-/// external forces. A non-finite value is refused with a [`RingInvalid`]
+/// external forces; [`RingSleepingDisabled`] keeps the ring awake.
+///
+/// [`RingSleepingDisabled`]: crate::RingSleepingDisabled A non-finite value is refused with a [`RingInvalid`]
 /// and changes nothing.
 pub(crate) fn motion(
     mut rings: Query<(Entity, &Transform, &mut RingVelocity, &mut RingBody, Pushes)>,
     mut invalid: MessageWriter<RingInvalid>,
 ) {
-    for (entity, transform, mut velocity, mut body, (force, node_forces, impulse, node_impulses)) in
+    for (entity, transform, mut velocity, mut body, (force, node_forces, impulse, node_impulses, awake)) in
         &mut rings
     {
         let body = &mut *body;
         let Some(sim) = body.sim.as_deref_mut() else {
             continue;
         };
+        if awake {
+            sim.wake();
+        }
         let mut refuse = |reason: String| report(&mut invalid, entity, reason);
         if let Some(written) = body.written {
             let moved = transform.translation.truncate() - written.translation;

@@ -389,6 +389,8 @@ fn run_until_asleep(app: &mut App, ring: Entity, ticks: usize) -> bool {
 /// the ground (its lowest node on it to 1e-6 m); a [`RingImpulse`] wakes
 /// it and sends it rolling at half the impulse's speed; a ring dropped onto the
 /// sleeping one wakes it (the plugin's islands) and rests on it.
+/// [`RingBody::wake`] wakes it for a tick's steps at least; a ring with
+/// [`RingSleepingDisabled`] never sleeps.
 #[test]
 fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
     let mut app = app();
@@ -416,9 +418,28 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
             Transform::from_xyz(0.0, 0.701, 0.0),
         ))
         .id();
+    let watched = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingDamping(Damping::Deformation(100.0)),
+            Transform::from_xyz(5.0, 0.151, 0.0),
+            RingSleepingDisabled,
+        ))
+        .id();
     assert!(
         run_until_asleep(&mut app, ring, 256),
         "never fell asleep on the plank"
+    );
+    // Woken by hand: steps again, sleeps again.
+    let before = sleep_of(&app, ring).1;
+    app.world_mut().get_mut::<RingBody>(ring).unwrap().wake();
+    run_ticks(&mut app, 1);
+    assert!(sleep_of(&app, ring).1 > before, "RingBody::wake took no step");
+    assert!(
+        run_until_asleep(&mut app, ring, 64),
+        "never fell asleep after a wake"
     );
     let (_, steps, pose) = sleep_of(&app, ring);
     run_ticks(&mut app, 16);
@@ -503,6 +524,8 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
         y_above > y_below + 0.2,
         "the upper ring at {y_above} m, the lower at {y_below} m"
     );
+    let (asleep, steps, _) = sleep_of(&app, watched);
+    assert!(!asleep && steps > 0, "a ring with RingSleepingDisabled slept");
     let log = app.world().resource::<Log>();
     assert!(log.0.is_empty(), "{:?}", log.0);
 }
