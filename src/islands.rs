@@ -100,6 +100,17 @@ pub(crate) fn plan(
 ) {
     std::mem::swap(&mut contacts.touching, &mut contacts.touched_before);
     contacts.touching.clear();
+    // A ring gone (despawned, or no longer built) wakes those it touched:
+    // a sleeping ring it carried must fall.
+    for &(a, b) in &contacts.touched_before {
+        let gone = |e: Entity| rings.get(e).map_or(true, |(_, body, _, _)| body.sim.is_none());
+        let (a_gone, b_gone) = (gone(a), gone(b));
+        for (ring, other_gone) in [(a, b_gone), (b, a_gone)] {
+            if other_gone && let Ok((_, mut body, _, _)) = rings.get_mut(ring) {
+                body.wake();
+            }
+        }
+    }
     contacts.order.clear();
     for (entity, mut body, stats, _) in rings.iter_mut() {
         if body.in_island {

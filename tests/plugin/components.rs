@@ -389,7 +389,9 @@ fn run_until_asleep(app: &mut App, ring: Entity, ticks: usize) -> bool {
 /// the ground (its lowest node on it to 1e-6 m); a [`RingImpulse`] wakes
 /// it and sends it rolling at half the impulse's speed; a ring dropped onto the
 /// sleeping one wakes it (the plugin's islands) and rests on it.
-/// [`RingBody::wake`] wakes it for a tick's steps at least; a ring with
+/// [`RingBody::wake`] wakes it for a tick's steps at least; of two rings
+/// asleep stacked in a shaft, the lower despawned, the upper wakes and
+/// falls; a ring with
 /// [`RingSleepingDisabled`] never sleeps.
 #[test]
 fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
@@ -418,6 +420,23 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
             Transform::from_xyz(0.0, 0.701, 0.0),
         ))
         .id();
+    let pair = |x: f32, y: f32| {
+        (
+            SoftRing::circle(0.15, 32),
+            RingGas::ideal(10.0),
+            RingDamping(Damping::Deformation(100.0)),
+            Transform::from_xyz(x, y, 0.0),
+        )
+    };
+    // A stack of two in a shaft a little wider than a ring.
+    for side in [-1.0, 1.0] {
+        app.world_mut().spawn((
+            SoftCollider::rectangle(0.1, 1.2),
+            Transform::from_xyz(-2.0 + side * 0.205, 0.6, 0.0),
+        ));
+    }
+    let lower = app.world_mut().spawn(pair(-2.0, 0.151)).id();
+    let upper = app.world_mut().spawn(pair(-2.0, 0.461)).id();
     let watched = app
         .world_mut()
         .spawn((
@@ -523,6 +542,26 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
     assert!(
         y_above > y_below + 0.2,
         "the upper ring at {y_above} m, the lower at {y_below} m"
+    );
+    // The lower ring of the stack despawned once both sleep: the upper
+    // one wakes and falls.
+    assert!(
+        run_until_asleep(&mut app, upper, 512),
+        "the stack never fell asleep"
+    );
+    assert!(sleep_of(&app, lower).0, "one of a touching pair asleep alone");
+    let touching = app.world().resource::<RingContacts>().touching();
+    assert!(
+        touching.contains(&(lower.min(upper), lower.max(upper))),
+        "{touching:?}"
+    );
+    app.world_mut().despawn(lower);
+    run_ticks(&mut app, 32);
+    let (asleep, _, fallen) = sleep_of(&app, upper);
+    assert!(
+        !asleep && fallen.y < 0.2,
+        "the upper ring at {} m, asleep {asleep}",
+        fallen.y
     );
     let (asleep, steps, _) = sleep_of(&app, watched);
     assert!(!asleep && steps > 0, "a ring with RingSleepingDisabled slept");

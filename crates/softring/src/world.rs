@@ -142,6 +142,22 @@ impl World {
         }
     }
 
+    /// Takes rod `i` out of the world (as `sims.remove(i)`), waking every
+    /// sleeping rod within reach of it (see [`crate::sleep`]): those it
+    /// carried must fall. `None` if there is no rod `i`.
+    pub fn remove(&mut self, i: usize) -> Option<Box<Simulation>> {
+        if i >= self.sims.len() {
+            return None;
+        }
+        let gone = self.sims.remove(i);
+        for sim in &mut self.sims {
+            if sim.is_sleeping() && crate::islands::within_reach(sim, &gone) {
+                sim.wake();
+            }
+        }
+        Some(gone)
+    }
+
     /// Advances every rod by exactly `duration` seconds (see the module
     /// docs), calling `observer(rod index, rod, state, report)` after
     /// every accepted step. A rod whose island is advanced again after a

@@ -430,6 +430,16 @@ fn resting_rings_sleep_and_wake_when_a_ring_lands_on_them() {
         (c4 - w4).abs() < 1e-3 * w4,
         "after the landing the ground carries {c4} N of {w4} N"
     );
+    // Ring 2 taken away: the ring it carried wakes and falls.
+    let y3 = world.sims[3].center_of_mass().y;
+    assert!(world.remove(2).is_some() && world.remove(9).is_none());
+    assert!(!world.sims[2].is_sleeping(), "the carried ring sleeps on");
+    for tick in 0..16 {
+        world.advance(dt, |_, _, _, _| {}).unwrap();
+        check(&world, tick);
+    }
+    let fell = y3 - world.sims[2].center_of_mass().y;
+    assert!(fell > 0.02, "the carried ring fell {fell} m");
     // The ground starts to move under a sleeping ring: it wakes and rides.
     let mut alone = World::new(vec![row(1)]);
     for _ in 0..640 {
