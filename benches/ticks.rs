@@ -9,8 +9,9 @@
 //! Second table: one such ring dropped onto a box among 1 to 10 000 other
 //! boxes scattered over a field 2 km wide (the plugin's broad phase).
 //!
-//! Third table: rings at rest on the ground (settled for 2 s), awake and
-//! with `SolverSettings::sleeping` at its defaults (asleep by then).
+//! Third table (alone with `-- --bench resting`): rings at rest on the
+//! ground (settled for 2 s), awake and with `SolverSettings::sleeping` at
+//! its defaults (asleep by then).
 
 use bevy::app::{TaskPoolOptions, TaskPoolPlugin};
 use bevy::prelude::*;
@@ -62,6 +63,10 @@ fn app(rings: usize, impulse_limit: f64) -> App {
 
 fn main() {
     let quick = !std::env::args().any(|a| a == "--bench");
+    // `-- --bench resting`: the third table alone.
+    if std::env::args().any(|a| a == "resting") {
+        return resting_table(quick);
+    }
     let counts: &[usize] = if quick {
         &[1, 16]
     } else {
@@ -122,6 +127,11 @@ fn main() {
         println!("| {boxes} | {ms:.3} | {:.2} |", ms / base);
     }
     println!();
+    resting_table(quick);
+}
+
+/// The third table: rings at rest, awake and asleep.
+fn resting_table(quick: bool) {
     println!("| rings at rest | sleeping | ms per tick (median) | rings asleep |");
     println!("|---:|---|---:|---:|");
     for &rings in if quick { &[16][..] } else { &[64, 256, 1024][..] } {
