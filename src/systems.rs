@@ -374,7 +374,15 @@ pub(crate) fn writeback(
         if body.staged.revision != Some(body.revision) {
             work_out_figures(body);
         }
-        write_pose(body, &mut nodes, &mut transform, &mut velocity, true);
+        // A sleeping ring whose pose is written already is left alone:
+        // its components do not show as changed while it sleeps.
+        let unmoved = body.sim.as_deref().is_some_and(|s| s.is_sleeping())
+            && body.written.is_some()
+            && nodes.previous == nodes.current
+            && body.staged.positions == nodes.current;
+        if !unmoved {
+            write_pose(body, &mut nodes, &mut transform, &mut velocity, true);
+        }
         for event in body.events.drain(..) {
             match event {
                 ContactEvent::Started(surface, impulse) => {

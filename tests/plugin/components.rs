@@ -460,12 +460,22 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
         run_until_asleep(&mut app, ring, 64),
         "never fell asleep after a wake"
     );
+    run_ticks(&mut app, 2);
     let (_, steps, pose) = sleep_of(&app, ring);
+    let written = |app: &App| {
+        let e = app.world().entity(ring);
+        (
+            e.get_ref::<Transform>().unwrap().last_changed(),
+            e.get_ref::<RingNodes>().unwrap().last_changed(),
+        )
+    };
+    let when = written(&app);
     run_ticks(&mut app, 16);
     let (asleep, later, still) = sleep_of(&app, ring);
     assert!(asleep);
     assert_eq!(later, steps, "a sleeping ring took steps");
     assert_eq!(still, pose, "a sleeping ring moved");
+    assert_eq!(written(&app), when, "a sleeping ring's components changed");
     // The plank goes: the ring wakes and falls onto the ground.
     app.world_mut().despawn(plank);
     run_ticks(&mut app, 2);
