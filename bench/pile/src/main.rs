@@ -285,12 +285,15 @@ fn measure(name: &str, n: usize, pile: &mut dyn Pile, args: &Args) {
     let mut at_rest = None;
     for k in 1..=settle_ticks {
         pile.tick();
+        if k % CHECK_EVERY != 0 {
+            continue;
+        }
         // A sleeping pile rests once every body sleeps.
         let still = match pile.asleep() {
             Some(a) => a == n,
-            _ => pile.speeds().iter().all(|&s| s <= MOVING),
+            None => pile.speeds().iter().all(|&s| s <= MOVING),
         };
-        if k % CHECK_EVERY == 0 && still {
+        if still {
             at_rest = Some((args.pour_ticks + k) as f64 * TICK);
             break;
         }
