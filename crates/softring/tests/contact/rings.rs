@@ -312,17 +312,18 @@ fn touching_pairs_are_the_rods_within_reach() {
     assert!(!found.contains(&(3, 4)) && found.contains(&(2, 3)), "{found:?}");
 }
 
-/// Sleeping (`softring::sleep`): three rings side by side on the ground
+/// Sleeping (`softring::sleep`): three rings side by side in a box
 /// settle and fall asleep; asleep, a tick takes no step, moves no node
-/// (bit for bit) and keeps the ground's reaction equal to their weight
-/// (0.1 %). A fourth ring dropped into the saddle between two of them
-/// wakes those it reaches (rings left asleep would carry it frozen, and
-/// the ground would not feel its weight); the heap settles, never
-/// crossing, falls asleep again, and the ground carries all four (0.1 %).
-/// Rings within reach of each other are always both asleep or both
-/// awake (an island sleeps whole). A ring asleep on ground that starts to
-/// move wakes and rolls with it; one with sleeping off (the default)
-/// never sleeps.
+/// (bit for bit), holds every velocity at zero and keeps the surfaces'
+/// reaction equal to their weight (0.1 %). A fourth ring dropped into the
+/// saddle between two of them wakes those it reaches (rings left asleep
+/// would carry it frozen, and the ground would not feel its weight); the
+/// heap settles, never crossing, falls asleep again, and the surfaces
+/// carry all four (0.1 %); taken away by `World::remove`, a supporting
+/// ring lets the one it carried fall. Rings within reach of each other
+/// are always both asleep or both awake (an island sleeps whole). A ring
+/// asleep on ground that starts to move wakes and rolls with it; one
+/// with sleeping off (the default) never sleeps.
 #[test]
 fn resting_rings_sleep_and_wake_when_a_ring_lands_on_them() {
     // Ground and two walls (rings on flat ground alone roll apart under a
@@ -401,6 +402,7 @@ fn resting_rings_sleep_and_wake_when_a_ring_lands_on_them() {
     for (sim, held) in world.sims.iter().zip(&held) {
         assert!(sim.is_sleeping());
         assert_eq!(&sim.state.positions, held, "a sleeping ring moved");
+        assert!(sim.state.velocities.iter().all(|v| *v == Vec2::zeros()));
         assert!((sim.state.time - (start + 32.0 * dt)).abs() < 1e-12);
     }
     let (w3, c3) = (weight(&world), carried(&world));
