@@ -79,20 +79,14 @@ fn main() {
     println!("|---:|---:|---:|---:|---:|---:|---:|");
     for (&rings, limit) in counts.iter().flat_map(|r| [(r, 1e-3), (r, 0.0)]) {
         let mut app = app(rings, limit);
-        let fixed_ticks = |app: &mut App| {
-            let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
-            while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
-                app.update();
-            }
-        };
         for _ in 0..32 {
-            fixed_ticks(&mut app);
+            fixed_tick(&mut app);
         }
         let before = totals(&mut app);
         let mut times = Vec::new();
         for _ in 0..64 {
             let t = Instant::now();
-            fixed_ticks(&mut app);
+            fixed_tick(&mut app);
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let after = totals(&mut app);
@@ -159,19 +153,13 @@ fn resting(rings: usize, sleeping: bool) -> (f64, usize) {
             Transform::from_xyz(0.4 * k as f32, 0.152, 0.0),
         ));
     }
-    let tick = |app: &mut App| {
-        let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
-        while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
-            app.update();
-        }
-    };
     for _ in 0..128 {
-        tick(&mut app);
+        fixed_tick(&mut app);
     }
     let mut times = Vec::new();
     for _ in 0..64 {
         let t = Instant::now();
-        tick(&mut app);
+        fixed_tick(&mut app);
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
     times.sort_by(f64::total_cmp);
@@ -203,16 +191,21 @@ fn among_boxes(boxes: usize) -> f64 {
     let mut times = Vec::new();
     for tick in 0..96 {
         let t = Instant::now();
-        let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
-        while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
-            app.update();
-        }
+        fixed_tick(&mut app);
         if tick >= 32 {
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
     }
     times.sort_by(f64::total_cmp);
     times[times.len() / 2]
+}
+
+/// Updates the app until one fixed tick has run.
+fn fixed_tick(app: &mut App) {
+    let before = app.world().resource::<Time<Fixed>>().elapsed_secs_f64();
+    while app.world().resource::<Time<Fixed>>().elapsed_secs_f64() < before + 0.5 / HZ {
+        app.update();
+    }
 }
 
 /// Accepted substeps, rejected substeps, Newton iterations and

@@ -372,6 +372,16 @@ fn sleep_of(app: &App, ring: Entity) -> (bool, usize, Vec3) {
     (stats.sleeping, stats.steps_accepted, t)
 }
 
+/// The seed ring (ideal gas 10 N/m), damped 100/s, at `transform`.
+fn damped_ring(transform: Transform) -> impl Bundle {
+    (
+        SoftRing::circle(0.15, 32),
+        RingGas::ideal(10.0),
+        RingDamping(Damping::Deformation(100.0)),
+        transform,
+    )
+}
+
 /// Runs until `ring` sleeps (at most `ticks`); whether it did.
 fn run_until_asleep(app: &mut App, ring: Entity, ticks: usize) -> bool {
     for _ in 0..ticks {
@@ -413,21 +423,8 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
         .id();
     let ring = app
         .world_mut()
-        .spawn((
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            RingDamping(Damping::Deformation(100.0)),
-            Transform::from_xyz(0.0, 0.701, 0.0),
-        ))
+        .spawn(damped_ring(Transform::from_xyz(0.0, 0.701, 0.0)))
         .id();
-    let pair = |x: f32, y: f32| {
-        (
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            RingDamping(Damping::Deformation(100.0)),
-            Transform::from_xyz(x, y, 0.0),
-        )
-    };
     // A stack of two in a shaft a little wider than a ring.
     for side in [-1.0, 1.0] {
         app.world_mut().spawn((
@@ -435,18 +432,10 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
             Transform::from_xyz(-2.0 + side * 0.205, 0.6, 0.0),
         ));
     }
-    let lower = app.world_mut().spawn(pair(-2.0, 0.151)).id();
-    let upper = app.world_mut().spawn(pair(-2.0, 0.461)).id();
-    let watched = app
-        .world_mut()
-        .spawn((
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            RingDamping(Damping::Deformation(100.0)),
-            Transform::from_xyz(5.0, 0.151, 0.0),
-            RingSleepingDisabled,
-        ))
-        .id();
+    let at = |x, y| damped_ring(Transform::from_xyz(x, y, 0.0));
+    let lower = app.world_mut().spawn(at(-2.0, 0.151)).id();
+    let upper = app.world_mut().spawn(at(-2.0, 0.461)).id();
+    let watched = app.world_mut().spawn((at(5.0, 0.151), RingSleepingDisabled)).id();
     assert!(
         run_until_asleep(&mut app, ring, 256),
         "never fell asleep on the plank"
@@ -484,17 +473,7 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
         run_until_asleep(&mut app, ring, 512),
         "never fell asleep on the ground"
     );
-    let lowest = app
-        .world()
-        .get::<RingBody>(ring)
-        .unwrap()
-        .simulation()
-        .unwrap()
-        .state
-        .positions
-        .iter()
-        .map(|p| p.y)
-        .fold(f64::INFINITY, f64::min);
+    let (lowest, _) = super::lowest_and_speed(&app, ring);
     assert!(
         lowest.abs() < 1e-6,
         "asleep with its lowest node at y = {lowest:e}"
@@ -535,12 +514,7 @@ fn a_sleeping_ring_wakes_when_its_collider_goes_a_push_or_a_ring_lands() {
     let turn = Quat::from_rotation_z(std::f32::consts::PI / 32.0);
     let above = app
         .world_mut()
-        .spawn((
-            SoftRing::circle(0.15, 32),
-            RingGas::ideal(10.0),
-            RingDamping(Damping::Deformation(100.0)),
-            Transform::from_xyz(x, 0.6, 0.0).with_rotation(turn),
-        ))
+        .spawn(damped_ring(Transform::from_xyz(x, 0.6, 0.0).with_rotation(turn)))
         .id();
     let mut woke = false;
     for _ in 0..64 {
