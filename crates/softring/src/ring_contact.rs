@@ -15,6 +15,11 @@
 //! refused ([`StepError::RingContactReached`]) and the line search
 //! shortens the update: no accepted step lets two rods cross.
 //!
+//! Two rods that start a step already entangled (spawned or teleported
+//! into each other) are left out of the barrier and pushed apart instead
+//! ([`crate::terms::separation`]), until a step starts with every gap
+//! between them open.
+//!
 //! Positions are taken in one frame for the island, relative to its first
 //! member's node 0 at the step's start.
 
@@ -26,6 +31,8 @@ use crate::pairs::{
 };
 use crate::step::Members;
 use crate::terms::barrier::Barrier;
+
+mod entangled;
 
 /// How the friction coefficients of two rods in contact combine (as
 /// avian's `CoefficientCombine`).
@@ -61,6 +68,11 @@ impl FrictionCombine {
 struct Member {
     radius: f64,
     load: f64,
+    /// Its mean edge length, m.
+    edge: f64,
+    /// +1 for an anticlockwise closed rod at the step's start, −1 for a
+    /// clockwise one.
+    orientation: f64,
     /// Its node 0's start position relative to the island's frame.
     offset: Vec2,
     closed: bool,
@@ -120,6 +132,15 @@ pub struct RingContact {
     /// last step checked and how many members are within reach.
     results: Vec<(f64, usize)>,
     partners: Vec<usize>,
+    /// The member pairs entangled at the step's start, `(a, b)` with
+    /// `a < b`, sorted (see [`entangled`]).
+    entangled: Vec<(usize, usize)>,
+    /// Whether the first sweep's candidates have been searched for them.
+    entangled_known: bool,
+    /// Per member, the bounds of its start positions.
+    start_bounds: Vec<[f64; 4]>,
+    /// The entangled pairs' separation frames for the step.
+    frames: Vec<entangled::Frame>,
 }
 
 /// The nodes of edge `e` of a rod of `nodes` nodes.
@@ -171,6 +192,8 @@ impl RingContact {
             self.members[j] = Member {
                 radius: rod.material().rod_radius,
                 load: node_load(rod, &state.gas),
+                edge: rod.rest_lengths().iter().sum::<f64>() / rod.rest_lengths().len().max(1) as f64,
+                orientation: if state.area() < 0.0 { -1.0 } else { 1.0 },
                 offset: state.positions[0] - origin,
                 closed: rod.is_closed(),
                 nodes: rod.nodes(),
@@ -185,6 +208,7 @@ impl RingContact {
         self.swept = false;
         self.results.clear();
         self.results.resize(count, (f64::INFINITY, 0));
+        self.find_nested();
     }
 
     /// The current iterate's paths and x_θ in the island's frame.
@@ -320,6 +344,7 @@ impl RingContact {
             (pair.closed, pair.stiffness) = (closed, stiffness);
             pair.lagged = LaggedContact::at(&Barrier { stiffness, ..barrier }, points, mass);
         }
+        self.mark_entangled();
     }
 
     /// The three points of a pair (node, edge ends) in `positions`.
@@ -428,6 +453,7 @@ impl RingContact {
                 }
             }
         }
+        self.separate(rings, forces, terms.as_mut());
         Ok(())
     }
 
@@ -452,6 +478,15 @@ impl RingContact {
                 let result = &mut self.results[me];
                 result.0 = result.0.min(gap);
                 // (member, partner) pairs, counted once each below.
+                self.partners.push(me * self.members.len() + other);
+            }
+        }
+        for k in 0..self.entangled.len() {
+            let (a, b) = self.entangled[k];
+            let gap = self.entangled_gap(a, b);
+            for (me, other) in [(a, b), (b, a)] {
+                let result = &mut self.results[me];
+                result.0 = result.0.min(gap);
                 self.partners.push(me * self.members.len() + other);
             }
         }

@@ -607,3 +607,138 @@ fn barrier_hessian_positive_part_is_the_projection() {
         }
     }
 }
+
+/// The separation of entangled rods (`terms::separation`): the signed
+/// line distance's gradient and Hessian against central differences; the
+/// penalty's `E'` and `E''` against differences of `E` in each of its
+/// ranges (quadratic, saturated, fading, gone); and each node's frame
+/// (δ and ∇δ at the step's start) against differences of the signed
+/// distance to the edge it is taken on: the line's over the interior, an
+/// end's in a corner's wedge (outside a convex corner, inside a reflex
+/// one), equal where the two meet.
+#[test]
+fn separation_gradient_and_hessian_match_finite_differences() {
+    use softring::terms::barrier::{Feature, closest_feature};
+    use softring::terms::separation::{Separation, line_distance_derivatives};
+    let mut rng = SmallRng::seed_from_u64(22);
+    let separation = Separation {
+        thickness: 6.5e-3,
+        target: 8e-4,
+        stiffness: 1100.0,
+        viscosity: 1.8,
+        fade: 0.03,
+    };
+    let at = |v: &DVector<f64>| [0, 1, 2].map(|k| Vec2::new(v[2 * k], v[2 * k + 1]));
+    let h_step = 1e-7;
+    for case in 0..40 {
+        let a = Vec2::new(rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1));
+        let angle = rng.random_range(0.0..std::f64::consts::TAU);
+        let e = Vec2::new(angle.cos(), angle.sin()) * rng.random_range(0.01..0.05);
+        let b = a + e;
+        let p = a + rng.random_range(-0.5..1.5) * e + Vec2::new(-e.y, e.x) * rng.random_range(-1.0..1.0);
+        let x = flat(&[p, a, b]);
+        let (s, g, h) = line_distance_derivatives(p, a, b);
+        let signed = |v: &DVector<f64>| {
+            let [p, a, b] = at(v);
+            line_distance_derivatives(p, a, b)
+        };
+        let (mut g_fd, mut h_fd) = (DVector::zeros(6), DMatrix::zeros(6, 6));
+        for k in 0..6 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[k] += h_step;
+            xm[k] -= h_step;
+            g_fd[k] = (signed(&xp).0 - signed(&xm).0) / (2.0 * h_step);
+            let column = (signed(&xp).1 - signed(&xm).1) / (2.0 * h_step);
+            h_fd.set_column(k, &DVector::from_column_slice(column.as_slice()));
+        }
+        let g = DVector::from_column_slice(g.as_slice());
+        let h = DMatrix::from_column_slice(6, 6, h.as_slice());
+        assert!(rel_err_vec(&g, &g_fd) < 1e-6, "case {case}: line gradient off");
+        assert!(rel_err_mat(&h, &h_fd) < 1e-5, "case {case}: line Hessian off");
+        // Positive on the right of a → b.
+        let right = (p - a).perp(&e) > 0.0;
+        assert_eq!(s > 0.0, right, "case {case}: the sign of s");
+    }
+    // E', E'' in every range of δ, and E continuous at each boundary.
+    let (g, f) = (separation.target, separation.fade);
+    for delta in [
+        -1e-3,
+        0.3 * g,
+        0.9 * g,
+        2.0 * g,
+        0.7 * f,
+        1.2 * f,
+        1.9 * f,
+        2.5 * f,
+    ] {
+        let (_, first, second) = separation.scalar(delta);
+        let d = 1e-9;
+        let (ep, em) = (separation.scalar(delta + d), separation.scalar(delta - d));
+        assert!(
+            (first - (ep.0 - em.0) / (2.0 * d)).abs() <= 1e-6 * (1.0 + first.abs()),
+            "E' at δ = {delta}"
+        );
+        assert!(
+            (second - (ep.1 - em.1) / (2.0 * d)).abs() <= 1e-5 * (1.0 + second.abs()),
+            "E'' at δ = {delta}"
+        );
+    }
+    for boundary in [0.0, g, f, 2.0 * f] {
+        let (below, above) = (
+            separation.scalar(boundary - 1e-12),
+            separation.scalar(boundary + 1e-12),
+        );
+        assert!(
+            (below.0 - above.0).abs() < 1e-9 && (below.1 - above.1).abs() < 1e-6,
+            "E not C¹ at {boundary}"
+        );
+    }
+    assert!(
+        (separation.scalar(0.5 * f).1 - separation.stiffness * g).abs() < 1e-12,
+        "the push saturates"
+    );
+    // Frames: δ = ξ + g − s_signed with ∇δ against differences of it.
+    let square = [
+        Vec2::new(0.0, 0.0),
+        Vec2::new(0.04, 0.0),
+        Vec2::new(0.04, 0.04),
+        Vec2::new(0.0, 0.04),
+    ];
+    let mut seen = [0usize; 3];
+    for case in 0..60 {
+        // An anticlockwise square's edge 0 (a → b along +x; inside above),
+        // and a node near it: inside over the interior, outside it, or in
+        // a corner's wedge outside.
+        let (a, b) = (square[0], square[1]);
+        let p = match case % 3 {
+            0 => Vec2::new(rng.random_range(0.005..0.035), rng.random_range(-0.01..0.01)),
+            1 => Vec2::new(rng.random_range(-0.02..-0.001), rng.random_range(-0.02..-0.001)),
+            _ => Vec2::new(rng.random_range(0.041..0.06), rng.random_range(-0.02..-0.001)),
+        };
+        let inside = p.y > 0.0 && p.x > 0.0 && p.x < 0.04;
+        let feature = closest_feature(p, a, b);
+        seen[match feature {
+            Feature::A => 0,
+            Feature::B => 1,
+            Feature::Interior => 2,
+        }] += 1;
+        let depth_of = |p: Vec2, a: Vec2, b: Vec2| {
+            let d = softring::terms::barrier::distance(p, a, b);
+            separation.thickness + separation.target - if inside { -d } else { d }
+        };
+        let (depth, gradient) = separation.frame(p, a, b, 1.0, inside);
+        assert!((depth - depth_of(p, a, b)).abs() < 1e-15, "case {case}: δ₀");
+        let x = flat(&[p, a, b]);
+        let mut g_fd = DVector::zeros(6);
+        for k in 0..6 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[k] += h_step;
+            xm[k] -= h_step;
+            let ([pp, ap, bp], [pm, am, bm]) = (at(&xp), at(&xm));
+            g_fd[k] = (depth_of(pp, ap, bp) - depth_of(pm, am, bm)) / (2.0 * h_step);
+        }
+        let g = flat(&gradient);
+        assert!(rel_err_vec(&g, &g_fd) < 1e-6, "case {case} ({feature:?}): ∇δ off");
+    }
+    assert!(seen.iter().all(|&s| s >= 15), "features covered: {seen:?}");
+}

@@ -12,6 +12,7 @@
 //! | damping | `−γ m_i (v_i − v_ref,i)` | [`damping`] |
 //! | kinetic friction | `−μk λ_i ŝ t` on sliding nodes | [`friction`] |
 //! | self contact | `κ b(d)`, `b = −(d − d̂)² ln(d/d̂)` per node–edge pair | [`barrier`] |
+//! | separation of entangled rods | `½ k δ²` (Huber) on each node's depth into the other rod, `−c u` on its normal velocity | [`separation`] |
 //!
 //! On a closed ring the force evaluation takes stretch, bend and pressure
 //! together in one pass over the nodes ([`ring`], from the same element
@@ -27,4 +28,5 @@ pub mod friction;
 pub mod gravity;
 pub mod pressure;
 pub mod ring;
+pub mod separation;
 pub mod stretch;

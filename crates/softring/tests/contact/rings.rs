@@ -479,3 +479,184 @@ fn resting_rings_sleep_and_wake_when_a_ring_lands_on_them() {
     assert!(!awake.sims[0].is_sleeping());
     assert!(awake.sims[0].state.velocities.iter().any(|v| *v != Vec2::zeros()));
 }
+
+/// Two seed rings spawned into each other in free space (centres 0.14 m
+/// apart: their centre lines cross) push each other out instead of
+/// staying linked, as the barrier alone would keep them: within 0.5 s no
+/// edges cross and their surfaces are apart, and from then on they never cross again or come within two rod
+/// radii; they part gently (each below 1 m/s), total momentum stays zero
+/// to 1e-8 of one ring's mass times a metre a second, and the pair stays
+/// mirror symmetric to 1e-9 m.
+#[test]
+fn rings_spawned_into_each_other_part_and_never_cross_again() {
+    let env = Environment {
+        gravity: Vec2::zeros(),
+        ..Environment::with_surfaces(vec![])
+    };
+    let settings = SolverSettings::default();
+    let a = seed_ring(Vec2::new(-0.07, 0.0), Vec2::zeros(), &env, settings);
+    let mut b = seed_ring(Vec2::new(0.07, 0.0), Vec2::zeros(), &env, settings);
+    let n = a.rod.nodes();
+    let mirror = |j: usize| (n / 2 + n - j) % n;
+    let flip = |p: Vec2| Vec2::new(-p.x, p.y);
+    for j in 0..n {
+        b.state.positions[j] = flip(a.state.positions[mirror(j)]);
+    }
+    assert!(
+        clearance(&a.state.positions, &b.state.positions).1,
+        "spawned crossed"
+    );
+    let scale = a.rod.total_mass();
+    let r = a.rod.material().rod_radius;
+    let mut world = World::new(vec![a, b]);
+    let (mut parted, mut fastest, mut worst_momentum, mut worst_mirror) = (None, 0.0_f64, 0.0_f64, 0.0_f64);
+    for frame in 0..50 {
+        world.advance(0.02, |_, _, _, _| {}).unwrap();
+        let [a, b] = &world.sims[..] else { unreachable!() };
+        worst_momentum = worst_momentum.max((momentum(a) + momentum(b)).norm() / scale);
+        for j in 0..n {
+            let d = (b.state.positions[j] - flip(a.state.positions[mirror(j)])).norm();
+            worst_mirror = worst_mirror.max(d);
+        }
+        for sim in [a, b] {
+            fastest = fastest.max(sim.state.center_of_mass_velocity(&sim.rod).norm());
+        }
+        let (c, x) = clearance(&a.state.positions, &b.state.positions);
+        match parted {
+            None if !x && c >= 2.0 * r => parted = Some(frame),
+            Some(_) => {
+                assert!(!x, "crossed again at frame {frame}");
+                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
+            }
+            None => {}
+        }
+    }
+    let parted = parted.expect("the rings never parted");
+    assert!(parted < 25, "parted only at frame {parted}");
+    assert!(fastest < 1.0, "flung apart at {fastest} m/s");
+    assert!(worst_momentum < 1e-8, "momentum drifted by {worst_momentum:e}");
+    assert!(worst_mirror < 1e-9, "left the mirror image by {worst_mirror:e} m");
+}
+
+/// A seed ring teleported a third of its diameter into one resting on the
+/// ground in a shaft (the game's spawn point taken) climbs out on top
+/// instead of staying linked: the two part within 1 s, never cross again, and come
+/// to rest (every node below 2 mm/s after 5 s) as a stack whose weight
+/// the ground carries to 1 %.
+#[test]
+fn a_ring_spawned_into_a_resting_one_climbs_out_and_rests_on_it() {
+    // In a frictionless shaft (a column of rings on open ground topples).
+    let ground = Surface::half_plane(Vec2::zeros(), Vec2::new(0.0, 1.0), 0.6, 0.6).unwrap();
+    let wall =
+        |x: f64| Surface::half_plane(Vec2::new(x, 0.0), Vec2::new(-x.signum(), 0.0), 0.0, 0.0).unwrap();
+    let env = Environment::with_surfaces(vec![ground, wall(-0.16), wall(0.16)]);
+    let settings = SolverSettings::default();
+    let damped = |mut sim: Simulation| {
+        sim.rod = sim.rod.clone().with_damping(Damping::Deformation(200.0)).unwrap();
+        sim
+    };
+    let below = damped(seed_ring(Vec2::new(0.0, 0.151), Vec2::zeros(), &env, settings));
+    let above = damped(seed_ring(
+        Vec2::new(0.0, 0.151 + 0.2),
+        Vec2::zeros(),
+        &env,
+        settings,
+    ));
+    assert!(
+        clearance(&below.state.positions, &above.state.positions).1,
+        "spawned crossed"
+    );
+    let r = below.rod.material().rod_radius;
+    let mut world = World::new(vec![below, above]);
+    let mut parted = None;
+    for frame in 0..250 {
+        world.advance(0.02, |_, _, _, _| {}).unwrap();
+        let (c, x) = clearance(&world.sims[0].state.positions, &world.sims[1].state.positions);
+        match parted {
+            None if !x && c >= 2.0 * r => parted = Some(frame),
+            Some(_) => {
+                assert!(!x, "crossed again at frame {frame}");
+                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
+            }
+            None => {}
+        }
+    }
+    let parted = parted.expect("the rings never parted");
+    assert!(parted < 50, "parted only at frame {parted}");
+    let height = |s: &Simulation| s.state.center_of_mass(&s.rod).y;
+    let (low, high) = (height(&world.sims[0]), height(&world.sims[1]));
+    assert!(high - low > 0.25, "not stacked: centres at {low} and {high} m");
+    let weight: f64 = world.sims.iter().map(|s| s.rod.total_mass() * 9.81).sum();
+    // The ground's reactions (the walls may press the heap's sides too).
+    let lower = &world.sims[0].state;
+    let carried: f64 = lower
+        .normal_forces
+        .iter()
+        .zip(&lower.positions)
+        .filter(|(_, x)| x.y < 0.01)
+        .map(|(f, _)| f)
+        .sum();
+    let speed = world
+        .sims
+        .iter()
+        .flat_map(|s| &s.state.velocities)
+        .map(|v| v.norm())
+        .fold(0.0, f64::max);
+    assert!(speed < 2e-3, "still moving at {speed} m/s");
+    assert!(
+        (carried - weight).abs() < 1e-2 * weight,
+        "the ground carries {carried} N of {weight} N"
+    );
+}
+
+/// A small ring inside a large one in free space (nested: nothing crosses
+/// and nothing is near, so only their nesting shows they are entangled),
+/// moving at 0.5 m/s, leaves through the large ring's wall instead of
+/// bouncing inside it for ever; from then on they never cross, and the
+/// total momentum stays what it was to 1e-8 (relative).
+#[test]
+fn a_ring_nested_in_another_leaves_it() {
+    let env = Environment {
+        gravity: Vec2::zeros(),
+        ..Environment::with_surfaces(vec![])
+    };
+    let settings = SolverSettings::default();
+    let ring = |center: Vec2, radius: f64, velocity: Vec2| {
+        let rod = Rod::circle(Vec2::zeros(), radius, 32, Material::SEED)
+            .unwrap()
+            .with_pressure(Pressure::IdealGas(10.0))
+            .unwrap();
+        let state = RodState::at_pose(&rod, center, 0.0)
+            .unwrap()
+            .with_rigid_velocity(&rod, velocity, 0.0)
+            .unwrap();
+        Simulation::new(rod, state, env.clone(), settings).unwrap()
+    };
+    let big = ring(Vec2::zeros(), 0.3, Vec2::zeros());
+    let small = ring(Vec2::new(0.0, 0.01), 0.05, Vec2::new(0.5, 0.0));
+    let before = momentum(&big) + momentum(&small);
+    let scale = small.rod.total_mass() * 0.5;
+    let r = big.rod.material().rod_radius;
+    let mut world = World::new(vec![big, small]);
+    let (mut out, mut worst_momentum) = (None, 0.0_f64);
+    for frame in 0..100 {
+        world.advance(0.02, |_, _, _, _| {}).unwrap();
+        let [big, small] = &world.sims[..] else {
+            unreachable!()
+        };
+        worst_momentum = worst_momentum.max((momentum(big) + momentum(small) - before).norm() / scale);
+        let (c, x) = clearance(&big.state.positions, &small.state.positions);
+        let centre = small.state.center_of_mass(&small.rod) - big.state.center_of_mass(&big.rod);
+        match out {
+            None if !x && c >= 2.0 * r && centre.norm() > 0.3 => out = Some(frame),
+            Some(_) => {
+                assert!(!x, "crossed again at frame {frame}");
+                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
+            }
+            None => {}
+        }
+    }
+    let out = out.expect("the small ring never left");
+    assert!(out < 75, "left only at frame {out}");
+    assert!(worst_momentum < 1e-8, "momentum drifted by {worst_momentum:e}");
+}
