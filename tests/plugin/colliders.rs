@@ -503,12 +503,13 @@ fn a_ring_knocked_past_its_predicted_region_still_meets_the_wall() {
 
 /// A ring teleported into another (its `Transform` set onto the other's
 /// place, as a game respawning it at a taken spawn point would) is pushed
-/// out of it instead of staying linked to it: within 1.5 s of the teleport
-/// their outlines no longer cross, and from then on they never cross again
-/// and their centre lines stay the two rod radii apart (within 1e-6 m); no
-/// step fails on the way, and the pair is reported touching.
+/// out of it instead of staying linked to it, and so is a pair spawned at
+/// one point (every node on a node of the other): within 1.5 s their
+/// outlines no longer cross, and from then on they never cross again and
+/// their centre lines stay the two rod radii apart (within 1e-6 m); no
+/// step fails on the way, and the pairs are reported touching.
 #[test]
-fn a_ring_teleported_into_another_is_pushed_out() {
+fn rings_teleported_or_spawned_into_each_other_are_pushed_apart() {
     let mut app = app();
     app.init_resource::<PairLog>()
         .add_systems(FixedUpdate, record_pairs.after(SoftRingSystems::Writeback));
@@ -518,41 +519,54 @@ fn a_ring_teleported_into_another_is_pushed_out() {
     let moved = app.world_mut().spawn(damped(1.0)).id();
     run_ticks(&mut app, 32);
     app.world_mut().get_mut::<Transform>(moved).unwrap().translation = Vec3::new(0.12, 0.2, 0.0);
+    let twins = [
+        app.world_mut().spawn(damped(3.0)).id(),
+        app.world_mut().spawn(damped(3.0)).id(),
+    ];
     let r = softring::Material::SEED.rod_radius;
-    let mut parted = None;
+    let mut parted = [None; 2];
     for tick in 0..(3.0 * HZ) as usize {
         run_ticks(&mut app, 1);
         let world = app.world();
         let sim = |e| world.get::<RingBody>(e).unwrap().simulation().unwrap();
-        let (a, b) = (&sim(resting).state.positions, &sim(moved).state.positions);
-        let (crossed, closest) = (outlines_cross(a, b), centre_line_distance(a, b, 0.1));
-        if tick == 0 {
-            assert!(crossed, "the teleport left the rings apart");
-        }
-        match parted {
-            None if !crossed && closest >= 2.0 * r => parted = Some(tick),
-            Some(_) => {
-                assert!(!crossed, "crossed again at tick {tick}");
-                assert!(
-                    closest >= 2.0 * r - 1e-6,
-                    "came within {closest:e} m at tick {tick}"
-                );
+        for (k, (first, second)) in [(resting, moved), (twins[0], twins[1])].into_iter().enumerate() {
+            let (a, b) = (&sim(first).state.positions, &sim(second).state.positions);
+            let (crossed, closest) = (outlines_cross(a, b), centre_line_distance(a, b, 0.1));
+            if tick == 0 {
+                assert!(crossed, "pair {k} starts apart");
             }
-            None => {}
+            match parted[k] {
+                None if !crossed && closest >= 2.0 * r => parted[k] = Some(tick),
+                Some(_) => {
+                    assert!(!crossed, "pair {k} crossed again at tick {tick}");
+                    assert!(
+                        closest >= 2.0 * r - 1e-6,
+                        "pair {k} came within {closest:e} m at tick {tick}"
+                    );
+                }
+                None => {}
+            }
         }
     }
-    let parted = parted.expect("the rings never parted");
-    assert!(parted < (1.5 * HZ) as usize, "parted only at tick {parted}");
+    for (k, parted) in parted.into_iter().enumerate() {
+        let parted = parted.unwrap_or_else(|| panic!("pair {k} never parted"));
+        assert!(
+            parted < (1.5 * HZ) as usize,
+            "pair {k} parted only at tick {parted}"
+        );
+    }
     let world = app.world();
     assert!(
         world.resource::<Log>().0.is_empty(),
         "{:?}",
         world.resource::<Log>().0
     );
-    let pair = (resting.min(moved), resting.max(moved));
-    assert!(
-        world.resource::<PairLog>().0.contains(&(pair.0, pair.1, true)),
-        "never reported touching: {:?}",
-        world.resource::<PairLog>().0
-    );
+    for (a, b) in [(resting, moved), (twins[0], twins[1])] {
+        let pair = (a.min(b), a.max(b));
+        assert!(
+            world.resource::<PairLog>().0.contains(&(pair.0, pair.1, true)),
+            "{pair:?} never reported touching: {:?}",
+            world.resource::<PairLog>().0
+        );
+    }
 }

@@ -141,6 +141,8 @@ pub struct RingContact {
     start_bounds: Vec<[f64; 4]>,
     /// The entangled pairs' separation frames for the step.
     frames: Vec<entangled::Frame>,
+    /// The near-concentric entangled pairs' rigid pushes for the step.
+    motors: Vec<entangled::Motor>,
 }
 
 /// The nodes of edge `e` of a rod of `nodes` nodes.
@@ -344,7 +346,7 @@ impl RingContact {
             (pair.closed, pair.stiffness) = (closed, stiffness);
             pair.lagged = LaggedContact::at(&Barrier { stiffness, ..barrier }, points, mass);
         }
-        self.mark_entangled();
+        self.mark_entangled(rings);
     }
 
     /// The three points of a pair (node, edge ends) in `positions`.
@@ -453,7 +455,7 @@ impl RingContact {
                 }
             }
         }
-        self.separate(rings, forces, terms.as_mut());
+        self.separate(rings, dt, forces, terms.as_mut());
         Ok(())
     }
 

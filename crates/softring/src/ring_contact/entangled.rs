@@ -24,6 +24,15 @@ const SEPARATION_SPEED: f64 = 0.5;
 /// The push fades past this many edge lengths inside the other rod.
 const FADE_EDGES: f64 = 1.0;
 
+/// Entangled members whose centres are closer than this many fade depths
+/// are near-concentric: the nearest wall out of the other, which each
+/// node is pushed through, is then the wrong one for the nodes of the
+/// arc inside it that still push (those within twice the fade of that
+/// wall), and their pushes hold the pair concentric (two rings spawned at
+/// one point would stay so for ever). Such a pair is driven apart as a
+/// whole instead (see [`Motor`]) until that arc is too deep to push.
+const CONCENTRIC_FADES: f64 = 2.5;
+
 /// One node's separation from the other member of its entangled pair,
 /// held through the step.
 #[derive(Debug, Clone, Copy)]
@@ -35,6 +44,35 @@ pub(super) struct Frame {
     depth: f64,
     /// ∇δ over the three nodes.
     gradient: [Vec2; 3],
+}
+
+/// A near-concentric entangled pair driven apart as a whole: over each
+/// step, equal and opposite forces spread over the two members by mass
+/// (a rigid push, no deformation) that bring their centres' relative
+/// velocity along `direction` up to [`SEPARATION_SPEED`], none where it is
+/// already that fast. The direction is from `b`'s centre to `a`'s at the
+/// step's start, or up (+y, `a` the later member) where they coincide.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Motor {
+    a: usize,
+    b: usize,
+    direction: Vec2,
+    /// The relative velocity still to reach, m/s (≥ 0).
+    shortfall: f64,
+    /// The pair's reduced mass, kg, and each member's mass.
+    reduced: f64,
+    masses: (f64, f64),
+}
+
+/// A member's centre of mass, its velocity, its mass and its size (mean
+/// distance of its nodes from the centre) at the step's start.
+fn centre(rod: &crate::rod::Rod, state: &crate::state::RodState, start: &[Vec2]) -> (Vec2, Vec2, f64, f64) {
+    let mass = rod.total_mass();
+    let weighted =
+        |x: &[Vec2]| -> Vec2 { rod.masses().iter().zip(x).map(|(m, p)| *m * p).sum::<Vec2>() / mass };
+    let c = weighted(start);
+    let size = start.iter().map(|p| (p - c).norm()).sum::<f64>() / start.len().max(1) as f64;
+    (c, weighted(&state.velocities), mass, size)
 }
 
 /// The edges of a member (an open rod has one fewer than nodes).
@@ -77,6 +115,7 @@ impl RingContact {
         self.entangled.clear();
         self.entangled_known = false;
         self.frames.clear();
+        self.motors.clear();
         let count = self.members.len();
         self.start_bounds.clear();
         self.start_bounds
@@ -101,7 +140,7 @@ impl RingContact {
     /// overlap pairs the first node of each with the other's edge), and
     /// every candidate of an entangled pair marked closed so the barrier
     /// leaves it alone. Called after each sweep's start values.
-    pub(super) fn mark_entangled(&mut self) {
+    pub(super) fn mark_entangled(&mut self, rings: &mut impl Members) {
         if !self.entangled_known {
             for pair in &self.candidates {
                 let m = &self.members[pair.node_member];
@@ -119,7 +158,7 @@ impl RingContact {
             self.entangled.sort_unstable();
             self.entangled.dedup();
             self.entangled_known = true;
-            self.find_frames();
+            self.find_frames(rings);
         }
         if self.entangled.is_empty() {
             return;
@@ -148,9 +187,39 @@ impl RingContact {
     /// entangled pair, at the step's start (see
     /// [`crate::terms::separation`]): every node of either member, against
     /// the other if that is a closed rod.
-    fn find_frames(&mut self) {
+    fn find_frames(&mut self, rings: &mut impl Members) {
         self.frames.clear();
+        self.motors.clear();
         for &(a, b) in &self.entangled {
+            // a < b: the later member b goes up where they coincide.
+            let (ca, va, ma, sa) = {
+                let (rod, state, _, _) = rings.get(a);
+                centre(rod, state, &self.start[a])
+            };
+            let (cb, vb, mb, sb) = {
+                let (rod, state, _, _) = rings.get(b);
+                centre(rod, state, &self.start[b])
+            };
+            let offset = cb - ca;
+            let size = sa.min(sb);
+            if offset.norm() < CONCENTRIC_FADES * self.separation(a, b).fade {
+                let direction = if offset.norm() > 1e-9 * size {
+                    offset.normalize()
+                } else {
+                    Vec2::new(0.0, 1.0)
+                };
+                self.motors.push(Motor {
+                    a: b,
+                    b: a,
+                    direction,
+                    shortfall: (SEPARATION_SPEED - direction.dot(&(vb - va))).max(0.0),
+                    reduced: ma * mb / (ma + mb),
+                    masses: (mb, ma),
+                });
+                // Each node's push would be out through the nearest wall,
+                // which holds the pair concentric: the motor alone acts.
+                continue;
+            }
             let separation = self.separation(a, b);
             for (node_member, edge_member) in [(a, b), (b, a)] {
                 let other = &self.members[edge_member];
@@ -187,9 +256,23 @@ impl RingContact {
     pub(super) fn separate(
         &self,
         rings: &mut impl Members,
+        dt: f64,
         forces: bool,
         mut terms: Option<&mut (&mut Vec<CrossTerm>, f64, f64)>,
     ) {
+        if forces {
+            for motor in &self.motors {
+                // The force F = μ Δv / dt on a, −F on b, by mass over the nodes.
+                let force = motor.reduced * motor.shortfall / dt * motor.direction;
+                for (member, total, sign) in [(motor.a, motor.masses.0, 1.0), (motor.b, motor.masses.1, -1.0)]
+                {
+                    let (rod, _, ws, _) = rings.get(member);
+                    for (f, m) in ws.forces.iter_mut().zip(rod.masses()) {
+                        *f += (sign * m / total) * force;
+                    }
+                }
+            }
+        }
         for frame in &self.frames {
             let (mut depth, mut rate) = (frame.depth, 0.0);
             for (&(member, i), g) in frame.nodes.iter().zip(&frame.gradient) {

@@ -660,3 +660,47 @@ fn a_ring_nested_in_another_leaves_it() {
     assert!(out < 75, "left only at frame {out}");
     assert!(worst_momentum < 1e-8, "momentum drifted by {worst_momentum:e}");
 }
+
+/// Two seed rings spawned at one point (every node of one on a node of
+/// the other: each node's push out of the other ring is radial, and the
+/// pushes cancel) are driven apart as a whole, the later one up: they
+/// part within 1 s, never cross again, and keep their total momentum to
+/// 1e-8 (relative); the first is pushed down as much as the second up.
+#[test]
+fn rings_spawned_at_one_point_part() {
+    let env = Environment {
+        gravity: Vec2::zeros(),
+        ..Environment::with_surfaces(vec![])
+    };
+    let settings = SolverSettings::default();
+    let a = seed_ring(Vec2::new(0.3, 0.2), Vec2::zeros(), &env, settings);
+    let b = seed_ring(Vec2::new(0.3, 0.2), Vec2::zeros(), &env, settings);
+    let scale = a.rod.total_mass() * 0.5;
+    let r = a.rod.material().rod_radius;
+    let mut world = World::new(vec![a, b]);
+    let (mut parted, mut worst_momentum) = (None, 0.0_f64);
+    for frame in 0..100 {
+        world.advance(0.02, |_, _, _, _| {}).unwrap();
+        let [a, b] = &world.sims[..] else { unreachable!() };
+        worst_momentum = worst_momentum.max((momentum(a) + momentum(b)).norm() / scale);
+        let (c, x) = clearance(&a.state.positions, &b.state.positions);
+        match parted {
+            None if !x && c >= 2.0 * r => parted = Some(frame),
+            Some(_) => {
+                assert!(!x, "crossed again at frame {frame}");
+                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
+            }
+            None => {}
+        }
+    }
+    let parted = parted.expect("the rings never parted");
+    assert!(parted < 50, "parted only at frame {parted}");
+    assert!(worst_momentum < 1e-8, "momentum drifted by {worst_momentum:e}");
+    let [a, b] = &world.sims[..] else { unreachable!() };
+    let (ya, yb) = (a.state.center_of_mass(&a.rod).y, b.state.center_of_mass(&b.rod).y);
+    assert!(yb - 0.2 > 0.1 && 0.2 - ya > 0.1, "centres at {ya} and {yb} m");
+    assert!(
+        ((yb - 0.2) - (0.2 - ya)).abs() < 1e-6,
+        "not pushed alike: {ya}, {yb}"
+    );
+}
