@@ -31,8 +31,8 @@ use avian2d::parry::shape::{SharedShape, TypedShape};
 use avian2d::prelude::{
     AngularDamping, AngularVelocity, Collider, ColliderOf, CollisionLayers, ComputedAngularInertia,
     ComputedCenterOfMass, ComputedMass, ContactGraph, DefaultFriction, Forces, Friction, Gravity,
-    GravityScale, LinearDamping, LinearVelocity, LockedAxes, Position, RigidBody, Rotation, SubstepCount,
-    WriteRigidBodyForces,
+    GravityScale, LinearDamping, LinearVelocity, LockedAxes, Position, RigidBody, Rotation, Sleeping,
+    SubstepCount, WriteRigidBodyForces,
 };
 use bevy::ecs::entity::{Entity, EntityHashMap};
 use bevy::log::error;
@@ -91,6 +91,7 @@ type BodyParts = (
     Option<&'static GravityScale>,
     Option<&'static LockedAxes>,
     Option<(Option<&'static LinearDamping>, Option<&'static AngularDamping>)>,
+    bevy::ecs::query::Has<Sleeping>,
 );
 
 /// What [`gather`] reads of avian's settings.
@@ -102,12 +103,13 @@ type AvianSettings<'w> = (
 );
 
 /// [`gather`]'s buffers, kept from tick to tick: each collider's parts,
-/// the index of each dynamic body in [`DynamicBodies`], and the bodies'
-/// contacts found.
+/// the index of each dynamic body in [`DynamicBodies`], the bodies'
+/// contacts found, and the regions of the rings that are not quiet.
 type GatherBuffers<'s> = (
     Local<'s, EntityHashMap<Vec<(Pose, Shape)>>>,
     Local<'s, EntityHashMap<usize>>,
     Local<'s, Vec<(usize, BodyContact)>>,
+    Local<'s, Vec<softring::collider::Aabb>>,
 );
 
 /// `Contacts`, first: avian's colliders into the [`ExternalSurfaces`] (each
@@ -116,10 +118,10 @@ pub(crate) fn gather(
     colliders: Query<ColliderParts>,
     bodies: Query<BodyParts>,
     (time, default_friction, gravity, substeps): AvianSettings,
-    collisions: Option<Res<ContactGraph>>,
+    (collisions, rings): (Option<Res<ContactGraph>>, Query<&RingBody>),
     mut out: ResMut<ExternalSurfaces>,
     mut dynamic: ResMut<DynamicBodies>,
-    (mut parts, mut index, mut found): GatherBuffers,
+    (mut parts, mut index, mut found, mut active): GatherBuffers,
 ) {
     let fallback = default_friction.map_or_else(Friction::default, |f| f.0);
     let gravity = gravity.map_or(bevy::math::Vec2::ZERO, |g| g.0);
@@ -138,6 +140,14 @@ pub(crate) fn gather(
     contacts.clear();
     of_collider.clear();
     poses.clear();
+    // A body avian has put to sleep is still to the rings, unless a ring
+    // that is not quiet may reach it this tick (it is then woken by what
+    // that ring gives it).
+    active.clear();
+    active.extend(rings.iter().filter_map(|r| {
+        let sim = r.simulation()?;
+        (!crate::coupling::quiet(sim)).then(|| crate::nearby::predicted_region(sim, dt.max(0.0)))
+    }));
     for (entity, collider, position, rotation, friction, layers, of) in &colliders {
         if collider.is_changed() || !parts.contains_key(&entity) {
             let mut list = Vec::new();
@@ -160,14 +170,24 @@ pub(crate) fn gather(
         let body = of.map(|of| of.body);
         let motion = body
             .and_then(|b| bodies.get(b).ok().map(|parts| (b, parts)))
-            .and_then(|(b, (kind, at, turn, v, w, com, mass, scale, locked, damped))| {
-                if kind.is_static() {
+            .and_then(|(b, read)| {
+                let (kind, at, turn, v, w, com, mass, scale, locked, damped, asleep) = read;
+                let reached = || {
+                    parts[&entity].iter().any(|(local, shape)| {
+                        let placed = softring::collider::Placement::at(compose(pose, *local));
+                        let bounds = shape.bounds_at(&placed);
+                        active.iter().any(|region| region.overlaps(&bounds))
+                    })
+                };
+                if kind.is_static() || (asleep && !reached()) {
                     return None;
                 }
                 let local = com.map_or(bevy::math::Vec2::ZERO, |c| c.0);
                 let c = at.0 + *turn * local;
-                let v = v.map_or(bevy::math::Vec2::ZERO, |v| v.0);
-                let w = w.map_or(0.0, |w| w.0);
+                // Asleep, it does not move (avian keeps the velocity it
+                // had when it fell asleep, below its sleep threshold).
+                let v = v.filter(|_| !asleep).map_or(bevy::math::Vec2::ZERO, |v| v.0);
+                let w = w.filter(|_| !asleep).map_or(0.0, |w| w.0);
                 let (c, v, w) = (
                     Vec2::new(c.x as f64, c.y as f64),
                     Vec2::new(v.x as f64, v.y as f64),
@@ -248,7 +268,11 @@ pub(crate) fn gather(
 /// Every touching avian contact of a dynamic body in `list` with another
 /// body (or a collider without one), as a [`BodyContact`] of its motion,
 /// the body's contacts contiguous in `out` (`index`: each body's place in
-/// `list`; `found`: a buffer).
+/// `list`; `found`: a buffer). The other body, if dynamic and awake,
+/// gives way to the contact's impulse by its mass and inertia (its weight
+/// reaches the body through avian's own contact): a box that lands on a
+/// box resting on a ring is stopped by it, it does not drive it down at
+/// its own speed.
 fn gather_contacts(
     graph: &ContactGraph,
     bodies: &Query<BodyParts>,
@@ -263,15 +287,30 @@ fn gather_contacts(
     }
     found.clear();
     let v = |p: bevy::math::Vec2| Vec2::new(p.x as f64, p.y as f64);
-    // The velocity of body `e`'s material at world `p` (still if none).
-    let velocity_at = |e: Option<Entity>, p: Vec2| {
-        let Some(Ok((_, at, turn, lin, ang, com, ..))) = e.map(|e| bodies.get(e)) else {
-            return Vec2::zeros();
+    // Body `e`'s material at world `p` along `n`: its speed, and how much a
+    // unit impulse along n changes it (0 for a still, kinematic or
+    // sleeping body, or none).
+    let other_at = |e: Option<Entity>, p: Vec2, n: Vec2| {
+        let Some(Ok((kind, at, turn, lin, ang, com, mass, _, locked, _, false))) = e.map(|e| bodies.get(e))
+        else {
+            return (0.0, 0.0);
         };
         let c = v(at.0 + *turn * com.map_or(bevy::math::Vec2::ZERO, |c| c.0));
         let w = ang.map_or(0.0, |w| w.0 as f64);
         let r = p - c;
-        lin.map_or(Vec2::zeros(), |l| v(l.0)) + w * Vec2::new(-r.y, r.x)
+        let velocity = lin.map_or(Vec2::zeros(), |l| v(l.0)) + w * Vec2::new(-r.y, r.x);
+        match (kind.is_dynamic(), mass) {
+            (true, Some((m, i))) => {
+                let locked = locked.copied().unwrap_or_default();
+                let free = |lock: bool, inverse: f32| if lock { 0.0 } else { inverse as f64 };
+                let arm = r.x * n.y - r.y * n.x;
+                let inverse = free(locked.is_translation_x_locked(), m.inverse()) * n.x * n.x
+                    + free(locked.is_translation_y_locked(), m.inverse()) * n.y * n.y
+                    + free(locked.is_rotation_locked(), i.inverse()) * arm * arm;
+                (velocity.dot(&n), inverse)
+            }
+            _ => (velocity.dot(&n), 0.0),
+        }
     };
     for pair in graph.iter_active_touching().chain(graph.iter_sleeping_touching()) {
         for (ours, other, sign) in [(pair.body1, pair.body2, 1.0), (pair.body2, pair.body1, -1.0)] {
@@ -284,11 +323,13 @@ fn gather_contacts(
                     let p = v(point.point);
                     let r = p - list[k].center;
                     let gap = (-point.penetration as f64).max(0.0);
+                    let (speed, other_inverse) = other_at(other, p, n);
                     found.push((
                         k,
                         BodyContact {
                             a: [n.x, n.y, r.x * n.y - r.y * n.x],
-                            b: velocity_at(other, p).dot(&n) + gap / dt,
+                            b: speed + gap / dt,
+                            other_inverse,
                         },
                     ));
                 }
@@ -333,16 +374,19 @@ pub(crate) fn push_bodies(
             i.linear = Vec2::zeros();
             i.moment = 0.0;
         }
-        let f32s = |v: Vec2| bevy::math::Vec2::new(v.x as f32, v.y as f32);
+        // A quiet ring's push does not keep the body from falling asleep
+        // in avian (a box resting on a ring sleeps, and the ring with it).
+        let quiet = ring.simulation().is_some_and(crate::coupling::quiet);
         for p in pushes.iter() {
             counts[p.body] += 1;
             let Ok(mut forces) = bodies.get_mut(dynamic.bodies[p.body].entity) else {
                 continue;
             };
-            forces.apply_linear_impulse(f32s(p.impulse));
-            forces.apply_angular_impulse(p.angular_impulse as f32);
-            forces.apply_force(f32s(p.force));
-            forces.apply_torque(p.torque as f32);
+            if quiet {
+                apply(&mut forces.non_waking(), p);
+            } else {
+                apply(&mut forces, p);
+            }
         }
     }
     dynamic.shares.clear();
@@ -351,6 +395,16 @@ pub(crate) fn push_bodies(
             dynamic.shares.insert(d.entity, n);
         }
     }
+}
+
+/// One ring's push on a body: the impulse at once, the force and torque
+/// over avian's step.
+fn apply(forces: &mut impl WriteRigidBodyForces, p: &crate::coupling::Push) {
+    let f32s = |v: Vec2| bevy::math::Vec2::new(v.x as f32, v.y as f32);
+    forces.apply_linear_impulse(f32s(p.impulse));
+    forces.apply_angular_impulse(p.angular_impulse as f32);
+    forces.apply_force(f32s(p.force));
+    forces.apply_torque(p.torque as f32);
 }
 
 /// After avian's step: where avian put each dynamic body the rings may

@@ -45,6 +45,22 @@ use bevy::prelude::Resource;
 use softring::collider::Pose;
 use softring::{Checkpoint, Vec2};
 
+/// Whether a ring is quiet: its settings let rings sleep and no node is
+/// faster than their sleeping speed (a sleeping ring is quiet). A quiet
+/// ring's push lets the body's engine put the body to sleep, and a body
+/// asleep there is a still surface to it: a box resting on a ring falls
+/// asleep in avian, and the ring then sleeps too. A ring that is not
+/// quiet treats a sleeping body it may reach as awake, and wakes it by
+/// what it gives it.
+pub(crate) fn quiet(sim: &softring::Simulation) -> bool {
+    sim.settings().sleeping.is_some_and(|s| {
+        sim.state
+            .velocities
+            .iter()
+            .all(|v| v.norm_squared() <= s.speed * s.speed)
+    })
+}
+
 /// A dynamic rigid body at the start of a tick, as the rings see it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct DynamicBody {
@@ -85,7 +101,8 @@ pub(crate) struct DynamicBody {
 
 /// A touching contact of a dynamic body with another body of its engine
 /// (from the engine's last step), which the body's motion over the tick
-/// may not close: `a · (v, ω) ≤ b`.
+/// may not close: `a · (v, ω) ≤ b + other_inverse λ` for the contact's
+/// impulse λ ≥ 0 (the other body gives way to it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BodyContact {
     /// The outward normal n (towards the other body) and the moment arm
@@ -93,6 +110,10 @@ pub(crate) struct BodyContact {
     pub(crate) a: [f64; 3],
     /// The other body's speed along n at the point, plus the gap over dt.
     pub(crate) b: f64,
+    /// How much a unit impulse along n moves the other body's point along
+    /// n (its inverse mass and inertia there; 0 for a still or kinematic
+    /// body, held at its motion).
+    pub(crate) other_inverse: f64,
 }
 
 /// Projected Gauss–Seidel sweeps over a body's contacts, at most.
@@ -104,7 +125,8 @@ const MAX_CONTACTS: usize = 16;
 impl DynamicBody {
     /// The motion nearest `q` (vx, vy, ω) in the body's mass metric that
     /// closes none of its contacts (projected Gauss–Seidel on the
-    /// contacts' impulses; the other bodies held at their motion).
+    /// contacts' impulses; a dynamic other body gives way to each by its
+    /// own inverse mass along it).
     fn project(&self, contacts: &[BodyContact], q: &mut [f64]) {
         let w = [self.inverse_mass.x, self.inverse_mass.y, self.inverse_inertia];
         let list = &contacts[self.contacts.0..self.contacts.1];
@@ -116,11 +138,11 @@ impl DynamicBody {
         for _ in 0..CONTACT_SWEEPS {
             let mut change: f64 = 0.0;
             for (c, l) in list.iter().zip(&mut lambda) {
-                let effective: f64 = (0..3).map(|i| c.a[i] * c.a[i] * w[i]).sum();
+                let effective: f64 = (0..3).map(|i| c.a[i] * c.a[i] * w[i]).sum::<f64>() + c.other_inverse;
                 if effective <= 0.0 {
                     continue;
                 }
-                let excess: f64 = (0..3).map(|i| c.a[i] * q[i]).sum::<f64>() - c.b;
+                let excess: f64 = (0..3).map(|i| c.a[i] * q[i]).sum::<f64>() - c.b - c.other_inverse * *l;
                 let next = (*l + excess / effective).max(0.0);
                 let step = next - *l;
                 *l = next;

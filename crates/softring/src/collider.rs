@@ -272,16 +272,7 @@ impl Surface {
         }
         let world = |at: &Placement| {
             if start.angular_velocity == 0.0 {
-                let corners = [
-                    local.min,
-                    local.max,
-                    Vec2::new(local.min.x, local.max.y),
-                    Vec2::new(local.max.x, local.min.y),
-                ];
-                corners[1..].iter().fold(
-                    Aabb::point(at.position + at.to_world_vector(corners[0])),
-                    |b, c| b.with(at.position + at.to_world_vector(*c)),
-                )
+                self.shape.bounds_at(at)
             } else {
                 // Turning: the disc about the origin that holds the box.
                 let r = local

@@ -440,6 +440,25 @@ impl Shape {
         }
     }
 
+    /// The world box of the shape placed at `at` (its local box's corners
+    /// placed; unbounded for a half-plane).
+    pub fn bounds_at(&self, at: &crate::collider::Placement) -> Aabb {
+        let local = self.bounds();
+        if local.min.x == f64::NEG_INFINITY {
+            return Aabb::everything();
+        }
+        let corners = [
+            local.min,
+            local.max,
+            Vec2::new(local.min.x, local.max.y),
+            Vec2::new(local.max.x, local.min.y),
+        ];
+        corners[1..].iter().fold(
+            Aabb::point(at.position + at.to_world_vector(corners[0])),
+            |b, c| b.with(at.position + at.to_world_vector(*c)),
+        )
+    }
+
     /// The local bounding box (unbounded for a half-plane).
     pub fn bounds(&self) -> Aabb {
         match self {
