@@ -24,8 +24,8 @@ use crate::math::Vec2;
 use crate::newton::{Residual, System, Update};
 use crate::ring_contact::RingContact;
 use crate::rod_newton::{
-    apply_update, chord_rhs, factor_own, force_scale, iterate, line_point, project_system, residual_norms,
-    set_starts, still_start,
+    apply_update, chord_rhs, factor_own, force_scale, forces, iterate, kinematics, line_point,
+    project_system, residual_norms, set_starts, still_start,
 };
 use crate::step::Members;
 
@@ -252,9 +252,18 @@ impl<R: Members> System for Island<'_, R> {
     }
 
     fn residual(&mut self, matrix: Option<(f64, f64)>) -> Result<Residual, StepError> {
+        // The members' paths against each other first: an iterate refused
+        // there (the line search's usual cut in a pile) costs no forces.
+        for j in 0..self.rings.len() {
+            let (_, state, ws, _) = self.rings.get(j);
+            kinematics(state, ws, self.dt, self.theta);
+        }
+        if let Some(coupling) = self.coupling.as_deref_mut() {
+            coupling.contact.check(self.rings, self.dt)?;
+        }
         for j in 0..self.rings.len() {
             let (rod, state, ws, env) = self.rings.get(j);
-            iterate(rod, state, ws, env, self.dt, self.theta, matrix)?;
+            forces(rod, state, ws, env, self.dt, self.theta, matrix)?;
         }
         self.couple(true, matrix)?;
         let mut total = Residual {

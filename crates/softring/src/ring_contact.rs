@@ -143,6 +143,9 @@ pub struct RingContact {
     frames: Vec<entangled::Frame>,
     /// The near-concentric entangled pairs' rigid pushes for the step.
     motors: Vec<entangled::Motor>,
+    /// Whether [`RingContact::check`] passed the current iterate's paths
+    /// (the next `accumulate` then takes them as checked).
+    checked: bool,
 }
 
 /// The nodes of edge `e` of a rod of `nodes` nodes.
@@ -208,6 +211,7 @@ impl RingContact {
         }
         self.candidates.clear();
         self.swept = false;
+        self.checked = false;
         self.results.clear();
         self.results.resize(count, (f64::INFINITY, 0));
         self.find_nested();
@@ -356,9 +360,10 @@ impl RingContact {
         [p[pair.node], e[a], e[b]]
     }
 
-    /// Checks the current iterate's paths (see the module docs) and, with
-    /// `forces`, adds the barrier forces at x_θ to the members' forces;
-    /// with `terms = Some((terms, sx, sv))`, pushes the pair terms of
+    /// Checks the current iterate's paths (see the module docs), unless
+    /// [`RingContact::check`] did at this iterate, and, with `forces`,
+    /// adds the barrier forces at x_θ to the members' forces; with
+    /// `terms = Some((terms, sx, sv))`, pushes the pair terms of
     /// `sx ∂F/∂x + sv ∂F/∂v`: the barrier's (its whole Hessian, the
     /// Gauss–Newton and the curvature parts) and friction's.
     pub(crate) fn accumulate(
@@ -368,26 +373,9 @@ impl RingContact {
         forces: bool,
         mut terms: Option<(&mut Vec<CrossTerm>, f64, f64)>,
     ) -> Result<(), StepError> {
-        self.paths(rings, dt);
-        if !self.covered() {
-            self.sweep();
-            self.prepare_candidates(rings);
-        }
-        for pair in &self.candidates {
-            if pair.closed {
-                continue;
-            }
-            let barrier = self.barrier(pair.node_member, pair.edge_member);
-            let points = self.points(pair, &self.start);
-            let ends = self.points(pair, &self.end);
-            let moves = [ends[0] - points[0], ends[1] - points[1], ends[2] - points[2]];
-            if let Path::Reached(gap) = advance(&barrier, points, moves) {
-                return Err(StepError::RingContactReached {
-                    node: pair.node,
-                    edge: pair.edge,
-                    gap,
-                });
-            }
+        if !std::mem::take(&mut self.checked) {
+            self.check(rings, dt)?;
+            self.checked = false;
         }
         if !forces && terms.is_none() {
             return Ok(());
@@ -456,6 +444,36 @@ impl RingContact {
             }
         }
         self.separate(rings, dt, forces, terms.as_mut());
+        Ok(())
+    }
+
+    /// Checks the current iterate's paths (see the module docs); the
+    /// next [`RingContact::accumulate`] at the same iterate takes its
+    /// paths and candidates from here instead of checking them again.
+    pub(crate) fn check(&mut self, rings: &mut impl Members, dt: f64) -> Result<(), StepError> {
+        self.checked = false;
+        self.paths(rings, dt);
+        if !self.covered() {
+            self.sweep();
+            self.prepare_candidates(rings);
+        }
+        for pair in &self.candidates {
+            if pair.closed {
+                continue;
+            }
+            let barrier = self.barrier(pair.node_member, pair.edge_member);
+            let points = self.points(pair, &self.start);
+            let ends = self.points(pair, &self.end);
+            let moves = [ends[0] - points[0], ends[1] - points[1], ends[2] - points[2]];
+            if let Path::Reached(gap) = advance(&barrier, points, moves) {
+                return Err(StepError::RingContactReached {
+                    node: pair.node,
+                    edge: pair.edge,
+                    gap,
+                });
+            }
+        }
+        self.checked = true;
         Ok(())
     }
 

@@ -152,6 +152,13 @@ pub(crate) fn iterate(
     theta: f64,
     matrix: Option<(f64, f64)>,
 ) -> Result<f64, StepError> {
+    kinematics(state, ws, dt, theta);
+    forces(rod, state, ws, env, dt, theta, matrix)
+}
+
+/// The iterate's v_θ and x_θ from its Δv (the first half of [`iterate`]:
+/// an island checks its rods' paths against each other between the two).
+pub(crate) fn kinematics(state: &RodState, ws: &mut Workspace, dt: f64, theta: f64) {
     // Every force is translation invariant, so they are evaluated in
     // coordinates relative to node 0's start position: positions far from
     // the world origin then keep their precision (the rounding of x_θ sets
@@ -171,6 +178,19 @@ pub(crate) fn iterate(
         }
         *x_theta = (x - origin) + theta * dt * *v_theta;
     }
+}
+
+/// The forces at the iterate whose v_θ and x_θ [`kinematics`] set (the
+/// second half of [`iterate`]); returns the gas pressure at x_θ.
+pub(crate) fn forces(
+    rod: &Rod,
+    state: &RodState,
+    ws: &mut Workspace,
+    env: &Environment,
+    dt: f64,
+    theta: f64,
+    matrix: Option<(f64, f64)>,
+) -> Result<f64, StepError> {
     ws.pressure = forces_at_iterate(rod, state, ws, env, dt, theta, matrix)?;
     Ok(ws.pressure)
 }
@@ -226,6 +246,11 @@ fn forces_at_iterate(
     theta: f64,
     matrix: Option<(f64, f64)>,
 ) -> Result<f64, StepError> {
+    // An iterate whose path meets the rod itself is refused before any
+    // force is evaluated.
+    if ws.self_contact.active() {
+        check_self_contact_path(rod, state, ws, dt)?;
+    }
     let pressure = {
         let friction = kinetic_friction(rod, &ws.trial, &ws.touches, &ws.lambda, env, dt);
         let pressure = evaluate_forces(
@@ -256,7 +281,6 @@ fn forces_at_iterate(
         stretch::midpoint_correction(rod, &state.positions, &ws.x_theta, &mut ws.forces, sink.as_mut())?;
     }
     if ws.self_contact.active() {
-        check_self_contact_path(rod, state, ws, dt)?;
         let mut sink = matrix.map(|(sx, _)| MatrixSink {
             band: &mut ws.band,
             low_rank: &mut ws.low_rank,
