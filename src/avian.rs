@@ -118,7 +118,7 @@ pub(crate) fn gather(
     colliders: Query<ColliderParts>,
     bodies: Query<BodyParts>,
     (time, default_friction, gravity, substeps): AvianSettings,
-    (collisions, rings): (Option<Res<ContactGraph>>, Query<&RingBody>),
+    (collisions, rings): (Option<Res<ContactGraph>>, Query<(Entity, &RingBody)>),
     mut out: ResMut<ExternalSurfaces>,
     mut dynamic: ResMut<DynamicBodies>,
     (mut parts, mut index, mut found, mut active): GatherBuffers,
@@ -134,6 +134,7 @@ pub(crate) fn gather(
         poses,
         shares,
         contacts,
+        loud,
     } = &mut *dynamic;
     list.clear();
     index.clear();
@@ -144,10 +145,15 @@ pub(crate) fn gather(
     // that is not quiet may reach it this tick (it is then woken by what
     // that ring gives it).
     active.clear();
-    active.extend(rings.iter().filter_map(|r| {
-        let sim = r.simulation()?;
-        (!crate::coupling::quiet(sim)).then(|| crate::nearby::predicted_region(sim, dt.max(0.0)))
-    }));
+    loud.clear();
+    for (entity, ring) in &rings {
+        if let Some(sim) = ring.simulation()
+            && !crate::coupling::quiet(sim)
+        {
+            active.push(crate::nearby::predicted_region(sim, dt.max(0.0)));
+            loud.insert(entity);
+        }
+    }
     for (entity, collider, position, rotation, friction, layers, of) in &colliders {
         if collider.is_changed() || !parts.contains_key(&entity) {
             let mut list = Vec::new();
@@ -355,7 +361,7 @@ fn gather_contacts(
 /// tick's sharing.
 pub(crate) fn push_bodies(
     time: Res<Time>,
-    mut rings: Query<&mut RingBody>,
+    mut rings: Query<(Entity, &mut RingBody)>,
     mut dynamic: ResMut<DynamicBodies>,
     mut bodies: Query<Forces>,
     mut pushes: Local<Vec<crate::coupling::Push>>,
@@ -368,15 +374,16 @@ pub(crate) fn push_bodies(
     }
     counts.clear();
     counts.resize(dynamic.bodies.len(), 0);
-    for mut ring in &mut rings {
+    for (entity, mut ring) in &mut rings {
         crate::coupling::applied(&mut ring, dynamic, &mut pushes);
         for i in &mut ring.tick_impulse {
             i.linear = Vec2::zeros();
             i.moment = 0.0;
         }
-        // A quiet ring's push does not keep the body from falling asleep
-        // in avian (a box resting on a ring sleeps, and the ring with it).
-        let quiet = ring.simulation().is_some_and(crate::coupling::quiet);
+        // The push of a ring quiet at the tick's start does not keep the
+        // body from falling asleep in avian (a box resting on a ring
+        // sleeps, and the ring with it).
+        let quiet = !dynamic.loud.contains(&entity);
         for p in pushes.iter() {
             counts[p.body] += 1;
             let Ok(mut forces) = bodies.get_mut(dynamic.bodies[p.body].entity) else {

@@ -221,6 +221,9 @@ pub(crate) struct DynamicBodies {
     pub(crate) shares: EntityHashMap<u32>,
     /// The bodies' contacts with other bodies (see [`DynamicBody::contacts`]).
     pub(crate) contacts: Vec<BodyContact>,
+    /// The rings that were not [`quiet`] at the tick's start: they treat
+    /// sleeping bodies near them as awake, and their pushes wake bodies.
+    pub(crate) loud: bevy::ecs::entity::EntityHashSet,
 }
 
 /// A ring's coupling with the dynamic bodies it may touch, kept from tick

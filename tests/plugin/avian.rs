@@ -771,10 +771,7 @@ fn a_box_resting_on_a_ring_sleeps_with_it_and_wakes_with_it() {
         ring_woke |= !app.world().get::<RingStats>(ring).unwrap().sleeping;
     }
     assert!(ring_woke, "the ring slept through the landing");
-    // The stack comes to rest on the ring (the lower box does not yet fall
-    // asleep in avian under the upper: its sleep timer restarts in every
-    // avian step).
-    run_ticks(&mut app, (3.0 * HZ) as usize);
+    settle(&mut app, &[first, second], "two boxes");
     let rest = [pose(&app, first), pose(&app, second)];
     run_ticks(&mut app, 32);
     for (k, (&b, was)) in [first, second].iter().zip(rest).enumerate() {
