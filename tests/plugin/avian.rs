@@ -653,6 +653,61 @@ fn a_rolling_ring_sets_a_free_avian_box_moving_and_slows() {
     assert!(log.0.is_empty(), "{:?}", log.0);
 }
 
+/// The board dropped onto rings in the stacking tests, m: width, height.
+const BOARD: (f32, f32) = (0.2, 0.05);
+
+/// A ring inflated hard (150 N/m, 64 nodes, damped 20/s) on the ground at
+/// x = 0, an edge at the top (a flat face rests on it); it and its mass.
+fn hard_ring(app: &mut App) -> (Entity, f64) {
+    let nodes = 64;
+    let ring = app
+        .world_mut()
+        .spawn((
+            SoftRing::circle(0.15, nodes),
+            RingGas::ideal(150.0),
+            RingDamping(Damping::Deformation(20.0)),
+            Transform::from_xyz(0.0, 0.15 + 1e-3, 0.0)
+                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / nodes as f32)),
+        ))
+        .id();
+    let mass = softring::Rod::circle(SVec2::zeros(), 0.15, nodes, softring::Material::SEED)
+        .unwrap()
+        .total_mass();
+    (ring, mass)
+}
+
+/// A dynamic [`BOARD`] of `mass` kg (μ 0.6, damped 2/s) dropped from
+/// height `y` at x = 0.
+fn drop_board(app: &mut App, mass: f64, y: f32) -> Entity {
+    use bevy_softring::avian2d::prelude::{AngularDamping, ColliderDensity, LinearDamping};
+    let (w, h) = BOARD;
+    app.world_mut()
+        .spawn((
+            RigidBody::Dynamic,
+            Collider::rectangle(w, h),
+            ColliderDensity((mass / (w * h) as f64) as f32),
+            Friction::new(0.6),
+            LinearDamping(2.0),
+            AngularDamping(2.0),
+            Transform::from_xyz(0.0, y, 0.0),
+        ))
+        .id()
+}
+
+/// Runs 32 ticks and checks that none of `boxes` moves by 0.1 mm in them;
+/// returns their positions before.
+fn still_for_32_ticks(app: &mut App, boxes: &[Entity]) -> Vec<bevy::math::Vec2> {
+    use bevy_softring::avian2d::prelude::Position;
+    let pose = |app: &App, e: Entity| app.world().get::<Position>(e).unwrap().0;
+    let rest: Vec<_> = boxes.iter().map(|&b| pose(app, b)).collect();
+    run_ticks(app, 32);
+    for (k, (&b, was)) in boxes.iter().zip(&rest).enumerate() {
+        let moved = (pose(app, b) - *was).length();
+        assert!(moved < 1e-4, "box {k} moved {moved} m in 32 ticks at rest");
+    }
+    rest
+}
+
 /// With sleeping on, a box resting on a ring falls asleep with it: the
 /// quiet ring's push no longer keeps the box awake in avian, avian puts it
 /// to sleep, the box is then a still surface to the ring, and the ring
@@ -663,9 +718,7 @@ fn a_rolling_ring_sets_a_free_avian_box_moving_and_slows() {
 /// three come to rest and sleep again.
 #[test]
 fn a_box_resting_on_a_ring_sleeps_with_it_and_wakes_with_it() {
-    use bevy_softring::avian2d::prelude::{
-        AngularDamping, ColliderDensity, Gravity, LinearDamping, Position, Sleeping,
-    };
+    use bevy_softring::avian2d::prelude::{Gravity, Position, Sleeping};
     let mut app = avian_app();
     app.insert_resource(Gravity(bevy::math::Vec2::new(0.0, -9.81)))
         .insert_resource(SoftRingSolver(softring::SolverSettings {
@@ -679,35 +732,9 @@ fn a_box_resting_on_a_ring_sleeps_with_it_and_wakes_with_it() {
         Friction::new(0.6),
         Transform::from_xyz(0.0, -0.1, 0.0),
     ));
-    // Inflated hard, an edge at the top: a flat face rests on it.
-    let nodes = 64;
-    let ring = app
-        .world_mut()
-        .spawn((
-            SoftRing::circle(0.15, nodes),
-            RingGas::ideal(150.0),
-            RingDamping(Damping::Deformation(20.0)),
-            Transform::from_xyz(0.0, 0.15 + 1e-3, 0.0)
-                .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / nodes as f32)),
-        ))
-        .id();
-    let ring_mass = softring::Rod::circle(SVec2::zeros(), 0.15, nodes, softring::Material::SEED)
-        .unwrap()
-        .total_mass();
-    let (w, h) = (0.2f32, 0.05f32);
-    let drop_box = |app: &mut App, y: f32| {
-        app.world_mut()
-            .spawn((
-                RigidBody::Dynamic,
-                Collider::rectangle(w, h),
-                ColliderDensity((0.5 * ring_mass / (w * h) as f64) as f32),
-                Friction::new(0.6),
-                LinearDamping(2.0),
-                AngularDamping(2.0),
-                Transform::from_xyz(0.0, y, 0.0),
-            ))
-            .id()
-    };
+    let (ring, ring_mass) = hard_ring(&mut app);
+    let h = BOARD.1;
+    let drop_box = |app: &mut App, y: f32| drop_board(app, 0.5 * ring_mass, y);
     run_ticks(&mut app, 32);
     let first = drop_box(&mut app, 0.31 + 0.5 * h);
     let asleep = |app: &App, boxes: &[Entity]| {
@@ -772,12 +799,7 @@ fn a_box_resting_on_a_ring_sleeps_with_it_and_wakes_with_it() {
     }
     assert!(ring_woke, "the ring slept through the landing");
     settle(&mut app, &[first, second], "two boxes");
-    let rest = [pose(&app, first), pose(&app, second)];
-    run_ticks(&mut app, 32);
-    for (k, (&b, was)) in [first, second].iter().zip(rest).enumerate() {
-        let moved = (pose(&app, b) - was).length();
-        assert!(moved < 1e-4, "box {k} moved {moved} m in 32 ticks at rest");
-    }
+    let rest = still_for_32_ticks(&mut app, &[first, second]);
     assert!(
         pose(&app, second).y > pose(&app, first).y + 0.9 * h && pose(&app, first).y > 0.3,
         "the stack is not on the ring: {rest:?}"
@@ -797,51 +819,19 @@ fn a_box_resting_on_a_ring_sleeps_with_it_and_wakes_with_it() {
 /// where the weights are 0.61 N (docs/COUPLING.md, seventeenth session).
 #[test]
 fn boxes_stacked_on_a_ring_rest_on_it() {
-    use bevy_softring::avian2d::prelude::{
-        AngularDamping, ColliderDensity, Gravity, LinearDamping, Position,
-    };
+    use bevy_softring::avian2d::prelude::{Gravity, Position};
     let mut app = avian_app();
     app.insert_resource(Gravity(bevy::math::Vec2::new(0.0, -9.81)));
     app.world_mut().spawn(SoftSurface::ground(0.0, 0.6));
-    let nodes = 64;
-    app.world_mut().spawn((
-        SoftRing::circle(0.15, nodes),
-        RingGas::ideal(150.0),
-        RingDamping(Damping::Deformation(20.0)),
-        Transform::from_xyz(0.0, 0.15 + 1e-3, 0.0)
-            .with_rotation(Quat::from_rotation_z(std::f32::consts::PI / nodes as f32)),
-    ));
-    let ring_mass = softring::Rod::circle(SVec2::zeros(), 0.15, nodes, softring::Material::SEED)
-        .unwrap()
-        .total_mass();
-    let (w, h) = (0.2f32, 0.05f32);
-    let box_mass = 0.5 * ring_mass;
-    let drop_box = |app: &mut App, y: f32| {
-        app.world_mut()
-            .spawn((
-                RigidBody::Dynamic,
-                Collider::rectangle(w, h),
-                ColliderDensity((box_mass / (w * h) as f64) as f32),
-                Friction::new(0.6),
-                LinearDamping(2.0),
-                AngularDamping(2.0),
-                Transform::from_xyz(0.0, y, 0.0),
-            ))
-            .id()
-    };
+    let (_, ring_mass) = hard_ring(&mut app);
+    let h = BOARD.1;
     run_ticks(&mut app, 32);
-    let lower = drop_box(&mut app, 0.31 + 0.5 * h);
+    let lower = drop_board(&mut app, 0.5 * ring_mass, 0.31 + 0.5 * h);
     run_ticks(&mut app, (2.0 * HZ) as usize);
     let y = app.world().get::<Position>(lower).unwrap().0.y + h + 0.05;
-    let upper = drop_box(&mut app, y);
+    let upper = drop_board(&mut app, 0.5 * ring_mass, y);
     run_ticks(&mut app, (3.0 * HZ) as usize);
-    let pose = |app: &App, e: Entity| app.world().get::<Position>(e).unwrap().0;
-    let rest = [pose(&app, lower), pose(&app, upper)];
-    run_ticks(&mut app, 32);
-    for (k, (&b, was)) in [lower, upper].iter().zip(rest).enumerate() {
-        let moved = (pose(&app, b) - was).length();
-        assert!(moved < 1e-4, "box {k} moved {moved} m in 32 ticks at rest");
-    }
+    let rest = still_for_32_ticks(&mut app, &[lower, upper]);
     assert!(
         rest[0].y > 0.3 && (rest[1].y - rest[0].y - h).abs() < 2e-3,
         "the stack is not on the ring: {rest:?}"

@@ -59,8 +59,7 @@ pub(super) struct Motor {
     direction: Vec2,
     /// The relative velocity still to reach, m/s (≥ 0).
     shortfall: f64,
-    /// The pair's reduced mass, kg, and each member's mass.
-    reduced: f64,
+    /// Each member's mass, kg.
     masses: (f64, f64),
 }
 
@@ -213,7 +212,6 @@ impl RingContact {
                     b: a,
                     direction,
                     shortfall: (SEPARATION_SPEED - direction.dot(&(vb - va))).max(0.0),
-                    reduced: ma * mb / (ma + mb),
                     masses: (mb, ma),
                 });
                 // Each node's push would be out through the nearest wall,
@@ -263,7 +261,8 @@ impl RingContact {
         if forces {
             for motor in &self.motors {
                 // The force F = μ Δv / dt on a, −F on b, by mass over the nodes.
-                let force = motor.reduced * motor.shortfall / dt * motor.direction;
+                let (ma, mb) = motor.masses;
+                let force = ma * mb / (ma + mb) * motor.shortfall / dt * motor.direction;
                 for (member, total, sign) in [(motor.a, motor.masses.0, 1.0), (motor.b, motor.masses.1, -1.0)]
                 {
                     let (rod, _, ws, _) = rings.get(member);

@@ -81,6 +81,38 @@ fn difference(u: usize, v: usize) -> SMatrix<f64, 2, 6> {
     m
 }
 
+/// The pair's cross product `c = w × e` (`w = p − a`, `e = b − a`) and
+/// `q = |e|²`, both quadratic forms of the pair's coordinates `x`: their
+/// values, gradients and (constant) Hessians.
+pub(crate) struct CrossForms {
+    pub(crate) c: f64,
+    pub(crate) gc: PairVector,
+    pub(crate) hc: PairMatrix,
+    pub(crate) q: f64,
+    pub(crate) gq: PairVector,
+    pub(crate) hq: PairMatrix,
+}
+
+impl CrossForms {
+    /// The forms at `x = (p, a, b)`.
+    pub(crate) fn at(x: &PairVector) -> CrossForms {
+        // c = wᵀ J e (J the cross product's matrix), q = eᵀ e.
+        let (bw, be) = (difference(0, 1), difference(2, 1));
+        let j = Mat2::new(0.0, 1.0, -1.0, 0.0);
+        let hc = bw.transpose() * j * be + be.transpose() * j.transpose() * bw;
+        let hq = 2.0 * be.transpose() * be;
+        let (c, q) = (0.5 * x.dot(&(hc * x)), 0.5 * x.dot(&(hq * x)));
+        CrossForms {
+            c,
+            gc: hc * x,
+            hc,
+            q,
+            gq: hq * x,
+            hq,
+        }
+    }
+}
+
 /// The squared distance `D` from `p` to the segment, its gradient and its
 /// Hessian over `(p, a, b)`, on the closest feature (each feature's formula
 /// is a polynomial or rational function of the coordinates: an end's is
@@ -96,14 +128,8 @@ fn squared_distance_derivatives(p: Vec2, a: Vec2, b: Vec2) -> (f64, PairVector, 
         Feature::A => end(difference(0, 1)),
         Feature::B => end(difference(0, 2)),
         Feature::Interior => {
-            // c = eᵀ J w with e = b − a, w = p − a (J the cross product's
-            // matrix), q = |e|²: D = c²/q.
-            let (be, bw) = (difference(2, 1), difference(0, 1));
-            let j = Mat2::new(0.0, 1.0, -1.0, 0.0);
-            let hc = be.transpose() * j * bw + bw.transpose() * j.transpose() * be;
-            let hq = 2.0 * be.transpose() * be;
-            let (c, q) = (0.5 * x.dot(&(hc * x)), 0.5 * x.dot(&(hq * x)));
-            let (gc, gq) = (hc * x, hq * x);
+            // D = c²/q (see `CrossForms`).
+            let CrossForms { c, gc, hc, q, gq, hq } = CrossForms::at(&x);
             let inv_q = 1.0 / q;
             let value = c * c * inv_q;
             let gradient = 2.0 * c * inv_q * gc - c * c * inv_q * inv_q * gq;

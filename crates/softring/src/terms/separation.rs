@@ -31,9 +31,8 @@
 //!
 //! Positions of one pair are ordered `(p, a, b)` as the barrier's.
 
-use crate::math::{Mat2, Vec2, cross};
-use crate::terms::barrier::{Feature, PairMatrix, PairVector, closest_feature};
-use nalgebra::SMatrix;
+use crate::math::{Vec2, cross};
+use crate::terms::barrier::{CrossForms, Feature, PairMatrix, PairVector, closest_feature};
 
 /// One pair's separation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,26 +49,13 @@ pub struct Separation {
     pub fade: f64,
 }
 
-/// `B` with `B (p, a, b) = u − v` for the pair's coordinates.
-fn difference(u: usize, v: usize) -> SMatrix<f64, 2, 6> {
-    let mut m = SMatrix::<f64, 2, 6>::zeros();
-    m.fixed_view_mut::<2, 2>(0, 2 * u).copy_from(&Mat2::identity());
-    m.fixed_view_mut::<2, 2>(0, 2 * v).copy_from(&(-Mat2::identity()));
-    m
-}
-
 /// The signed distance `s = (w × e)/|e|` of `p` to the line through `a`
 /// and `b` (`w = p − a`, `e = b − a`; positive on the right of `a → b`),
 /// its gradient and its Hessian over `(p, a, b)`.
 pub fn line_distance_derivatives(p: Vec2, a: Vec2, b: Vec2) -> (f64, PairVector, PairMatrix) {
     let x = PairVector::from_column_slice(&[p.x, p.y, a.x, a.y, b.x, b.y]);
-    // c = wᵀ J e = w × e, q = |e|²: s = c q^(−1/2).
-    let (bw, be) = (difference(0, 1), difference(2, 1));
-    let j = Mat2::new(0.0, 1.0, -1.0, 0.0);
-    let hc = bw.transpose() * j * be + be.transpose() * j.transpose() * bw;
-    let hq = 2.0 * be.transpose() * be;
-    let (c, q) = (0.5 * x.dot(&(hc * x)), 0.5 * x.dot(&(hq * x)));
-    let (gc, gq) = (hc * x, hq * x);
+    // s = c q^(−1/2) (see `CrossForms`).
+    let CrossForms { c, gc, hc, q, gq, hq } = CrossForms::at(&x);
     let r = 1.0 / q.sqrt();
     let r3 = r * r * r;
     let value = c * r;

@@ -480,6 +480,21 @@ fn resting_rings_sleep_and_wake_when_a_ring_lands_on_them() {
     assert!(awake.sims[0].state.velocities.iter().any(|v| *v != Vec2::zeros()));
 }
 
+/// Follows two entangled rings apart frame by frame: `parted` becomes the
+/// first frame at which, `apart` also holding, their edges no longer
+/// cross and their centre lines are two rod radii `r` apart (`clearance`
+/// gives `(c, x)`); from then on they must stay so (to 1e-6 m).
+fn follow_parting(parted: &mut Option<usize>, frame: usize, (c, x): (f64, bool), r: f64, apart: bool) {
+    match parted {
+        None if !x && c >= 2.0 * r && apart => *parted = Some(frame),
+        Some(_) => {
+            assert!(!x, "crossed again at frame {frame}");
+            assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
+        }
+        None => {}
+    }
+}
+
 /// Two seed rings spawned into each other in free space (centres 0.14 m
 /// apart: their centre lines cross) push each other out instead of
 /// staying linked, as the barrier alone would keep them: within 0.5 s no
@@ -522,14 +537,7 @@ fn rings_spawned_into_each_other_part_and_never_cross_again() {
             fastest = fastest.max(sim.state.center_of_mass_velocity(&sim.rod).norm());
         }
         let (c, x) = clearance(&a.state.positions, &b.state.positions);
-        match parted {
-            None if !x && c >= 2.0 * r => parted = Some(frame),
-            Some(_) => {
-                assert!(!x, "crossed again at frame {frame}");
-                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
-            }
-            None => {}
-        }
+        follow_parting(&mut parted, frame, (c, x), r, true);
     }
     let parted = parted.expect("the rings never parted");
     assert!(parted < 25, "parted only at frame {parted}");
@@ -572,14 +580,7 @@ fn a_ring_spawned_into_a_resting_one_climbs_out_and_rests_on_it() {
     for frame in 0..250 {
         world.advance(0.02, |_, _, _, _| {}).unwrap();
         let (c, x) = clearance(&world.sims[0].state.positions, &world.sims[1].state.positions);
-        match parted {
-            None if !x && c >= 2.0 * r => parted = Some(frame),
-            Some(_) => {
-                assert!(!x, "crossed again at frame {frame}");
-                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
-            }
-            None => {}
-        }
+        follow_parting(&mut parted, frame, (c, x), r, true);
     }
     let parted = parted.expect("the rings never parted");
     assert!(parted < 50, "parted only at frame {parted}");
@@ -647,14 +648,7 @@ fn a_ring_nested_in_another_leaves_it() {
         worst_momentum = worst_momentum.max((momentum(big) + momentum(small) - before).norm() / scale);
         let (c, x) = clearance(&big.state.positions, &small.state.positions);
         let centre = small.state.center_of_mass(&small.rod) - big.state.center_of_mass(&big.rod);
-        match out {
-            None if !x && c >= 2.0 * r && centre.norm() > 0.3 => out = Some(frame),
-            Some(_) => {
-                assert!(!x, "crossed again at frame {frame}");
-                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
-            }
-            None => {}
-        }
+        follow_parting(&mut out, frame, (c, x), r, centre.norm() > 0.3);
     }
     let out = out.expect("the small ring never left");
     assert!(out < 75, "left only at frame {out}");
@@ -684,14 +678,7 @@ fn rings_spawned_at_one_point_part() {
         let [a, b] = &world.sims[..] else { unreachable!() };
         worst_momentum = worst_momentum.max((momentum(a) + momentum(b)).norm() / scale);
         let (c, x) = clearance(&a.state.positions, &b.state.positions);
-        match parted {
-            None if !x && c >= 2.0 * r => parted = Some(frame),
-            Some(_) => {
-                assert!(!x, "crossed again at frame {frame}");
-                assert!(c >= 2.0 * r - 1e-6, "came within {c:e} m at frame {frame}");
-            }
-            None => {}
-        }
+        follow_parting(&mut parted, frame, (c, x), r, true);
     }
     let parted = parted.expect("the rings never parted");
     assert!(parted < 50, "parted only at frame {parted}");
